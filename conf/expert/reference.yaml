@@ -1,0 +1,17 @@
+# The authors' expert, faithfully (REFERENCE.md §3-4). Per-car gains (obstacle repel gain k,
+# heading gain G and damping D, per-point gains) live in conf/vehicle/*.yaml.
+name: reference
+jacobian: reference            # reference (authors': no 1/L, no velocity terms) | exact
+goal_attraction_gain: 0.18     # alpha, m/s^2 (goal RMP terminal speed alpha/beta = 0.9 m/s)
+goal_damping: 0.2              # beta, 1/s
+goal_epsilon: 0.01             # added to |g - x| in the goal RMP, m
+obstacle_damping: 0.2          # eta, s/m: weight of the closing speed u.xdot in the obstacle RMP
+obstacle_offset: 0.1           # gamma, dimensionless offset of the obstacle RMP
+obstacle_epsilon: 0.001        # added to d in u = (o - x)/(d + eps) and k/(d + eps k), m
+obstacle_metric_scale: 0.0625  # a_w of w(d) = a_w exp(-c (d - b)), dimensionless
+obstacle_metric_decay: 9.0     # c, 1/m
+obstacle_metric_offset: 0.49   # b, m
+rcond: 1.0e-15                 # relative pseudo-inverse cut-off (numpy.linalg.pinv's default)
+# Leaf RMPs added from config, NAME: {_target_: CLASS, points: [indices], ...}; e.g.
+#   slow: {_target_: neural_rmp.rmp.leaves.SpeedLimitRMP, points: [0, 1, 11], max_speed: 0.5}
+extra_rmps: {}

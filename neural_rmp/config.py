@@ -1,0 +1,96 @@
+"""Where the Hydra configs live, composing them from code, and config validation errors."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig
+
+_PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def config_dir() -> Path:
+    """The directory holding the Hydra config groups.
+
+    A wheel carries the configs inside the package (``neural_rmp/conf``); a source checkout or
+    an editable install uses the top-level ``conf/`` next to the package.
+    """
+    packaged = _PACKAGE_DIR / "conf"
+    if packaged.is_dir():
+        return packaged
+    return _PACKAGE_DIR.parent / "conf"
+
+
+class ConfigError(ValueError):
+    """A config value is missing or invalid; the message names the key and the file."""
+
+
+def group_file(group: str, name: str) -> str:
+    """Path of the YAML that defines option ``name`` of config group ``group`` (for messages)."""
+    path = config_dir() / group / f"{name}.yaml"
+    return str(path) if path.is_file() else f"{group}={name} (no file {path})"
+
+
+def compose(config_name: str = "main", overrides: Sequence[str] = ()) -> DictConfig:
+    """Compose a config from code (tests, notebooks) exactly as the command line would."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3"):
+        return hydra_compose(config_name=config_name, overrides=list(overrides))
+
+
+class Checker:
+    """Reads and validates keys of one config node; errors name ``prefix.key`` and the file."""
+
+    def __init__(self, node: Mapping[str, Any], prefix: str, origin: str) -> None:
+        self.node = node
+        self.prefix = prefix
+        self.origin = origin
+
+    def fail(self, key: str, why: str) -> ConfigError:
+        return ConfigError(f"config key {self.prefix}.{key} {why} (in {self.origin} or its overrides)")
+
+    def get(self, key: str) -> Any:
+        if key not in self.node:
+            raise self.fail(key, "is missing")
+        return self.node[key]
+
+    def number(self, key: str, *, positive: bool = False, nonnegative: bool = False) -> float:
+        value = self.get(key)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.fail(key, f"must be a number, got {value!r}")
+        value = float(value)
+        if value != value or value in (float("inf"), float("-inf")):
+            raise self.fail(key, f"must be finite, got {value!r}")
+        if positive and value <= 0:
+            raise self.fail(key, f"must be > 0, got {value!r}")
+        if nonnegative and value < 0:
+            raise self.fail(key, f"must be >= 0, got {value!r}")
+        return value
+
+    def optional_number(self, key: str, *, positive: bool = False) -> float | None:
+        if self.get(key) is None:
+            return None
+        return self.number(key, positive=positive)
+
+    def choice(self, key: str, options: Iterable[str]) -> str:
+        value = self.get(key)
+        options = tuple(options)
+        if value not in options:
+            raise self.fail(key, f"must be one of {', '.join(options)}; got {value!r}")
+        return str(value)
+
+    def vector(self, key: str, length: int) -> tuple[float, ...]:
+        value = self.get(key)
+        try:
+            items = [float(v) for v in value]
+        except (TypeError, ValueError):
+            raise self.fail(key, f"must be a list of {length} numbers, got {value!r}") from None
+        if len(items) != length:
+            raise self.fail(key, f"must have {length} numbers, got {len(items)}")
+        return tuple(items)

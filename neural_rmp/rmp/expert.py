@@ -1,0 +1,261 @@
+"""The expert RMP controller: obstacle points + waypoint + odometry → per-point RMPs → controls.
+
+Pipeline (the paper's section III, REFERENCE.md §3–4), vectorised over cars (...):
+1. leaf RMPs on the 12 control points (goal, obstacle, heading, plus any extra RMPs);
+2. combine per point: A_i = Σ M_j, ẍ_i = A_i⁺ Σ M_j a_j, times the point's combined gain —
+   these (ẍ_i, A_i) are the labels of the network's RMP head;
+3. pull back through the Ackermann Jacobians and resolve u = [v̇, ψ̇] = (Σ JᵀAJ)⁺ Σ JᵀA(ẍ − b).
+
+Step 3 is :meth:`Expert.controls_from_rmps`, shared with the learned RMP agent.
+All quantities are in the robot frame: x forward, y left, metres, seconds, radians.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from neural_rmp.config import Checker, ConfigError, group_file
+from neural_rmp.rmp import algebra
+from neural_rmp.rmp.ackermann import (
+    JACOBIAN_MODES,
+    CarState,
+    JacobianMode,
+    point_jacobians,
+    point_velocities,
+    velocity_bias,
+)
+from neural_rmp.rmp.leaves import ExtraRMP, LeafInputs, goal_rmp, heading_rmp, obstacle_rmp
+from neural_rmp.rmp.vehicle import Vehicle
+
+
+@dataclass(frozen=True)
+class ExpertParams:
+    """Car-independent expert parameters (``conf/expert/*.yaml``); per-car gains live in Vehicle.
+
+    jacobian: ``reference`` (the authors', without 1/L, no velocity terms) or ``exact``.
+    goal_attraction_gain α (m/s²), goal_damping β (1/s), goal_epsilon (m);
+    obstacle_damping η (s/m), obstacle_offset γ, obstacle_epsilon (m);
+    obstacle metric w(d) = scale · exp(−decay (d − offset)), decay in 1/m, offset in m;
+    rcond: relative pseudo-inverse cut-off; extra_rmps: leaves added from config.
+    """
+
+    name: str = "reference"
+    jacobian: JacobianMode = "reference"
+    goal_attraction_gain: float = 0.18
+    goal_damping: float = 0.2
+    goal_epsilon: float = 0.01
+    obstacle_damping: float = 0.2
+    obstacle_offset: float = 0.1
+    obstacle_epsilon: float = 0.001
+    obstacle_metric_scale: float = 1.0 / 16.0
+    obstacle_metric_decay: float = 9.0
+    obstacle_metric_offset: float = 0.49
+    rcond: float = algebra.DEFAULT_RCOND
+    extra_rmps: tuple[tuple[str, ExtraRMP], ...] = ()
+
+    @classmethod
+    def from_config(
+        cls, cfg: Mapping[str, Any], num_points: int | None = None, origin: str | None = None
+    ) -> ExpertParams:
+        """Validate an ``expert`` config node (and instantiate its extra RMPs)."""
+        name = str(cfg.get("name", "?"))
+        check = Checker(cfg, "expert", origin or group_file("expert", name))
+        pos = {"positive": True}
+        nonneg = {"nonnegative": True}
+        return cls(
+            name=name,
+            jacobian=check.choice("jacobian", JACOBIAN_MODES),  # type: ignore[arg-type]
+            goal_attraction_gain=check.number("goal_attraction_gain", **nonneg),
+            goal_damping=check.number("goal_damping", **nonneg),
+            goal_epsilon=check.number("goal_epsilon", **pos),
+            obstacle_damping=check.number("obstacle_damping", **nonneg),
+            obstacle_offset=check.number("obstacle_offset", **nonneg),
+            obstacle_epsilon=check.number("obstacle_epsilon", **pos),
+            obstacle_metric_scale=check.number("obstacle_metric_scale", **nonneg),
+            obstacle_metric_decay=check.number("obstacle_metric_decay", **nonneg),
+            obstacle_metric_offset=check.number("obstacle_metric_offset"),
+            rcond=check.number("rcond", **pos),
+            extra_rmps=_extra_rmps(check, num_points),
+        )
+
+
+def _extra_rmps(check: Checker, num_points: int | None) -> tuple[tuple[str, ExtraRMP], ...]:
+    """Instantiate ``expert.extra_rmps.NAME`` entries (Hydra ``_target_`` nodes)."""
+    from hydra.utils import instantiate
+
+    node = check.get("extra_rmps")
+    if node is None:
+        return ()
+    if not isinstance(node, Mapping):
+        raise check.fail("extra_rmps", "must be a mapping NAME -> {_target_: ..., points: [...]}")
+    leaves = []
+    for key, spec in node.items():
+        where = f"extra_rmps.{key}"
+        if not isinstance(spec, Mapping) or "_target_" not in spec:
+            raise check.fail(where, "needs a _target_ naming an ExtraRMP class")
+        try:
+            leaf = instantiate(spec)
+        except Exception as exc:  # Hydra wraps import and argument errors
+            cause = exc.__cause__ or exc
+            raise check.fail(where, f"could not be built: {cause}") from exc
+        if not isinstance(leaf, ExtraRMP):
+            raise check.fail(where, f"{spec['_target_']} is not an ExtraRMP")
+        if num_points is not None and (leaf.points.min() < 0 or leaf.points.max() >= num_points):
+            raise check.fail(where + ".points", f"must be indices in [0, {num_points})")
+        leaves.append((str(key), leaf))
+    return tuple(leaves)
+
+
+@dataclass(frozen=True)
+class ExpertOutput:
+    """One expert decision for a batch of cars.
+
+    accel (..., P, 2): combined per-point accelerations ẍ_i (with the combined gain), m/s².
+    metric (..., P, 2, 2): per-point metrics A_i. (accel, metric) are the RMP head's labels.
+    controls (..., 2): [v̇ m/s², ψ̇ rad/s] with ψ̇ clipped to the steering-rate limit.
+    controls_unclipped (..., 2): the solve's raw result.
+    """
+
+    accel: np.ndarray
+    metric: np.ndarray
+    controls: np.ndarray
+    controls_unclipped: np.ndarray
+
+
+class Expert:
+    """The expert RMP controller for one vehicle."""
+
+    def __init__(self, vehicle: Vehicle, params: ExpertParams | None = None) -> None:
+        self.vehicle = vehicle
+        self.params = params or ExpertParams()
+        for name, leaf in self.params.extra_rmps:
+            if leaf.points.max() >= vehicle.num_points or leaf.points.min() < 0:
+                raise ConfigError(f"config key expert.extra_rmps.{name}.points must be indices "
+                                  f"in [0, {vehicle.num_points}) for vehicle {vehicle.name}")
+        self._goal_weight = vehicle.goal_mask.astype(float)
+        self._obstacle_weight = vehicle.obstacle_mask.astype(float)
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any]) -> Expert:
+        """Build from a composed config with ``vehicle`` and ``expert`` nodes."""
+        vehicle = Vehicle.from_config(cfg["vehicle"])
+        return cls(vehicle, ExpertParams.from_config(cfg["expert"], vehicle.num_points))
+
+    def point_rmps(
+        self,
+        steering: np.ndarray,
+        yaw_rate: np.ndarray,
+        local_velocity: np.ndarray,
+        obstacles: np.ndarray | None,
+        waypoint: np.ndarray | None,
+        obstacle_mask: np.ndarray | None = None,
+        has_goal: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Combined per-point RMPs (accel (..., P, 2), metric (..., P, 2, 2)); see :meth:`solve`."""
+        v, p = self.vehicle, self.params
+        points = v.points
+        yaw_rate = np.asarray(yaw_rate, dtype=float)
+        batch = yaw_rate.shape
+        velocities = point_velocities(points, local_velocity, yaw_rate)
+        goal, goal_on = _goal(waypoint, has_goal, batch)
+
+        force, metric = goal_rmp(points, velocities, goal, goal_on[..., None] * self._goal_weight,
+                                 p.goal_attraction_gain, p.goal_damping, p.goal_epsilon)
+        if obstacles is not None and obstacles.shape[-2] > 0:
+            f_obs, m_obs = obstacle_rmp(
+                points, velocities, np.asarray(obstacles, dtype=float), self._obstacle_weight,
+                v.obstacle_gain, obstacle_mask, v.obstacle_repel_gain, p.obstacle_damping,
+                p.obstacle_offset, p.obstacle_epsilon, p.obstacle_metric_scale,
+                p.obstacle_metric_decay, p.obstacle_metric_offset)
+            force = force + f_obs
+            metric = metric + m_obs
+        f_head, m_head = heading_rmp(goal[..., 1], yaw_rate, goal_on.astype(float), v.head_gain,
+                                     v.head_damping, v.head_distance)
+        force[..., v.head_index, :] += f_head
+        metric[..., v.head_index, :, :] += m_head
+        if p.extra_rmps:
+            inputs = LeafInputs(points, velocities, goal, goal_on, yaw_rate, local_velocity)
+            for _, leaf in p.extra_rmps:
+                f_x, m_x = leaf(inputs)
+                force[..., leaf.points, :] += f_x
+                metric[..., leaf.points, :, :] += m_x
+        accel = algebra.solve_sym2(metric, force, p.rcond) * v.accel_gain[:, None]
+        return accel, metric
+
+    def controls_from_rmps(
+        self,
+        accel: np.ndarray,
+        metric: np.ndarray,
+        steering: np.ndarray,
+        yaw_rate: np.ndarray,
+        local_velocity: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Pull per-point RMPs back through the Ackermann Jacobians and solve for [v̇, ψ̇].
+
+        Returns (clipped controls, unclipped controls), each (..., 2). In ``exact`` mode the
+        velocity-product terms are subtracted from the desired accelerations first.
+        """
+        v, p = self.vehicle, self.params
+        speed = local_velocity[..., 0]
+        jac = point_jacobians(v.points, speed, steering, v.wheelbase, p.jacobian)
+        bias = None
+        if p.jacobian == "exact":
+            bias = velocity_bias(v.points, local_velocity, np.asarray(yaw_rate, dtype=float))
+        force, config_metric = algebra.pullback(accel, metric, jac, bias)
+        raw = algebra.resolve(force, config_metric, p.rcond)
+        clipped = raw.copy()
+        np.clip(raw[..., 1], -v.steering_rate_limit, v.steering_rate_limit, out=clipped[..., 1])
+        return clipped, raw
+
+    def solve(
+        self,
+        steering: np.ndarray,
+        yaw_rate: np.ndarray,
+        local_velocity: np.ndarray,
+        obstacles: np.ndarray | None,
+        waypoint: np.ndarray | None,
+        obstacle_mask: np.ndarray | None = None,
+        has_goal: np.ndarray | None = None,
+    ) -> ExpertOutput:
+        """Expert decision from odometry, obstacle points and a waypoint, all robot frame.
+
+        steering ψ (...,) rad; yaw_rate ω (...,) rad/s; local_velocity (..., 2) m/s (its x is
+        the signed speed); obstacles (..., M, 2) m or None; waypoint (..., 2) m or None (no
+        goal); obstacle_mask (..., M) bool of valid obstacle points; has_goal (...,) bool.
+        Cars whose waypoint is not finite get no goal or heading RMP.
+        """
+        steering = np.asarray(steering, dtype=float)
+        local_velocity = np.asarray(local_velocity, dtype=float)
+        accel, metric = self.point_rmps(steering, yaw_rate, local_velocity, obstacles, waypoint,
+                                        obstacle_mask, has_goal)
+        controls, raw = self.controls_from_rmps(accel, metric, steering, yaw_rate,
+                                                local_velocity)
+        return ExpertOutput(accel, metric, controls, raw)
+
+    def solve_state(
+        self,
+        state: CarState,
+        obstacles: np.ndarray | None,
+        waypoint: np.ndarray | None,
+        obstacle_mask: np.ndarray | None = None,
+        has_goal: np.ndarray | None = None,
+    ) -> ExpertOutput:
+        """:meth:`solve` for cars described by a :class:`CarState` (velocity along heading)."""
+        return self.solve(state.steering, state.yaw_rate, state.local_velocity, obstacles,
+                          waypoint, obstacle_mask, has_goal)
+
+
+def _goal(
+    waypoint: np.ndarray | None, has_goal: np.ndarray | None, batch: tuple[int, ...]
+) -> tuple[np.ndarray, np.ndarray]:
+    """(goal (..., 2) with non-finite entries zeroed, goal_on (...,) as float 0/1)."""
+    if waypoint is None:
+        return np.zeros((*batch, 2)), np.zeros(batch)
+    goal = np.broadcast_to(np.asarray(waypoint, dtype=float), (*batch, 2))
+    finite = np.isfinite(goal).all(axis=-1)
+    on = finite if has_goal is None else finite & np.asarray(has_goal, dtype=bool)
+    return np.where(finite[..., None], goal, 0.0), on.astype(float)

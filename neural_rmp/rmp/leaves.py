@@ -1,0 +1,221 @@
+"""Leaf RMPs on the car's control points, in natural form (force f = M a, metric M).
+
+All inputs are in the robot frame (x forward, y left, metres, seconds). Points (P, 2) are the
+control point positions, velocities (..., P, 2) their velocities; outputs are per point:
+force (..., P, 2) in m/s² × metric and metric (..., P, 2, 2). Formulas: REFERENCE.md §3.
+
+The three leaves of the paper (goal, obstacle, heading) are functions; extra leaves that a user
+adds from YAML (``expert.extra_rmps``) are classes deriving from :class:`ExtraRMP`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def _diag_metric(weight: np.ndarray, wx: float = 1.0, wy: float = 1.0) -> np.ndarray:
+    """weight (...,) → diag(wx, wy)·weight as (..., 2, 2)."""
+    metric = np.zeros((*weight.shape, 2, 2))
+    metric[..., 0, 0] = weight * wx
+    metric[..., 1, 1] = weight * wy
+    return metric
+
+
+def goal_rmp(
+    points: np.ndarray,
+    velocities: np.ndarray,
+    goal: np.ndarray,
+    active: np.ndarray,
+    attraction_gain: float,
+    damping: float,
+    epsilon: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Goal RMP a = α (g − x)/(‖g − x‖ + ε) − β ẋ with metric I.
+
+    goal (..., 2); active (..., P) weights in {0, 1} (goal points of cars that have a goal).
+    The terminal speed of a free point is α/β.
+    """
+    delta = goal[..., None, :] - points
+    dist = np.hypot(delta[..., 0], delta[..., 1])
+    accel = attraction_gain * delta / (dist + epsilon)[..., None] - damping * velocities
+    return accel * active[..., None], _diag_metric(active)
+
+
+def obstacle_metric_weight(
+    distance: np.ndarray, scale: float, decay: float, offset: float
+) -> np.ndarray:
+    """w(d) = a_w · exp(−c (d − b)), the obstacle metric's distance weighting."""
+    return scale * np.exp(-decay * (distance - offset))
+
+
+def obstacle_rmp(
+    points: np.ndarray,
+    velocities: np.ndarray,
+    obstacles: np.ndarray,
+    point_weight: np.ndarray,
+    point_gain: np.ndarray,
+    obstacle_mask: np.ndarray | None,
+    repel_gain: float,
+    damping: float,
+    offset: float,
+    epsilon: float,
+    metric_scale: float,
+    metric_decay: float,
+    metric_offset: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Sum over obstacle points o of the obstacle RMP on every control point.
+
+    d = ‖o − x‖, u = (o − x)/(d + ε), a = −k/(d + ε k) (γ + η u·ẋ) u · gain_p, metric
+    w(d) h hᵀ with h the unit direction of a (±(o − x)/d; zero when d = 0). obstacles (..., M, 2);
+    point_weight (P,) in {0, 1} selects the points with obstacle RMPs; point_gain (P,) is the
+    per-point obstacle acceleration gain; obstacle_mask (..., M) marks valid points (None: all).
+    Since h ∥ u, the natural force M a = w a.
+    """
+    diff = obstacles[..., None, :, :] - points[:, None, :]  # (..., P, M, 2)
+    dx = diff[..., 0]
+    dy = diff[..., 1]
+    dist = np.hypot(dx, dy)
+    inv = 1.0 / (dist + epsilon)
+    ux = dx * inv
+    uy = dy * inv
+    closing = ux * velocities[..., :, None, 0] + uy * velocities[..., :, None, 1]
+    scalar = (-repel_gain) / (dist + epsilon * repel_gain) * (offset + damping * closing)
+    weight = obstacle_metric_weight(dist, metric_scale, metric_decay, metric_offset)
+    weight = weight * point_weight[:, None]
+    if obstacle_mask is not None:
+        weight = weight * obstacle_mask[..., None, :]
+    ws = weight * scalar * point_gain[:, None]
+    force = np.stack(((ws * ux).sum(axis=-1), (ws * uy).sum(axis=-1)), axis=-1)
+    inv_d = 1.0 / np.where(dist > 0.0, dist, np.inf)
+    hx = dx * inv_d
+    hy = dy * inv_d
+    whx = weight * hx
+    m11 = (whx * hx).sum(axis=-1)
+    m12 = (whx * hy).sum(axis=-1)
+    m22 = (weight * hy * hy).sum(axis=-1)
+    metric = np.stack((np.stack((m11, m12), -1), np.stack((m12, m22), -1)), axis=-2)
+    return force, metric
+
+
+def heading_rmp(
+    lateral_offset: np.ndarray,
+    yaw_rate: np.ndarray,
+    active: np.ndarray,
+    gain: float,
+    damping: float,
+    lever: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Heading (head) RMP on one point: a = G (g_y − D ω) r n̂, n̂ = (0, 1), metric I.
+
+    lateral_offset g_y (...,) is the waypoint's y in the robot frame (m), yaw_rate ω (...,)
+    rad/s, lever r the head point's distance from the origin (m); active (...,) in {0, 1}.
+    Returns force (..., 2) and metric (..., 2, 2) for that point.
+    """
+    ay = gain * (lateral_offset - damping * yaw_rate) * lever * active
+    accel = np.stack((np.zeros_like(ay), ay), axis=-1)
+    return accel, _diag_metric(active)
+
+
+@dataclass(frozen=True)
+class LeafInputs:
+    """What an extra leaf RMP sees, robot frame.
+
+    points (P, 2) m; velocities (..., P, 2) m/s; waypoint (..., 2) m; has_goal (...,) bool;
+    yaw_rate (...,) rad/s; local_velocity (..., 2) m/s of the reference point.
+    """
+
+    points: np.ndarray
+    velocities: np.ndarray
+    waypoint: np.ndarray
+    has_goal: np.ndarray
+    yaw_rate: np.ndarray
+    local_velocity: np.ndarray
+
+
+class ExtraRMP:
+    """A leaf RMP added from config on chosen control points.
+
+    Subclasses implement :meth:`natural_form` for the selected points; ``points`` are indices
+    into the vehicle's control point table. Added in YAML under ``expert.extra_rmps.NAME`` with
+    ``_target_`` naming the class, e.g. ``neural_rmp.rmp.leaves.SpeedLimitRMP``.
+    """
+
+    def __init__(self, points: Sequence[int]) -> None:
+        self.points = np.asarray(list(points), dtype=int)
+        if self.points.ndim != 1 or self.points.size == 0:
+            raise ValueError("points must be a non-empty list of control point indices")
+        if len(set(self.points.tolist())) != self.points.size:
+            raise ValueError("points must not repeat")
+
+    def natural_form(
+        self, inputs: LeafInputs, positions: np.ndarray, velocities: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Force (..., K, 2) and metric (..., K, 2, 2) on the K selected points."""
+        raise NotImplementedError
+
+    def __call__(self, inputs: LeafInputs) -> tuple[np.ndarray, np.ndarray]:
+        positions = inputs.points[self.points]
+        velocities = inputs.velocities[..., self.points, :]
+        return self.natural_form(inputs, positions, velocities)
+
+
+def _require_positive(**values: float) -> None:
+    for name, value in values.items():
+        if not value > 0:
+            raise ValueError(f"{name} must be > 0, got {value!r}")
+
+
+class SpeedLimitRMP(ExtraRMP):
+    """Brakes a point whose forward speed |ẋ_x| exceeds ``max_speed`` (m/s).
+
+    a = (−gain (ẋ_x − clip(ẋ_x, ±v_max)), 0) in 1/s × m/s; metric weight · σ((|ẋ_x| − v_max)/
+    softness) · e_x e_xᵀ, so it switches on smoothly around the limit and leaves steering free.
+    """
+
+    def __init__(self, points: Sequence[int], max_speed: float, gain: float = 4.0,
+                 weight: float = 10.0, softness: float = 0.02) -> None:
+        super().__init__(points)
+        _require_positive(max_speed=max_speed, gain=gain, weight=weight, softness=softness)
+        self.max_speed, self.gain, self.weight, self.softness = max_speed, gain, weight, softness
+
+    def natural_form(self, inputs, positions, velocities):
+        vx = velocities[..., 0]
+        excess = vx - np.clip(vx, -self.max_speed, self.max_speed)
+        activation = 0.5 * (1.0 + np.tanh(0.5 * (np.abs(vx) - self.max_speed) / self.softness))
+        w = self.weight * activation
+        force = np.stack((-self.gain * excess * w, np.zeros_like(w)), axis=-1)
+        return force, _diag_metric(w, 1.0, 0.0)
+
+
+class KeepRightRMP(ExtraRMP):
+    """A steady push to the right (−y) of ``accel`` m/s² with metric weight · e_y e_yᵀ.
+
+    Balanced by the obstacle RMPs of the right side, it keeps the car to the right of corridors.
+    """
+
+    def __init__(self, points: Sequence[int], accel: float = 0.3, weight: float = 0.5) -> None:
+        super().__init__(points)
+        _require_positive(accel=accel, weight=weight)
+        self.accel, self.weight = accel, weight
+
+    def natural_form(self, inputs, positions, velocities):
+        shape = velocities.shape[:-1]
+        w = np.full(shape, self.weight)
+        force = np.stack((np.zeros(shape), -self.accel * w), axis=-1)
+        return force, _diag_metric(w, 0.0, 1.0)
+
+
+class DampingRMP(ExtraRMP):
+    """Velocity damping a = −gain ẋ (1/s) with metric weight · I."""
+
+    def __init__(self, points: Sequence[int], gain: float = 1.0, weight: float = 1.0) -> None:
+        super().__init__(points)
+        _require_positive(gain=gain, weight=weight)
+        self.gain, self.weight = gain, weight
+
+    def natural_form(self, inputs, positions, velocities):
+        w = np.full(velocities.shape[:-1], self.weight)
+        return -self.gain * velocities * w[..., None], _diag_metric(w)
