@@ -37,23 +37,27 @@ def solve_sym2(m: np.ndarray, f: np.ndarray, rcond: float = DEFAULT_RCOND) -> np
     a = m[..., 0, 0]
     q = 0.5 * (m[..., 0, 1] + m[..., 1, 0])
     c = m[..., 1, 1]
-    half_trace = 0.5 * (a + c)
-    p = 0.5 * (a - c)
-    rho = np.hypot(p, q)
-    scale = np.abs(half_trace) + rho  # = max |eigenvalue|
+    scale = np.abs(0.5 * (a + c)) + np.hypot(0.5 * (a - c), q)  # = max |eigenvalue|
     zero = scale < ABS_TINY
     inv_scale = 1.0 / np.where(zero, 1.0, scale)
-    lam1 = (half_trace + rho) * inv_scale
-    lam2 = (half_trace - rho) * inv_scale
-    cut = rcond  # eigenvalues are now relative to the largest one
-    inv1 = np.where(np.abs(lam1) > cut, 1.0 / np.where(lam1 == 0.0, 1.0, lam1), 0.0)
-    inv2 = np.where(np.abs(lam2) > cut, 1.0 / np.where(lam2 == 0.0, 1.0, lam2), 0.0)
-    inv_rho = np.where(rho > 0.0, 1.0 / np.where(rho > 0.0, rho, 1.0), 0.0)
+    # Work with M / scale: eigenvalues in [-1, 1], the largest |eigenvalue| is 1.
+    half_trace = 0.5 * (a + c) * inv_scale
+    p = 0.5 * (a - c) * inv_scale
+    q = q * inv_scale
+    rho = np.hypot(p, q)
+    lam1 = half_trace + rho
+    lam2 = half_trace - rho
+    keep1 = np.abs(lam1) > rcond
+    keep2 = np.abs(lam2) > rcond
+    inv1 = np.where(keep1, 1.0 / np.where(keep1, lam1, 1.0), 0.0)
+    inv2 = np.where(keep2, 1.0 / np.where(keep2, lam2, 1.0), 0.0)
+    distinct = rho > ABS_TINY
+    inv_rho = np.where(distinct, 1.0 / np.where(distinct, rho, 1.0), 0.0)
     mean = 0.5 * (inv1 + inv2)
     diff = 0.5 * (inv1 - inv2) * inv_rho
     fx = f[..., 0] * inv_scale
     fy = f[..., 1] * inv_scale
-    # M⁺ f = mean·f + diff·[[p, q], [q, −p]] f, all divided by the scale.
+    # M⁺ f = (mean·f + diff·[[p, q], [q, −p]] f) / scale.
     x0 = mean * fx + diff * (p * fx + q * fy)
     x1 = mean * fy + diff * (q * fx - p * fy)
     out = np.stack((x0, x1), axis=-1)

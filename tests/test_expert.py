@@ -1,0 +1,134 @@
+"""The expert controller: the authors' speed profile, the paper's behaviours, batching, labels."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from neural_rmp.rmp import CarState, integrate
+from tests.conftest import make_expert
+
+REFERENCE_SPEEDS = {10: 0.253, 20: 0.435, 50: 0.727, 100: 0.867, 200: 0.898}  # REFERENCE.md §5
+
+
+def drive(expert, goal, steps=2000, start=(0.0, 0.0, 0.0), obstacles=None):
+    """Integrate the expert alone (no simulator) toward a world goal; returns per-step logs."""
+    state = CarState.at_rest(*start)
+    goal = np.asarray(goal, dtype=float)
+    log = {"speed": [], "steering": [], "accel": [], "reached": None}
+    for step in range(steps):
+        if np.hypot(*(state.position - goal)) < 1.5 * expert.vehicle.radius:
+            log["reached"] = step
+            break
+        waypoint = state.to_robot_frame(goal[None])[0]
+        decision = expert.solve_state(state, obstacles, waypoint)
+        log["accel"].append(float(decision.controls[0]))
+        state = integrate(state, decision.controls, expert.vehicle, 0.1)
+        log["speed"].append(float(state.speed))
+        log["steering"].append(float(state.steering))
+    return {k: (np.array(v) if isinstance(v, list) else v) for k, v in log.items()}
+
+
+def test_reference_speed_profile_from_rest(reference_expert):
+    log = drive(reference_expert, (30.0, 0.0), steps=200)
+    assert log["accel"][0] == pytest.approx(0.292, rel=0.01)
+    for step, speed in REFERENCE_SPEEDS.items():
+        assert log["speed"][step - 1] == pytest.approx(speed, rel=0.02), f"after {step} steps"
+
+
+@pytest.mark.parametrize("mode", ["reference", "exact"])
+def test_goal_behind_reverses_first_then_reaches(mode):
+    expert = make_expert("expert=reference", f"expert.jacobian={mode}")
+    log = drive(expert, (-3.0, 0.5))
+    assert log["accel"][0] < 0  # backs up first
+    assert log["speed"].min() < -0.25  # reverses (authors: to about -0.45 m/s)
+    first_forward = np.argmax(log["speed"] > 0.05)
+    assert first_forward > np.argmin(log["speed"]) > 0  # reverse, then forward
+    assert log["reached"] is not None
+
+
+@pytest.mark.parametrize("mode", ["reference", "exact"])
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_goal_to_the_side_saturates_steering_then_decays(mode, side):
+    expert = make_expert("expert=reference", f"expert.jacobian={mode}")
+    limit = expert.vehicle.steering_limit
+    log = drive(expert, (0.5, 3.0 * side))
+    assert log["reached"] is not None
+    toward = np.flatnonzero(np.isclose(log["steering"], side * limit))
+    assert toward.size > 5  # saturated at its limit, turning toward the goal
+    assert abs(log["steering"][-1]) < 0.5 * limit  # and then decayed
+    assert np.all(np.abs(log["steering"]) <= limit + 1e-12)
+
+
+def test_no_goal_and_no_obstacles_means_no_motion(reference_expert):
+    decision = reference_expert.solve(0.0, 0.0, np.zeros(2), None, None)
+    assert np.all(decision.controls == 0) and np.all(decision.accel == 0)
+    decision = reference_expert.solve(0.0, 0.0, np.zeros(2), None, np.array([np.nan, 1.0]))
+    assert np.all(decision.controls == 0)
+
+
+def test_labels_rear_points_are_empty_and_metrics_psd(reference_expert, rng):
+    obstacles = rng.uniform(-3, 3, size=(8, 50, 2))
+    decision = reference_expert.solve(rng.uniform(-0.36, 0.36, 8), rng.normal(size=8),
+                                      np.stack((rng.normal(size=8), np.zeros(8)), -1),
+                                      obstacles, rng.normal(size=(8, 2)) * 3)
+    assert decision.accel.shape == (8, 12, 2) and decision.metric.shape == (8, 12, 2, 2)
+    rear = ~reference_expert.vehicle.obstacle_mask & ~reference_expert.vehicle.goal_mask
+    assert np.all(decision.metric[:, rear] == 0) and np.all(decision.accel[:, rear] == 0)
+    assert np.all(np.linalg.eigvalsh(decision.metric) > -1e-12)
+    assert np.all(np.abs(decision.controls[:, 1]) <= reference_expert.vehicle.steering_rate_limit)
+
+
+@pytest.mark.parametrize("mode", ["reference", "exact"])
+def test_batched_solve_equals_one_car_at_a_time(mode, rng):
+    expert = make_expert(f"expert.jacobian={mode}")
+    n = 16
+    steering = rng.uniform(-0.36, 0.36, n)
+    yaw = rng.normal(size=n)
+    vel = np.stack((rng.normal(size=n), 0.1 * rng.normal(size=n)), -1)
+    obstacles = rng.uniform(-2, 2, size=(n, 50, 2))
+    mask = rng.uniform(size=(n, 50)) < 0.8
+    waypoint = rng.normal(size=(n, 2)) * 2
+    has_goal = rng.uniform(size=n) < 0.8
+    batch = expert.solve(steering, yaw, vel, obstacles, waypoint, mask, has_goal)
+    for i in range(n):
+        one = expert.solve(steering[i], yaw[i], vel[i], obstacles[i], waypoint[i], mask[i],
+                           has_goal[i])
+        np.testing.assert_allclose(batch.controls[i], one.controls, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(batch.accel[i], one.accel, rtol=1e-9, atol=1e-12)
+    # A masked-out obstacle point is the same as an absent one.
+    i = 0
+    dropped = expert.solve(steering[i], yaw[i], vel[i], obstacles[i][mask[i]], waypoint[i],
+                           None, has_goal[i])
+    np.testing.assert_allclose(batch.controls[i], dropped.controls, rtol=1e-9, atol=1e-12)
+
+
+def test_obstacle_ahead_brakes(reference_expert):
+    # Driving at 0.8 m/s toward a wall 0.4 m ahead: the expert brakes instead of accelerating.
+    wall = np.stack((np.full(21, 0.6), np.linspace(-1, 1, 21)), -1)
+    free = reference_expert.solve(0.0, 0.0, np.array([0.8, 0.0]), None, np.array([5.0, 0.0]))
+    blocked = reference_expert.solve(0.0, 0.0, np.array([0.8, 0.0]), wall, np.array([5.0, 0.0]))
+    assert free.controls[0] > 0 > blocked.controls[0] + 0.1
+
+
+def test_extra_speed_limit_rmp_from_config_slows_the_car():
+    spec = "{_target_:neural_rmp.rmp.leaves.SpeedLimitRMP,points:[0,1,11],max_speed:0.5}"
+    limited = make_expert(f"+expert.extra_rmps.slow={spec}")
+    assert [name for name, _ in limited.params.extra_rmps] == ["slow"]
+    free = drive(make_expert(), (30.0, 0.0), steps=200)
+    slow = drive(limited, (30.0, 0.0), steps=200)
+    assert free["speed"][-1] > 0.85
+    assert slow["speed"][-1] < 0.56
+
+
+def test_extra_keep_right_rmp_moves_the_car_right():
+    spec = "{_target_:neural_rmp.rmp.leaves.KeepRightRMP,points:[0],accel:0.3}"
+    expert = make_expert(f"+expert.extra_rmps.right={spec}")
+    state = CarState.at_rest()
+    ys = []
+    for _ in range(60):
+        waypoint = state.to_robot_frame(np.array([[20.0, 0.0]]))[0]
+        state = integrate(state, expert.solve_state(state, None, waypoint).controls,
+                          expert.vehicle, 0.1)
+        ys.append(float(state.y))
+    assert min(ys) < -0.05  # drifts right of the straight line

@@ -1,0 +1,125 @@
+"""Leaf RMPs: the goal, obstacle and heading formulas of REFERENCE.md §3, and extra RMPs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from neural_rmp.rmp.leaves import (
+    DampingRMP,
+    KeepRightRMP,
+    LeafInputs,
+    SpeedLimitRMP,
+    goal_rmp,
+    heading_rmp,
+    obstacle_metric_weight,
+    obstacle_rmp,
+)
+
+ALPHA, BETA, EPS = 0.18, 0.2, 0.01
+
+
+def test_goal_rmp_terminal_speed_is_alpha_over_beta():
+    # A free point mass driven by the goal RMP alone, far from the goal, reaches α/β = 0.9 m/s.
+    x, v = np.zeros((1, 2)), np.zeros((1, 2))
+    goal = np.array([500.0, 0.0])
+    for _ in range(2000):
+        accel, _ = goal_rmp(x, v, goal, np.ones(1), ALPHA, BETA, EPS)
+        x, v = x + v * 0.05, v + accel * 0.05
+    assert np.hypot(*v[0]) == pytest.approx(ALPHA / BETA, rel=1e-3)
+    # And the acceleration vanishes exactly at that velocity.
+    d = goal - x[0]
+    at_terminal = (ALPHA / BETA) * d / (np.hypot(*d) + EPS)
+    accel, metric = goal_rmp(x, at_terminal[None], goal, np.ones(1), ALPHA, BETA, EPS)
+    np.testing.assert_allclose(accel, 0.0, atol=1e-15)
+    np.testing.assert_allclose(metric[0], np.eye(2))
+
+
+def test_goal_rmp_inactive_points_are_zero():
+    accel, metric = goal_rmp(np.ones((3, 2)), np.ones((3, 2)), np.zeros(2),
+                             np.array([1.0, 0.0, 1.0]), ALPHA, BETA, EPS)
+    assert np.all(accel[1] == 0) and np.all(metric[1] == 0)
+    np.testing.assert_allclose(metric[0], np.eye(2))
+
+
+def test_obstacle_metric_weight_values():
+    w = lambda d: obstacle_metric_weight(np.asarray(d), 1 / 16, 9.0, 0.49)  # noqa: E731
+    assert w(0.49) == pytest.approx(1 / 16)
+    assert w(0.18) == pytest.approx(1.0, rel=0.02)  # a single point weighs as much as the goal
+    assert w(0.49 + np.log(2) / 9) == pytest.approx(1 / 32)
+    assert w(50.0) < 1e-180
+    assert np.all(np.diff(w(np.linspace(0, 3, 50))) < 0)
+
+
+def brute_force_obstacle(point, velocity, obstacles, gain, k=0.2, eta=0.2, gamma=0.1, eps=0.001):
+    """REFERENCE.md §3 obstacle RMP written per obstacle, combined by a direct loop."""
+    force, metric = np.zeros(2), np.zeros((2, 2))
+    for o in obstacles:
+        d = np.linalg.norm(o - point)
+        u = (o - point) / (d + eps)
+        a = -k / (d + eps * k) * (gamma + eta * (u @ velocity)) * u * gain
+        h = a / np.linalg.norm(a)
+        m = (1 / 16) * np.exp(-9.0 * (d - 0.49)) * np.outer(h, h)
+        force += m @ a
+        metric += m
+    return force, metric
+
+
+def test_obstacle_rmp_matches_per_obstacle_formula(rng):
+    points = rng.uniform(-0.2, 0.2, size=(5, 2))
+    velocities = rng.normal(size=(5, 2))
+    obstacles = rng.uniform(-2, 2, size=(17, 2))
+    gains = np.array([25.0, 1.0, 1.0, 3.0, 1.0])
+    force, metric = obstacle_rmp(points, velocities, obstacles, np.ones(5), gains, None,
+                                 0.2, 0.2, 0.1, 0.001, 1 / 16, 9.0, 0.49)
+    for i in range(5):
+        f_ref, m_ref = brute_force_obstacle(points[i], velocities[i], obstacles, gains[i])
+        np.testing.assert_allclose(force[i], f_ref, rtol=1e-10, atol=1e-14)
+        np.testing.assert_allclose(metric[i], m_ref, rtol=1e-10, atol=1e-14)
+
+
+def test_obstacle_rmp_masks_and_direction():
+    point = np.zeros((1, 2))
+    obstacles = np.array([[[0.3, 0.0], [0.0, 0.3]]])  # ahead and to the left
+    force, metric = obstacle_rmp(point, np.zeros((1, 1, 2)), obstacles, np.ones(1), np.ones(1),
+                                 np.array([[True, False]]), 0.2, 0.2, 0.1, 0.001, 1 / 16, 9.0,
+                                 0.49)
+    assert force[0, 0, 0] < 0 and force[0, 0, 1] == 0  # pushed back from the obstacle ahead
+    assert metric[0, 0, 1, 1] == 0 and metric[0, 0, 0, 0] > 0  # no cost sideways
+    off, _ = obstacle_rmp(point, np.zeros((1, 2)), obstacles[0], np.zeros(1), np.ones(1), None,
+                          0.2, 0.2, 0.1, 0.001, 1 / 16, 9.0, 0.49)
+    assert np.all(off == 0)  # a point without obstacle RMPs feels nothing
+
+
+def test_heading_rmp_formula():
+    accel, metric = heading_rmp(np.array([0.5, -0.2]), np.array([0.1, 0.0]), np.array([1.0, 0.0]),
+                                1.5, 5.0, 0.18)
+    np.testing.assert_allclose(accel[0], [0.0, 1.5 * (0.5 - 5.0 * 0.1) * 0.18])
+    assert np.all(accel[1] == 0) and np.all(metric[1] == 0)
+    np.testing.assert_allclose(metric[0], np.eye(2))
+
+
+def _inputs(velocities):
+    n = velocities.shape[0]
+    return LeafInputs(np.zeros((n, 2)), velocities, np.zeros(2), np.ones(()), np.zeros(()),
+                      np.zeros(2))
+
+
+def test_speed_limit_rmp_brakes_only_above_the_limit():
+    leaf = SpeedLimitRMP(points=[0, 1], max_speed=0.5)
+    force, metric = leaf(_inputs(np.array([[0.9, 0.0], [0.2, 0.3]])))
+    assert force[0, 0] < 0 and metric[0, 0, 0] > 0.99 * leaf.weight
+    assert force[1, 0] == 0 and metric[1, 0, 0] < 1e-5 * leaf.weight
+    assert np.all(metric[..., 1, 1] == 0)  # steering stays free
+    with pytest.raises(ValueError, match="max_speed must be > 0"):
+        SpeedLimitRMP(points=[0], max_speed=-1)
+    with pytest.raises(ValueError, match="must not repeat"):
+        SpeedLimitRMP(points=[0, 0], max_speed=1)
+
+
+def test_keep_right_and_damping_rmps():
+    force, metric = KeepRightRMP(points=[0])(_inputs(np.zeros((1, 2))))
+    assert force[0, 1] < 0 and metric[0, 0, 0] == 0
+    vel = np.array([[0.3, -0.2]])
+    force, metric = DampingRMP(points=[0], gain=2.0, weight=0.5)(_inputs(vel))
+    np.testing.assert_allclose(np.linalg.solve(metric[0], force[0]), -2.0 * vel[0])
