@@ -53,7 +53,8 @@ class Checker:
         self.origin = origin
 
     def fail(self, key: str, why: str) -> ConfigError:
-        return ConfigError(f"config key {self.prefix}.{key} {why} (in {self.origin} or its overrides)")
+        return ConfigError(
+            f"config key {self.prefix}.{key} {why} (in {self.origin} or its overrides)")
 
     def get(self, key: str) -> Any:
         if key not in self.node:

@@ -8,7 +8,8 @@ import pytest
 from neural_rmp.rmp import algebra
 
 
-def random_psd(rng: np.random.Generator, n: int, rank: int, batch: tuple[int, ...] = ()) -> np.ndarray:
+def random_psd(rng: np.random.Generator, n: int, rank: int,
+               batch: tuple[int, ...] = ()) -> np.ndarray:
     factors = rng.normal(size=(*batch, n, rank)) * rng.uniform(0.01, 10.0, size=(*batch, 1, 1))
     return factors @ np.swapaxes(factors, -1, -2)
 
@@ -97,3 +98,19 @@ def test_combine_is_metric_weighted_compromise(rng):
     batched, _ = algebra.combine(f, m)
     singles = np.stack([algebra.combine(f[i], m[i])[0] for i in range(7)])
     np.testing.assert_allclose(batched, singles)
+
+
+def test_pullback_general_dimensions_equal_brute_force(rng):
+    # 3-D task spaces onto a 2-D configuration space take the generic (matmul) path.
+    metric = random_psd(rng, 3, 2, (6,))
+    accel = rng.normal(size=(6, 3))
+    jac = rng.normal(size=(6, 3, 2))
+    q = algebra.resolve(*algebra.pullback(accel, metric, jac))
+    np.testing.assert_allclose(q, _brute_force_least_squares(accel, metric, jac), rtol=1e-6)
+    # 2-D task onto 3-D configuration (rank-deficient): minimum-norm solution.
+    metric2 = random_psd(rng, 2, 2, (1,))
+    jac2 = rng.normal(size=(1, 2, 3))
+    accel2 = rng.normal(size=(1, 2))
+    q2 = algebra.resolve(*algebra.pullback(accel2, metric2, jac2))
+    np.testing.assert_allclose(q2, _brute_force_least_squares(accel2, metric2, jac2), rtol=1e-6,
+                               atol=1e-9)

@@ -45,9 +45,9 @@ def test_expert_outputs_are_finite(mode, speed, lateral, steering, yaw_rate, way
                       decision.controls_unclipped):
             assert np.all(np.isfinite(value))
         if zero_metrics:
-            controls, raw = expert.controls_from_rmps(decision.accel, np.zeros_like(decision.metric),
-                                                      np.asarray(steering), np.asarray(yaw_rate),
-                                                      velocity)
+            zeros = np.zeros_like(decision.metric)
+            controls, raw = expert.controls_from_rmps(decision.accel, zeros, np.asarray(steering),
+                                                      np.asarray(yaw_rate), velocity)
             assert np.all(controls == 0) and np.all(raw == 0)
     limit = expert.vehicle.steering_rate_limit
     assert abs(decision.controls[1]) <= limit

@@ -70,7 +70,7 @@ def test_obstacle_rmp_matches_per_obstacle_formula(rng):
     velocities = rng.normal(size=(5, 2))
     obstacles = rng.uniform(-2, 2, size=(17, 2))
     gains = np.array([25.0, 1.0, 1.0, 3.0, 1.0])
-    force, metric = obstacle_rmp(points, velocities, obstacles, np.ones(5), gains, None,
+    force, metric = obstacle_rmp(points, velocities, obstacles, gains, None,
                                  0.2, 0.2, 0.1, 0.001, 1 / 16, 9.0, 0.49)
     for i in range(5):
         f_ref, m_ref = brute_force_obstacle(points[i], velocities[i], obstacles, gains[i])
@@ -81,22 +81,26 @@ def test_obstacle_rmp_matches_per_obstacle_formula(rng):
 def test_obstacle_rmp_masks_and_direction():
     point = np.zeros((1, 2))
     obstacles = np.array([[[0.3, 0.0], [0.0, 0.3]]])  # ahead and to the left
-    force, metric = obstacle_rmp(point, np.zeros((1, 1, 2)), obstacles, np.ones(1), np.ones(1),
+    force, metric = obstacle_rmp(point, np.zeros((1, 1, 2)), obstacles, np.ones(1),
                                  np.array([[True, False]]), 0.2, 0.2, 0.1, 0.001, 1 / 16, 9.0,
                                  0.49)
     assert force[0, 0, 0] < 0 and force[0, 0, 1] == 0  # pushed back from the obstacle ahead
     assert metric[0, 0, 1, 1] == 0 and metric[0, 0, 0, 0] > 0  # no cost sideways
-    off, _ = obstacle_rmp(point, np.zeros((1, 2)), obstacles[0], np.zeros(1), np.ones(1), None,
-                          0.2, 0.2, 0.1, 0.001, 1 / 16, 9.0, 0.49)
-    assert np.all(off == 0)  # a point without obstacle RMPs feels nothing
+    # An obstacle exactly on the point has no direction: zero force and metric, no NaN.
+    on, m_on = obstacle_rmp(point, np.zeros((1, 2)), np.zeros((1, 2)), np.ones(1), None,
+                            0.2, 0.2, 0.1, 0.001, 1 / 16, 9.0, 0.49)
+    assert np.all(on == 0) and np.all(m_on == 0)
+    # Switching the metric off (a_w = 0) removes the obstacles' say entirely.
+    f0, m0 = obstacle_rmp(point, np.zeros((1, 2)), obstacles[0], np.ones(1), None,
+                          0.2, 0.2, 0.1, 0.001, 0.0, 9.0, 0.49)
+    assert np.all(f0 == 0) and np.all(m0 == 0)
 
 
 def test_heading_rmp_formula():
-    accel, metric = heading_rmp(np.array([0.5, -0.2]), np.array([0.1, 0.0]), np.array([1.0, 0.0]),
-                                1.5, 5.0, 0.18)
-    np.testing.assert_allclose(accel[0], [0.0, 1.5 * (0.5 - 5.0 * 0.1) * 0.18])
-    assert np.all(accel[1] == 0) and np.all(metric[1] == 0)
-    np.testing.assert_allclose(metric[0], np.eye(2))
+    accel_y, weight = heading_rmp(np.array([0.5, -0.2]), np.array([0.1, 0.0]),
+                                  np.array([1.0, 0.0]), 1.5, 5.0, 0.18)
+    assert accel_y[0] == pytest.approx(1.5 * (0.5 - 5.0 * 0.1) * 0.18)
+    assert accel_y[1] == 0 and weight.tolist() == [1.0, 0.0]
 
 
 def _inputs(velocities):
@@ -123,3 +127,20 @@ def test_keep_right_and_damping_rmps():
     vel = np.array([[0.3, -0.2]])
     force, metric = DampingRMP(points=[0], gain=2.0, weight=0.5)(_inputs(vel))
     np.testing.assert_allclose(np.linalg.solve(metric[0], force[0]), -2.0 * vel[0])
+
+
+@pytest.mark.parametrize("with_mask", [False, True])
+def test_numba_backend_equals_numpy(rng, with_mask):
+    points = rng.uniform(-0.2, 0.2, size=(9, 2))
+    velocities = rng.normal(size=(4, 3, 9, 2))
+    obstacles = rng.uniform(-3, 3, size=(4, 3, 50, 2))
+    obstacles[0, 0, 0] = points[2]  # exactly on a control point
+    mask = rng.uniform(size=(4, 3, 50)) < 0.7 if with_mask else None
+    gains = rng.uniform(0.5, 25.0, size=9)
+    args = (points, velocities, obstacles, gains, mask, 0.2, 0.2, 0.1, 0.001, 1 / 16, 9.0, 0.49)
+    f_np, m_np = obstacle_rmp(*args, backend="numpy")
+    f_nb, m_nb = obstacle_rmp(*args, backend="numba")
+    np.testing.assert_allclose(f_nb, f_np, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(m_nb, m_np, rtol=1e-12, atol=1e-15)
+    with pytest.raises(ValueError, match="unknown obstacle RMP backend"):
+        obstacle_rmp(*args, backend="cuda")

@@ -12,6 +12,7 @@ obstacle_metric_scale: 0.0625  # a_w of w(d) = a_w exp(-c (d - b)), dimensionles
 obstacle_metric_decay: 9.0     # c, 1/m
 obstacle_metric_offset: 0.49   # b, m
 rcond: 1.0e-15                 # relative pseudo-inverse cut-off (numpy.linalg.pinv's default)
+backend: numba                 # obstacle RMP sums: numba (compiled loop) | numpy (arrays); equal
 # Leaf RMPs added from config, NAME: {_target_: CLASS, points: [indices], ...}; e.g.
 #   slow: {_target_: neural_rmp.rmp.leaves.SpeedLimitRMP, points: [0, 1, 11], max_speed: 0.5}
 extra_rmps: {}

@@ -31,37 +31,29 @@ def symmetric_part(m: np.ndarray) -> np.ndarray:
 def solve_sym2(m: np.ndarray, f: np.ndarray, rcond: float = DEFAULT_RCOND) -> np.ndarray:
     """x = M⁺ f for symmetric 2×2 metrics M (..., 2, 2) and vectors f (..., 2), closed form.
 
-    Uses the eigen-decomposition M = λ₁P₁ + λ₂P₂ with spectral projectors P₁ + P₂ = I written
-    stably as P₁,₂ = I/2 ± N/2, N = [[p, q], [q, −p]] / ρ, p = (m₁₁ − m₂₂)/2, q = m₁₂, ρ = √(p² + q²).
+    M is scaled to M̂ = M / max|λ| so that |λ̂_max| = 1. If |λ̂_min| = |det M̂| > rcond, M̂ is
+    inverted through its adjugate; otherwise M̂ is rank one to within rcond and M̂⁺ = M̂ / λ̂²_max
+    = M̂. Then M⁺ f = M̂⁺ (f / max|λ|).
     """
     a = m[..., 0, 0]
-    q = 0.5 * (m[..., 0, 1] + m[..., 1, 0])
     c = m[..., 1, 1]
-    scale = np.abs(0.5 * (a + c)) + np.hypot(0.5 * (a - c), q)  # = max |eigenvalue|
-    zero = scale < ABS_TINY
-    inv_scale = 1.0 / np.where(zero, 1.0, scale)
-    # Work with M / scale: eigenvalues in [-1, 1], the largest |eigenvalue| is 1.
-    half_trace = 0.5 * (a + c) * inv_scale
-    p = 0.5 * (a - c) * inv_scale
-    q = q * inv_scale
-    rho = np.hypot(p, q)
-    lam1 = half_trace + rho
-    lam2 = half_trace - rho
-    keep1 = np.abs(lam1) > rcond
-    keep2 = np.abs(lam2) > rcond
-    inv1 = np.where(keep1, 1.0 / np.where(keep1, lam1, 1.0), 0.0)
-    inv2 = np.where(keep2, 1.0 / np.where(keep2, lam2, 1.0), 0.0)
-    distinct = rho > ABS_TINY
-    inv_rho = np.where(distinct, 1.0 / np.where(distinct, rho, 1.0), 0.0)
-    mean = 0.5 * (inv1 + inv2)
-    diff = 0.5 * (inv1 - inv2) * inv_rho
+    q = 0.5 * (m[..., 0, 1] + m[..., 1, 0])
+    p = 0.5 * (a - c)
+    scale = np.abs(0.5 * (a + c)) + np.sqrt(p * p + q * q)  # = max |eigenvalue|
+    nonzero = scale >= ABS_TINY
+    inv_scale = nonzero / np.where(nonzero, scale, 1.0)  # 0 for a zero metric
+    an = a * inv_scale
+    cn = c * inv_scale
+    qn = q * inv_scale
     fx = f[..., 0] * inv_scale
     fy = f[..., 1] * inv_scale
-    # M⁺ f = (mean·f + diff·[[p, q], [q, −p]] f) / scale.
-    x0 = mean * fx + diff * (p * fx + q * fy)
-    x1 = mean * fy + diff * (q * fx - p * fy)
-    out = np.stack((x0, x1), axis=-1)
-    return np.where(zero[..., None], 0.0, out)
+    det = an * cn - qn * qn
+    full = np.abs(det) > rcond
+    inv_det = 1.0 / np.where(full, det, 1.0)
+    out = np.empty(np.broadcast_shapes(m.shape[:-1], f.shape))
+    out[..., 0] = np.where(full, cn * fx - qn * fy, an * fx + qn * fy) * inv_det
+    out[..., 1] = np.where(full, an * fy - qn * fx, qn * fx + cn * fy) * inv_det
+    return out
 
 
 def pinv_sym(m: np.ndarray, rcond: float = DEFAULT_RCOND) -> np.ndarray:
@@ -108,10 +100,36 @@ def pullback(
     configuration space: force Σ Jᵀ A (ẍ − bias) (..., m) and metric Σ Jᵀ A J (..., m, m).
     """
     target = accel if bias is None else accel - bias
+    if metric.shape[-2:] == (2, 2) and jacobian.shape[-2:] == (2, 2):
+        return _pullback_2x2(target, metric, jacobian)
     jt = np.swapaxes(jacobian, -1, -2)
     jt_a = jt @ metric
     force = (jt_a @ target[..., None])[..., 0].sum(axis=-2)
     return force, (jt_a @ jacobian).sum(axis=-3)
+
+
+def _pullback_2x2(
+    target: np.ndarray, metric: np.ndarray, jacobian: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`pullback` written out for 2-D task and configuration spaces (the car's case)."""
+    a, b, c = metric[..., 0, 0], 0.5 * (metric[..., 0, 1] + metric[..., 1, 0]), metric[..., 1, 1]
+    j00, j01, j10, j11 = (jacobian[..., 0, 0], jacobian[..., 0, 1], jacobian[..., 1, 0],
+                          jacobian[..., 1, 1])
+    # A J, column by column.
+    aj00 = a * j00 + b * j10
+    aj10 = b * j00 + c * j10
+    aj01 = a * j01 + b * j11
+    aj11 = b * j01 + c * j11
+    tx, ty = target[..., 0], target[..., 1]
+    batch = aj00.shape[:-1]
+    force = np.empty((*batch, 2))
+    force[..., 0] = (aj00 * tx + aj10 * ty).sum(axis=-1)
+    force[..., 1] = (aj01 * tx + aj11 * ty).sum(axis=-1)
+    config_metric = np.empty((*batch, 2, 2))
+    config_metric[..., 0, 0] = (j00 * aj00 + j10 * aj10).sum(axis=-1)
+    config_metric[..., 0, 1] = config_metric[..., 1, 0] = (j00 * aj01 + j10 * aj11).sum(axis=-1)
+    config_metric[..., 1, 1] = (j01 * aj01 + j11 * aj11).sum(axis=-1)
+    return force, config_metric
 
 
 def resolve(force: np.ndarray, metric: np.ndarray, rcond: float = DEFAULT_RCOND) -> np.ndarray:

@@ -28,8 +28,17 @@ from neural_rmp.rmp.ackermann import (
     point_velocities,
     velocity_bias,
 )
-from neural_rmp.rmp.leaves import ExtraRMP, LeafInputs, goal_rmp, heading_rmp, obstacle_rmp
+from neural_rmp.rmp.leaves import (
+    ExtraRMP,
+    LeafInputs,
+    Workspace,
+    goal_rmp,
+    heading_rmp,
+    obstacle_rmp,
+)
 from neural_rmp.rmp.vehicle import Vehicle
+
+BACKENDS = ("numba", "numpy")
 
 
 @dataclass(frozen=True)
@@ -40,7 +49,9 @@ class ExpertParams:
     goal_attraction_gain α (m/s²), goal_damping β (1/s), goal_epsilon (m);
     obstacle_damping η (s/m), obstacle_offset γ, obstacle_epsilon (m);
     obstacle metric w(d) = scale · exp(−decay (d − offset)), decay in 1/m, offset in m;
-    rcond: relative pseudo-inverse cut-off; extra_rmps: leaves added from config.
+    rcond: relative pseudo-inverse cut-off; backend: ``numba`` (compiled obstacle sums) or
+    ``numpy`` (the same formula in array form; equal results); extra_rmps: leaves added from
+    config.
     """
 
     name: str = "reference"
@@ -55,6 +66,7 @@ class ExpertParams:
     obstacle_metric_decay: float = 9.0
     obstacle_metric_offset: float = 0.49
     rcond: float = algebra.DEFAULT_RCOND
+    backend: str = "numba"
     extra_rmps: tuple[tuple[str, ExtraRMP], ...] = ()
 
     @classmethod
@@ -79,6 +91,7 @@ class ExpertParams:
             obstacle_metric_decay=check.number("obstacle_metric_decay", **nonneg),
             obstacle_metric_offset=check.number("obstacle_metric_offset"),
             rcond=check.number("rcond", **pos),
+            backend=check.choice("backend", BACKENDS),
             extra_rmps=_extra_rmps(check, num_points),
         )
 
@@ -127,7 +140,10 @@ class ExpertOutput:
 
 
 class Expert:
-    """The expert RMP controller for one vehicle."""
+    """The expert RMP controller for one vehicle.
+
+    Keeps scratch buffers between calls for speed: use one Expert per thread.
+    """
 
     def __init__(self, vehicle: Vehicle, params: ExpertParams | None = None) -> None:
         self.vehicle = vehicle
@@ -137,7 +153,10 @@ class Expert:
                 raise ConfigError(f"config key expert.extra_rmps.{name}.points must be indices "
                                   f"in [0, {vehicle.num_points}) for vehicle {vehicle.name}")
         self._goal_weight = vehicle.goal_mask.astype(float)
-        self._obstacle_weight = vehicle.obstacle_mask.astype(float)
+        self._obstacle_index = np.flatnonzero(vehicle.obstacle_mask)
+        self._obstacle_points = vehicle.points[self._obstacle_index]
+        self._obstacle_gain = vehicle.obstacle_gain[self._obstacle_index]
+        self._workspace = Workspace()
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> Expert:
@@ -165,18 +184,20 @@ class Expert:
 
         force, metric = goal_rmp(points, velocities, goal, goal_on[..., None] * self._goal_weight,
                                  p.goal_attraction_gain, p.goal_damping, p.goal_epsilon)
-        if obstacles is not None and obstacles.shape[-2] > 0:
+        if obstacles is not None and obstacles.shape[-2] > 0 and self._obstacle_index.size:
+            idx = self._obstacle_index
             f_obs, m_obs = obstacle_rmp(
-                points, velocities, np.asarray(obstacles, dtype=float), self._obstacle_weight,
-                v.obstacle_gain, obstacle_mask, v.obstacle_repel_gain, p.obstacle_damping,
+                self._obstacle_points, velocities[..., idx, :], np.asarray(obstacles, dtype=float),
+                self._obstacle_gain, obstacle_mask, v.obstacle_repel_gain, p.obstacle_damping,
                 p.obstacle_offset, p.obstacle_epsilon, p.obstacle_metric_scale,
-                p.obstacle_metric_decay, p.obstacle_metric_offset)
-            force = force + f_obs
-            metric = metric + m_obs
-        f_head, m_head = heading_rmp(goal[..., 1], yaw_rate, goal_on.astype(float), v.head_gain,
-                                     v.head_damping, v.head_distance)
-        force[..., v.head_index, :] += f_head
-        metric[..., v.head_index, :, :] += m_head
+                p.obstacle_metric_decay, p.obstacle_metric_offset, self._workspace, p.backend)
+            force[..., idx, :] += f_obs
+            metric[..., idx, :, :] += m_obs
+        head_accel, head_weight = heading_rmp(goal[..., 1], yaw_rate, goal_on, v.head_gain,
+                                              v.head_damping, v.head_distance)
+        force[..., v.head_index, 1] += head_accel  # metric I: the natural force is a
+        metric[..., v.head_index, 0, 0] += head_weight
+        metric[..., v.head_index, 1, 1] += head_weight
         if p.extra_rmps:
             inputs = LeafInputs(points, velocities, goal, goal_on, yaw_rate, local_velocity)
             for _, leaf in p.extra_rmps:
@@ -255,7 +276,11 @@ def _goal(
     """(goal (..., 2) with non-finite entries zeroed, goal_on (...,) as float 0/1)."""
     if waypoint is None:
         return np.zeros((*batch, 2)), np.zeros(batch)
-    goal = np.broadcast_to(np.asarray(waypoint, dtype=float), (*batch, 2))
+    goal = np.asarray(waypoint, dtype=float)
+    if goal.shape[:-1] != batch:
+        goal = np.broadcast_to(goal, (*batch, 2))
     finite = np.isfinite(goal).all(axis=-1)
     on = finite if has_goal is None else finite & np.asarray(has_goal, dtype=bool)
-    return np.where(finite[..., None], goal, 0.0), on.astype(float)
+    if not finite.all():
+        goal = np.where(finite[..., None], goal, 0.0)
+    return goal, on.astype(float)

@@ -51,11 +51,27 @@ def obstacle_metric_weight(
     return scale * np.exp(-decay * (distance - offset))
 
 
+class Workspace:
+    """Reusable scratch arrays for the obstacle kernel (one per Expert; not thread-safe).
+
+    Allocating fresh (cars × points × obstacles) arrays costs more than the arithmetic on them
+    (page faults on every call), so the kernel writes into buffers kept here between calls.
+    """
+
+    def __init__(self) -> None:
+        self._buffers: dict[str, np.ndarray] = {}
+
+    def get(self, name: str, shape: tuple[int, ...]) -> np.ndarray:
+        buf = self._buffers.get(name)
+        if buf is None or buf.shape != shape:
+            buf = self._buffers[name] = np.empty(shape)
+        return buf
+
+
 def obstacle_rmp(
     points: np.ndarray,
     velocities: np.ndarray,
     obstacles: np.ndarray,
-    point_weight: np.ndarray,
     point_gain: np.ndarray,
     obstacle_mask: np.ndarray | None,
     repel_gain: float,
@@ -65,39 +81,67 @@ def obstacle_rmp(
     metric_scale: float,
     metric_decay: float,
     metric_offset: float,
+    workspace: Workspace | None = None,
+    backend: str = "numpy",
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Sum over obstacle points o of the obstacle RMP on every control point.
+    """Sum over obstacle points o of the obstacle RMP on each of K control points.
 
     d = ‖o − x‖, u = (o − x)/(d + ε), a = −k/(d + ε k) (γ + η u·ẋ) u · gain_p, metric
-    w(d) h hᵀ with h the unit direction of a (±(o − x)/d; zero when d = 0). obstacles (..., M, 2);
-    point_weight (P,) in {0, 1} selects the points with obstacle RMPs; point_gain (P,) is the
-    per-point obstacle acceleration gain; obstacle_mask (..., M) marks valid points (None: all).
-    Since h ∥ u, the natural force M a = w a.
+    w(d) h hᵀ with h the unit direction of a (±(o − x)/d; zero when d = 0). points (K, 2) are the
+    points that carry obstacle RMPs, velocities (..., K, 2) theirs, point_gain (K,) the per-point
+    obstacle acceleration gain; obstacles (..., M, 2); obstacle_mask (..., M) marks valid points
+    (None: all). Since h ∥ u, the natural force M a = w a. Returns force (..., K, 2) and metric
+    (..., K, 2, 2). ``backend``: ``numpy`` (this function: every (..., K, M) operation writes into
+    a reused buffer) or ``numba`` (the same sums as one compiled loop, ``rmp.compiled``).
     """
-    diff = obstacles[..., None, :, :] - points[:, None, :]  # (..., P, M, 2)
-    dx = diff[..., 0]
-    dy = diff[..., 1]
-    dist = np.hypot(dx, dy)
-    inv = 1.0 / (dist + epsilon)
-    ux = dx * inv
-    uy = dy * inv
-    closing = ux * velocities[..., :, None, 0] + uy * velocities[..., :, None, 1]
-    scalar = (-repel_gain) / (dist + epsilon * repel_gain) * (offset + damping * closing)
-    weight = obstacle_metric_weight(dist, metric_scale, metric_decay, metric_offset)
-    weight = weight * point_weight[:, None]
+    # w(d) = a_w e^{c b} · e^{−c d}: the constant goes into the coefficients.
+    w_const = metric_scale * np.exp(metric_decay * metric_offset)
+    if backend == "numba":
+        from neural_rmp.rmp.compiled import obstacle_sums
+
+        return obstacle_sums(points, velocities, obstacles, point_gain, obstacle_mask,
+                             repel_gain, damping, offset, epsilon, w_const, metric_decay)
+    if backend != "numpy":
+        raise ValueError(f"unknown obstacle RMP backend {backend!r}; expected numpy or numba")
+    ws = workspace or Workspace()
+    batch = np.broadcast_shapes(obstacles.shape[:-2], velocities.shape[:-2])
+    shape = (*batch, points.shape[0], obstacles.shape[-2])
+    diff = ws.get("diff", (*shape[:-1], 2, shape[-1]))  # (..., K, 2, M): o − x
+    dx = np.subtract(obstacles[..., None, :, 0], points[:, 0, None], out=diff[..., 0, :])
+    dy = np.subtract(obstacles[..., None, :, 1], points[:, 1, None], out=diff[..., 1, :])
+    dist2 = np.multiply(dx, dx, out=ws.get("dist2", shape))
+    buf = np.multiply(dy, dy, out=ws.get("buf", shape))
+    dist2 += buf
+    dist = np.sqrt(dist2, out=ws.get("dist", shape))
+    inv = np.add(dist, epsilon, out=ws.get("inv", shape))
+    np.reciprocal(inv, out=inv)  # 1 / (d + ε)
+    damped = damping * velocities  # η ẋ, small
+    closing = np.multiply(dy, damped[..., :, 1, None], out=ws.get("closing", shape))
+    np.multiply(dx, damped[..., :, 0, None], out=buf)
+    closing += buf
+    closing *= inv
+    closing += offset  # γ + η u·ẋ
+    np.add(dist, epsilon * repel_gain, out=buf)
+    np.divide((-repel_gain * w_const * point_gain)[:, None], buf, out=buf)
+    buf *= closing  # signed |a| / e^{−c d}
+    weight = np.multiply(dist, -metric_decay, out=dist)
+    np.exp(weight, out=weight)  # w(d) / w_const
     if obstacle_mask is not None:
-        weight = weight * obstacle_mask[..., None, :]
-    ws = weight * scalar * point_gain[:, None]
-    force = np.stack(((ws * ux).sum(axis=-1), (ws * uy).sum(axis=-1)), axis=-1)
-    inv_d = 1.0 / np.where(dist > 0.0, dist, np.inf)
-    hx = dx * inv_d
-    hy = dy * inv_d
-    whx = weight * hx
-    m11 = (whx * hx).sum(axis=-1)
-    m12 = (whx * hy).sum(axis=-1)
-    m22 = (weight * hy * hy).sum(axis=-1)
+        weight *= obstacle_mask[..., None, :]
+    buf *= weight
+    buf *= inv  # w |a| / (d + ε): multiplies (o − x) to give the force
+    force = np.einsum("...im,...m->...i", diff, buf)
+    np.maximum(dist2, _TINY_DIST2, out=dist2)
+    np.divide(weight, dist2, out=weight)  # w / d² (over w_const): w h hᵀ = w (o − x)(o − x)ᵀ / d²
+    m11 = np.einsum("...m,...m,...m->...", weight, dx, dx)
+    m12 = np.einsum("...m,...m,...m->...", weight, dx, dy)
+    m22 = np.einsum("...m,...m,...m->...", weight, dy, dy)
     metric = np.stack((np.stack((m11, m12), -1), np.stack((m12, m22), -1)), axis=-2)
+    metric *= w_const
     return force, metric
+
+
+_TINY_DIST2 = 1e-300  # m²: an obstacle exactly on a control point has no direction, metric 0
 
 
 def heading_rmp(
@@ -112,11 +156,10 @@ def heading_rmp(
 
     lateral_offset g_y (...,) is the waypoint's y in the robot frame (m), yaw_rate ω (...,)
     rad/s, lever r the head point's distance from the origin (m); active (...,) in {0, 1}.
-    Returns force (..., 2) and metric (..., 2, 2) for that point.
+    Returns the lateral acceleration a_y (...,) m/s² and the metric weight (...,): the RMP is
+    (a = (0, a_y), M = weight · I).
     """
-    ay = gain * (lateral_offset - damping * yaw_rate) * lever * active
-    accel = np.stack((np.zeros_like(ay), ay), axis=-1)
-    return accel, _diag_metric(active)
+    return gain * lever * (lateral_offset - damping * yaw_rate) * active, active
 
 
 @dataclass(frozen=True)

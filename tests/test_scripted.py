@@ -1,0 +1,101 @@
+"""Scripted scenarios and the main job, end to end."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from neural_rmp.scripted import LaserSpec, builtin_scenarios, run_scenario, scan_obstacles
+from tests.conftest import make_expert
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def test_laser_geometry_matches_reference(reference_expert):
+    laser = LaserSpec()
+    assert laser.angles.size == 50
+    assert np.rad2deg(laser.angles[[0, -1]]) == pytest.approx([-120.0, 115.2])
+    # A car facing a wall 1 m ahead of its laser sees it at 1 m straight ahead.
+    from neural_rmp.geometry2d import Shapes2D
+    from neural_rmp.rmp import CarState
+
+    wall = Shapes2D(np.array([[[1.08, -50.0], [1.08, 50.0]]]))
+    points = scan_obstacles(reference_expert, CarState.at_rest(), wall, laser)
+    ahead = np.argmin(np.abs(laser.angles))
+    np.testing.assert_allclose(points[ahead], [1.08, 0.0], atol=1e-9)
+    np.testing.assert_allclose(points[:, 0][np.abs(laser.angles) < np.pi / 2], 1.08, atol=1e-9)
+
+
+def test_facing_wall_backs_up_turns_and_reaches(reference_expert):
+    """The paper's Fig. 5: facing a wall, goal behind an obstacle — back up, turn, reach."""
+    run = run_scenario(reference_expert, builtin_scenarios()["facing_wall"])
+    assert run.outcome == "reached"
+    assert run.controls[0, 0] < 0 and run.speed.min() < -0.15  # backs up first
+    reversing = np.flatnonzero(run.speed < -0.05)
+    assert np.abs(run.steering[reversing]).max() > 0.3  # steers while reversing
+    assert run.speed[-1] > 0.3  # then drives forward to the goal
+
+
+@pytest.mark.parametrize("name", sorted(builtin_scenarios()))
+def test_every_scenario_is_solved_without_collision(name, reference_expert):
+    run = run_scenario(reference_expert, builtin_scenarios()[name], max_steps=600)
+    assert run.outcome == "reached", run.outcome
+
+
+def test_collision_is_detected():
+    from neural_rmp.geometry2d import Shapes2D
+    from neural_rmp.scripted import Scenario
+
+    wall = Shapes2D(np.array([[[2.0, -1.0], [2.0, 1.0]]]))
+    scenario = Scenario("wall", wall, (0.0, 0.0, 0.0), np.array([[5.0, 0.0]]))
+    # With obstacle RMPs switched off the car drives into the wall; with them it stops short.
+    blind = make_expert("vehicle.gains.obstacle_repel_gain=0", "expert.obstacle_metric_scale=0")
+    run = run_scenario(blind, scenario, max_steps=100)
+    assert run.outcome == "collision"
+    assert run.collision_at[0] == pytest.approx(2.0 - 0.18, abs=0.1)  # head at the wall
+    seeing = run_scenario(make_expert(), scenario, max_steps=100)
+    assert seeing.outcome == "timeout" and seeing.poses[:, 0].max() < 2.0 - 0.18
+
+
+def test_main_job_writes_plot_and_summary(tmp_path):
+    out = tmp_path / "run"
+    result = subprocess.run(
+        [sys.executable, "-m", "neural_rmp", f"hydra.run.dir={out}",
+         "scenarios=[goal_ahead,facing_wall]", "max_steps=300"],
+        cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary["scenarios"]) == {"goal_ahead", "facing_wall"}
+    assert summary["scenarios"]["facing_wall"]["outcome"] == "reached"
+    png = (out / "scenarios.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    assert not list(out.glob(".*.tmp"))  # atomic writes leave no temporary files
+
+
+def test_main_job_bad_config_is_one_clear_line(tmp_path):
+    result = subprocess.run(
+        [sys.executable, "-m", "neural_rmp", f"hydra.run.dir={tmp_path}",
+         "vehicle.steering_limit=-1"], cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert lines[-1].startswith("error: config key vehicle.steering_limit must be > 0")
+    assert "Traceback" not in result.stderr
+    result = subprocess.run(
+        [sys.executable, "-m", "neural_rmp", f"hydra.run.dir={tmp_path}", "scenarios=[nope]"],
+        cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 2 and "unknown scenario" in result.stderr
+
+
+@pytest.mark.parametrize("script,missing", [("train.py", "issue 4"), ("evaluate.py", "issue 3"),
+                                            ("export_tensorrt.py", "issue 7")])
+def test_unbuilt_entry_points_say_what_is_missing(script, missing):
+    result = subprocess.run([sys.executable, script], cwd=REPO, capture_output=True, text=True,
+                            timeout=60)
+    assert result.returncode == 2
+    assert "not built yet" in result.stderr and missing in result.stderr
+    assert result.stdout == ""
