@@ -2,6 +2,7 @@
 defaults:
   - vehicle: minirccar
   - expert: default
+  - override hydra/job_logging: stdout
   - _self_
 
 dt: 0.1                # control period, s (the authors' 10 Hz)

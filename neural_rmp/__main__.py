@@ -50,7 +50,7 @@ def run(cfg: DictConfig) -> dict:
                               "max_speed": round(float(r.speed.max()), 3)}
             for r in runs
         },
-        "figure": str(figure),
+        "figure": figure.name,
     }
     write_json(out_dir / "summary.json", summary)
     print(f"{'scenario':<14}{'outcome':<11}{'time (s)':>9}{'min v':>8}{'max v':>8}")
