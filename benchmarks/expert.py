@@ -58,10 +58,11 @@ def main() -> None:
                                                  "batched_car_solves_per_s": batched}
         rows.append([mode, backend, "1 (unbatched)", f"{single:,.0f}", f"{1e6 / single:.0f}",
                      f"{single / AUTHORS_SOLVES_PER_S:.1f}x"])
-        rows += [[mode, backend, b, f"{r:,.0f}", f"{1e6 * b / r:.0f}", f"{r / AUTHORS_SOLVES_PER_S:.0f}x"]
-                 for b, r in batched.items()]
+        rows += [[mode, backend, b, f"{r:,.0f}", f"{1e6 * b / r:.0f}",
+                  f"{r / AUTHORS_SOLVES_PER_S:.0f}x"] for b, r in batched.items()]
     print(f"expert solves, 12 control points x 50 obstacle points, {CORE}")
-    common.print_table(["jacobian", "obstacle sums", "cars/call", "car-solves/s", "us/call", "vs authors"], rows)
+    common.print_table(["jacobian", "obstacle sums", "cars/call", "car-solves/s", "us/call",
+                        "vs authors"], rows)
     print(f"targets: single >= 5,000/s, batched >= 100,000/s; authors: {AUTHORS_SOLVES_PER_S:.0f}"
           "/s single (REFERENCE.md §7, not re-measured here)")
     common.write_json(args.json, results)

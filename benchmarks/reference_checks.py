@@ -42,7 +42,7 @@ def main() -> None:
              f"{100 * (first / AUTHORS['first_accel'] - 1):+.2f} %"]]
     results["speed_profile"] = {"first_accel": first, "speed": {}}
     for t, authors in AUTHORS["speed"].items():
-        ours = speeds[int(round(t / 0.1)) - 1]
+        ours = speeds[round(t / 0.1) - 1]
         results["speed_profile"]["speed"][t] = ours
         rows.append([f"speed at {t} s (m/s)", f"{authors:.3f}", f"{ours:.4f}",
                      f"{100 * (ours / authors - 1):+.2f} %"])
