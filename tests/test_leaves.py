@@ -9,6 +9,7 @@ from neural_rmp.rmp.leaves import (
     DampingRMP,
     KeepRightRMP,
     LeafInputs,
+    ObstacleParams,
     SpeedLimitRMP,
     goal_rmp,
     heading_rmp,
@@ -17,6 +18,7 @@ from neural_rmp.rmp.leaves import (
 )
 
 ALPHA, BETA, EPS = 0.18, 0.2, 0.01
+OBSTACLE = ObstacleParams()  # the authors' minirccar values
 
 
 def test_goal_rmp_terminal_speed_is_alpha_over_beta():
@@ -71,7 +73,7 @@ def test_obstacle_rmp_matches_per_obstacle_formula(rng):
     obstacles = rng.uniform(-2, 2, size=(17, 2))
     gains = np.array([25.0, 1.0, 1.0, 3.0, 1.0])
     force, metric = obstacle_rmp(points, velocities, obstacles, gains, None,
-                                 0.2, 0.2, 0.1, 0.001, 1 / 16, 9.0, 0.49)
+                                 OBSTACLE)
     for i in range(5):
         f_ref, m_ref = brute_force_obstacle(points[i], velocities[i], obstacles, gains[i])
         np.testing.assert_allclose(force[i], f_ref, rtol=1e-10, atol=1e-14)
@@ -82,17 +84,16 @@ def test_obstacle_rmp_masks_and_direction():
     point = np.zeros((1, 2))
     obstacles = np.array([[[0.3, 0.0], [0.0, 0.3]]])  # ahead and to the left
     force, metric = obstacle_rmp(point, np.zeros((1, 1, 2)), obstacles, np.ones(1),
-                                 np.array([[True, False]]), 0.2, 0.2, 0.1, 0.001, 1 / 16, 9.0,
-                                 0.49)
+                                 np.array([[True, False]]), OBSTACLE)
     assert force[0, 0, 0] < 0 and force[0, 0, 1] == 0  # pushed back from the obstacle ahead
     assert metric[0, 0, 1, 1] == 0 and metric[0, 0, 0, 0] > 0  # no cost sideways
     # An obstacle exactly on the point has no direction: zero force and metric, no NaN.
     on, m_on = obstacle_rmp(point, np.zeros((1, 2)), np.zeros((1, 2)), np.ones(1), None,
-                            0.2, 0.2, 0.1, 0.001, 1 / 16, 9.0, 0.49)
+                            OBSTACLE)
     assert np.all(on == 0) and np.all(m_on == 0)
     # Switching the metric off (a_w = 0) removes the obstacles' say entirely.
     f0, m0 = obstacle_rmp(point, np.zeros((1, 2)), obstacles[0], np.ones(1), None,
-                          0.2, 0.2, 0.1, 0.001, 0.0, 9.0, 0.49)
+                          ObstacleParams(metric_scale=0.0))
     assert np.all(f0 == 0) and np.all(m0 == 0)
 
 
@@ -137,7 +138,7 @@ def test_numba_backend_equals_numpy(rng, with_mask):
     obstacles[0, 0, 0] = points[2]  # exactly on a control point
     mask = rng.uniform(size=(4, 3, 50)) < 0.7 if with_mask else None
     gains = rng.uniform(0.5, 25.0, size=9)
-    args = (points, velocities, obstacles, gains, mask, 0.2, 0.2, 0.1, 0.001, 1 / 16, 9.0, 0.49)
+    args = (points, velocities, obstacles, gains, mask, OBSTACLE)
     f_np, m_np = obstacle_rmp(*args, backend="numpy")
     f_nb, m_nb = obstacle_rmp(*args, backend="numba")
     np.testing.assert_allclose(f_nb, f_np, rtol=1e-12, atol=1e-15)

@@ -14,6 +14,8 @@ import math
 import numba
 import numpy as np
 
+from neural_rmp.rmp.leaves import ObstacleParams
+
 TINY_DIST2 = 1e-300  # m²: an obstacle exactly on a control point has no direction, metric 0
 
 
@@ -62,17 +64,9 @@ def obstacle_sums(
     obstacles: np.ndarray,
     point_gain: np.ndarray,
     obstacle_mask: np.ndarray | None,
-    repel_gain: float,
-    damping: float,
-    offset: float,
-    epsilon: float,
-    w_const: float,
-    decay: float,
+    params: ObstacleParams,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Force (..., K, 2) and metric (..., K, 2, 2); arguments as ``leaves.obstacle_rmp``.
-
-    ``w_const`` = a_w·e^{c b} so that w(d) = w_const·e^{−c d}.
-    """
+    """Force (..., K, 2) and metric (..., K, 2, 2); arguments as ``leaves.obstacle_rmp``."""
     batch = obstacles.shape[:-2]
     k, m = points.shape[0], obstacles.shape[-2]
     if velocities.shape[:-2] != batch:
@@ -86,7 +80,7 @@ def obstacle_sums(
     force = np.empty((cars, k, 2))
     metric = np.empty((cars, k, 2, 2))
     _obstacle_sums(points, np.broadcast_to(velocities, (*batch, k, 2)).reshape(cars, k, 2),
-                   obstacles.reshape(cars, m, 2), mask, point_gain, float(repel_gain),
-                   float(damping), float(offset), float(epsilon), float(w_const), float(decay),
-                   force, metric)
+                   obstacles.reshape(cars, m, 2), mask, point_gain, float(params.repel_gain),
+                   float(params.damping), float(params.offset), float(params.epsilon),
+                   params.weight_constant, float(params.metric_decay), force, metric)
     return force.reshape(*batch, k, 2), metric.reshape(*batch, k, 2, 2)

@@ -31,6 +31,7 @@ from neural_rmp.rmp.ackermann import (
 from neural_rmp.rmp.leaves import (
     ExtraRMP,
     LeafInputs,
+    ObstacleParams,
     Workspace,
     goal_rmp,
     heading_rmp,
@@ -157,6 +158,10 @@ class Expert:
         self._obstacle_points = vehicle.points[self._obstacle_index]
         self._obstacle_gain = vehicle.obstacle_gain[self._obstacle_index]
         self._workspace = Workspace()
+        p = self.params
+        self._obstacle_params = ObstacleParams(
+            vehicle.obstacle_repel_gain, p.obstacle_damping, p.obstacle_offset, p.obstacle_epsilon,
+            p.obstacle_metric_scale, p.obstacle_metric_decay, p.obstacle_metric_offset)
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> Expert:
@@ -188,9 +193,8 @@ class Expert:
             idx = self._obstacle_index
             f_obs, m_obs = obstacle_rmp(
                 self._obstacle_points, velocities[..., idx, :], np.asarray(obstacles, dtype=float),
-                self._obstacle_gain, obstacle_mask, v.obstacle_repel_gain, p.obstacle_damping,
-                p.obstacle_offset, p.obstacle_epsilon, p.obstacle_metric_scale,
-                p.obstacle_metric_decay, p.obstacle_metric_offset, self._workspace, p.backend)
+                self._obstacle_gain, obstacle_mask, self._obstacle_params, self._workspace,
+                p.backend)
             force[..., idx, :] += f_obs
             metric[..., idx, :, :] += m_obs
         head_accel, head_weight = heading_rmp(goal[..., 1], yaw_rate, goal_on, v.head_gain,

@@ -68,19 +68,32 @@ class Workspace:
         return buf
 
 
+@dataclass(frozen=True)
+class ObstacleParams:
+    """Obstacle RMP constants: k = repel_gain, η = damping (s/m), γ = offset, ε = epsilon (m),
+    w(d) = metric_scale · exp(−metric_decay (d − metric_offset)) with decay in 1/m, offset in m."""
+
+    repel_gain: float = 0.2
+    damping: float = 0.2
+    offset: float = 0.1
+    epsilon: float = 0.001
+    metric_scale: float = 1.0 / 16.0
+    metric_decay: float = 9.0
+    metric_offset: float = 0.49
+
+    @property
+    def weight_constant(self) -> float:
+        """a_w e^{c b}, so that w(d) = weight_constant · e^{−c d}."""
+        return self.metric_scale * float(np.exp(self.metric_decay * self.metric_offset))
+
+
 def obstacle_rmp(
     points: np.ndarray,
     velocities: np.ndarray,
     obstacles: np.ndarray,
     point_gain: np.ndarray,
     obstacle_mask: np.ndarray | None,
-    repel_gain: float,
-    damping: float,
-    offset: float,
-    epsilon: float,
-    metric_scale: float,
-    metric_decay: float,
-    metric_offset: float,
+    params: ObstacleParams,
     workspace: Workspace | None = None,
     backend: str = "numpy",
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -94,15 +107,15 @@ def obstacle_rmp(
     (..., K, 2, 2). ``backend``: ``numpy`` (this function: every (..., K, M) operation writes into
     a reused buffer) or ``numba`` (the same sums as one compiled loop, ``rmp.compiled``).
     """
-    # w(d) = a_w e^{c b} · e^{−c d}: the constant goes into the coefficients.
-    w_const = metric_scale * np.exp(metric_decay * metric_offset)
     if backend == "numba":
         from neural_rmp.rmp.compiled import obstacle_sums
 
-        return obstacle_sums(points, velocities, obstacles, point_gain, obstacle_mask,
-                             repel_gain, damping, offset, epsilon, w_const, metric_decay)
+        return obstacle_sums(points, velocities, obstacles, point_gain, obstacle_mask, params)
     if backend != "numpy":
         raise ValueError(f"unknown obstacle RMP backend {backend!r}; expected numpy or numba")
+    repel_gain, damping, offset, epsilon = (params.repel_gain, params.damping, params.offset,
+                                            params.epsilon)
+    w_const = params.weight_constant  # w(d) = w_const · e^{−c d}: the constant goes last
     ws = workspace or Workspace()
     batch = np.broadcast_shapes(obstacles.shape[:-2], velocities.shape[:-2])
     shape = (*batch, points.shape[0], obstacles.shape[-2])
@@ -124,7 +137,7 @@ def obstacle_rmp(
     np.add(dist, epsilon * repel_gain, out=buf)
     np.divide((-repel_gain * w_const * point_gain)[:, None], buf, out=buf)
     buf *= closing  # signed |a| / e^{−c d}
-    weight = np.multiply(dist, -metric_decay, out=dist)
+    weight = np.multiply(dist, -params.metric_decay, out=dist)
     np.exp(weight, out=weight)  # w(d) / w_const
     if obstacle_mask is not None:
         weight *= obstacle_mask[..., None, :]
