@@ -1,0 +1,27 @@
+# The named indoor spaces, NAME: style (home | office | hall). Each is generated procedurally
+# and deterministically from its name (neural_rmp/sim/generator.py): the same name always gives
+# the same space. Train and holdout spaces never share a name, hence never a layout.
+resolution: 0.05    # occupancy grid cell size, m
+min_passage: 0.55   # narrowest passage furniture may leave between rooms, m
+train:
+  home_01: home
+  home_02: home
+  home_03: home
+  home_04: home
+  home_05: home
+  home_06: home
+  home_07: home
+  home_08: home
+  office_01: office
+  office_02: office
+  office_03: office
+  office_04: office
+  office_05: office
+  hall_01: hall
+  hall_02: hall
+holdout:
+  home_h1: home
+  home_h2: home
+  office_h1: office
+  office_h2: office
+  hall_h1: hall

@@ -1,0 +1,157 @@
+"""The registry of named spaces (``conf/spaces.yaml``), ROS maps as spaces, and their statistics.
+
+    python -m neural_rmp.sim.spaces [--split all|train|holdout] [--atlas PATH] [--json PATH]
+
+prints per space its free area, rooms, doors, narrowest passage and clutter, and writes a
+top-down atlas PNG of all of them.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+from omegaconf import OmegaConf
+
+from neural_rmp.config import config_dir
+from neural_rmp.sim.floorplan import Floorplan, FloorplanError
+from neural_rmp.sim.generator import clearance_map, connected_at, generate
+from neural_rmp.sim.layout import Layout
+from neural_rmp.sim.rosmap import read_ros_map
+
+SPLITS = ("train", "holdout")
+
+
+@dataclass(frozen=True)
+class Space:
+    """A named space: procedural (with its layout) or read from a ROS map (grid only)."""
+
+    name: str
+    split: str  # train | holdout | map
+    style: str  # home | office | hall | map
+    resolution: float = 0.05
+    min_passage: float = 0.55
+    map_path: str | None = None
+
+    @cached_property
+    def layout(self) -> Layout | None:
+        if self.map_path is not None:
+            return None
+        return generate(self.name, self.style, self.min_passage)
+
+    @cached_property
+    def floorplan(self) -> Floorplan:
+        if self.map_path is not None:
+            return read_ros_map(self.map_path, name=self.name)
+        return self.layout.rasterise(self.resolution, name=self.name)
+
+
+def registry() -> dict[str, Space]:
+    """All named spaces, train first, in config order."""
+    cfg = OmegaConf.load(config_dir() / "spaces.yaml")
+    spaces = {}
+    for split in SPLITS:
+        for name, style in cfg[split].items():
+            spaces[str(name)] = Space(str(name), split, str(style), float(cfg.resolution),
+                                      float(cfg.min_passage))
+    return spaces
+
+
+def resolve_spaces(selection: str | list[str] | tuple[str, ...]) -> list[Space]:
+    """``train``, ``holdout``, ``all``, space names or paths to ROS map YAML files → spaces."""
+    known = registry()
+    items = [selection] if isinstance(selection, str) else list(selection)
+    out: list[Space] = []
+    for item in items:
+        item = str(item)
+        if item in SPLITS:
+            out += [s for s in known.values() if s.split == item]
+        elif item == "all":
+            out += list(known.values())
+        elif item in known:
+            out.append(known[item])
+        elif item.endswith((".yaml", ".yml")):
+            path = Path(item)
+            if not path.is_file():
+                raise FloorplanError(f"{path}: map YAML file does not exist")
+            out.append(Space(path.stem, "map", "map", map_path=str(path)))
+        else:
+            raise FloorplanError(f"unknown space {item!r}: expected train, holdout, all, a name "
+                                 f"from conf/spaces.yaml ({', '.join(known)}) or a map .yaml")
+    return out
+
+
+def narrowest_passage(space: Space) -> float | None:
+    """Width (m) of the narrowest passage one must pass to visit every room: twice the largest
+    clearance r such that all rooms and doors stay connected through cells with clearance ≥ r.
+    None for ROS maps (no rooms are known)."""
+    if space.layout is None:
+        return None
+    plan = space.floorplan
+    clearance = clearance_map(plan)
+    lo, hi = 0.0, 1.5
+    if not connected_at(space.layout, plan, clearance, lo + 1e-9):
+        return 0.0
+    for _ in range(12):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if connected_at(space.layout, plan, clearance, mid) else (lo, mid)
+    return round(2.0 * lo, 2)
+
+
+def space_stats(space: Space) -> dict:
+    """Free area, rooms, doors, narrowest passage and clutter of a space."""
+    plan = space.floorplan
+    stats: dict = {"name": space.name, "split": space.split, "style": space.style,
+                   "free_area_m2": round(plan.free_area, 1)}
+    layout = space.layout
+    if layout is None:
+        stats.update(rooms=None, doors=None, door_width_min_m=None, narrowest_passage_m=None,
+                     furniture=None, clutter=None, clutter_cover_pct=None)
+        return stats
+    widths = [d.width for d in layout.doors]
+    furniture = [b for b in layout.boxes if b.kind == "furniture"]
+    clutter = [b for b in layout.boxes if b.kind == "clutter"] + list(layout.cylinders)
+    covered = sum(b.sx * b.sy for b in furniture + [b for b in layout.boxes
+                                                    if b.kind == "clutter"])
+    covered += sum(np.pi * c.radius**2 for c in layout.cylinders)
+    floor = plan.free_area + covered
+    stats.update(rooms=len(layout.rooms), doors=len(layout.doors),
+                 door_width_min_m=round(min(widths), 2) if widths else None,
+                 door_width_mean_m=round(float(np.mean(widths)), 2) if widths else None,
+                 narrowest_passage_m=narrowest_passage(space), furniture=len(furniture),
+                 clutter=len(clutter), clutter_cover_pct=round(100 * covered / floor, 1))
+    return stats
+
+
+def main(argv: list[str] | None = None) -> None:
+    from neural_rmp.io import write_json
+    from neural_rmp.viz.atlas import atlas_figure
+    from neural_rmp.viz.trajectories import save_figure
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--split", default="all", help="all | train | holdout | names | maps")
+    parser.add_argument("--atlas", type=Path, default=Path("spaces_atlas.png"))
+    parser.add_argument("--json", type=Path, default=None)
+    args = parser.parse_args(argv)
+    spaces = resolve_spaces(args.split.split(","))
+    rows = [space_stats(s) for s in spaces]
+    cols = ["name", "split", "style", "free_area_m2", "rooms", "doors", "door_width_min_m",
+            "narrowest_passage_m", "furniture", "clutter", "clutter_cover_pct"]
+    heads = ["space", "split", "style", "free m²", "rooms", "doors", "door min (m)",
+             "narrowest (m)", "furniture", "clutter", "cover %"]
+    widths = [max(len(h), *(len(str(r[c])) for r in rows)) for h, c in zip(heads, cols,
+                                                                             strict=True)]
+    print("  ".join(h.rjust(w) for h, w in zip(heads, widths, strict=True)))
+    for r in rows:
+        print("  ".join(str(r[c]).rjust(w) for c, w in zip(cols, widths, strict=True)))
+    save_figure(atlas_figure(spaces, rows), args.atlas)
+    print(f"atlas: {args.atlas}")
+    if args.json:
+        write_json(args.json, {"spaces": rows})
+
+
+if __name__ == "__main__":
+    main()

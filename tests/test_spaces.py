@@ -1,0 +1,77 @@
+"""Procedural spaces: determinism, realistic statistics, connectivity, registry and bad names."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from neural_rmp.sim.floorplan import FREE, Floorplan, FloorplanError
+from neural_rmp.sim.generator import STYLES, generate
+from neural_rmp.sim.rosmap import write_ros_map
+from neural_rmp.sim.spaces import registry, resolve_spaces, space_stats
+
+
+def test_same_name_same_space_and_different_names_differ():
+    a = generate("home_01", "home").rasterise()
+    b = generate("home_01", "home").rasterise()
+    np.testing.assert_array_equal(a.grid, b.grid)
+    c = generate("home_02", "home").rasterise()
+    assert a.grid.shape != c.grid.shape or not np.array_equal(a.grid, c.grid)
+    with pytest.raises(ValueError, match="unknown space style"):
+        generate("x", "castle")
+
+
+def test_registry_has_15_train_and_5_holdout_spaces():
+    spaces = registry()
+    splits = [s.split for s in spaces.values()]
+    assert splits.count("train") == 15 and splits.count("holdout") == 5
+    assert {s.style for s in spaces.values()} == set(STYLES)
+    assert len(resolve_spaces("holdout")) == 5 and len(resolve_spaces(["train"])) == 15
+
+
+@pytest.mark.parametrize("name", sorted(registry()))
+def test_every_space_is_a_realistic_connected_building(name):
+    space = registry()[name]
+    stats = space_stats(space)
+    assert 50.0 <= stats["free_area_m2"] <= 400.0
+    assert stats["rooms"] >= 4 and stats["doors"] >= stats["rooms"] - 1  # a spanning tree
+    widths = [d.width for d in space.layout.doors]
+    assert min(widths) >= 0.7 - 1e-9 and max(widths) <= 1.2 + 1e-9
+    # Every room is reachable through passages no narrower than the configured minimum.
+    assert stats["narrowest_passage_m"] >= space.min_passage - 0.05
+    assert stats["narrowest_passage_m"] <= 1.2  # doors are the bottleneck, as in real homes
+    assert stats["furniture"] + stats["clutter"] >= 5
+
+
+def test_train_and_holdout_layouts_differ():
+    plans = {name: s.floorplan.grid for name, s in registry().items()}
+    holdout = [n for n, s in registry().items() if s.split == "holdout"]
+    for h in holdout:
+        for t, grid in plans.items():
+            if t != h:
+                assert grid.shape != plans[h].shape or not np.array_equal(grid, plans[h])
+
+
+def test_ros_map_as_space_and_unknown_names(tmp_path):
+    grid = np.full((40, 60), FREE)
+    grid[[0, -1], :] = 100
+    grid[:, [0, -1]] = 100
+    path = write_ros_map(Floorplan(grid, 0.05), tmp_path / "lab.yaml")
+    (space,) = resolve_spaces([str(path)])
+    assert space.split == "map" and space.floorplan.free_area == pytest.approx(38 * 58 * 0.0025)
+    assert space_stats(space)["rooms"] is None
+    with pytest.raises(FloorplanError, match="unknown space 'kitchen_9'"):
+        resolve_spaces(["kitchen_9"])
+    with pytest.raises(FloorplanError, match="does not exist"):
+        resolve_spaces([str(tmp_path / "missing.yaml")])
+
+
+def test_spaces_command_writes_atlas(tmp_path, capsys):
+    from neural_rmp.sim.spaces import main
+
+    main(["--split", "home_h1,office_h1", "--atlas", str(tmp_path / "atlas.png"),
+          "--json", str(tmp_path / "stats.json")])
+    out = capsys.readouterr().out
+    assert "home_h1" in out and "narrowest" in out
+    assert (tmp_path / "atlas.png").read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "stats.json").exists()
