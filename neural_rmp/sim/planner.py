@@ -1,0 +1,204 @@
+"""Global planner and waypoint choice (REFERENCE.md §7).
+
+A* on the 8-connected occupancy grid: obstacles are inflated by ``inflation_radius`` (hard:
+impassable) and cells within ``soft_radius`` of an obstacle cost more (a step costs its length
+× (1 + soft_weight · closeness), closeness falling linearly from 1 at the hard ring to 0 at the
+soft radius), so paths keep off walls without refusing narrow doors. Diagonal steps may not cut
+a blocked corner. The controller's waypoint is the furthest point on the path, at most
+``lookahead`` m of path ahead of the previous choice and never behind it, that the robot sees:
+the straight line from the robot to it keeps more than ``visibility_clearance`` m from every
+obstacle. All positions are world frame, metres.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numba
+import numpy as np
+
+from neural_rmp.sim.floorplan import FREE, Floorplan
+
+SQRT2 = math.sqrt(2.0)
+
+
+class NoPathError(ValueError):
+    """No path joins the start and the goal (or one of them is blocked)."""
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """inflation_radius, soft_radius, visibility_clearance, lookahead: m; soft_weight ≥ 0."""
+
+    inflation_radius: float = 0.15
+    soft_radius: float = 0.45
+    soft_weight: float = 4.0
+    lookahead: float = 5.0
+    visibility_clearance: float = 0.05
+
+
+@numba.njit(cache=True, nogil=True)
+def _astar(cost, start_r, start_c, goal_r, goal_c):  # pragma: no cover - compiled
+    """A* over cells with finite cost (per-step multiplier ≥ 1); returns the cell path."""
+    h, w = cost.shape
+    n = h * w
+    g = np.full(n, np.inf)
+    parent = np.full(n, -1, np.int64)
+    closed = np.zeros(n, np.bool_)
+    heap_f = np.empty(8 * n + 16)
+    heap_i = np.empty(8 * n + 16, np.int64)
+    size = 0
+    start = start_r * w + start_c
+    goal = goal_r * w + goal_c
+    g[start] = 0.0
+    dr = np.array([-1, -1, -1, 0, 0, 1, 1, 1])
+    dc = np.array([-1, 0, 1, -1, 1, -1, 0, 1])
+
+    def octile(r, c):
+        a = abs(r - goal_r)
+        b = abs(c - goal_c)
+        return (max(a, b) - min(a, b)) + SQRT2 * min(a, b)
+
+    heap_f[0] = octile(start_r, start_c)
+    heap_i[0] = start
+    size = 1
+    while size > 0:
+        # pop the smallest f
+        node = heap_i[0]
+        size -= 1
+        last_f, last_i = heap_f[size], heap_i[size]
+        pos = 0
+        while True:
+            child = 2 * pos + 1
+            if child >= size:
+                break
+            if child + 1 < size and heap_f[child + 1] < heap_f[child]:
+                child += 1
+            if heap_f[child] >= last_f:
+                break
+            heap_f[pos], heap_i[pos] = heap_f[child], heap_i[child]
+            pos = child
+        heap_f[pos], heap_i[pos] = last_f, last_i
+        if closed[node]:
+            continue
+        closed[node] = True
+        if node == goal:
+            break
+        r, c = node // w, node % w
+        for k in range(8):
+            nr, nc = r + dr[k], c + dc[k]
+            if nr < 0 or nr >= h or nc < 0 or nc >= w or not np.isfinite(cost[nr, nc]):
+                continue
+            diagonal = dr[k] != 0 and dc[k] != 0
+            if diagonal and (not np.isfinite(cost[r, nc]) or not np.isfinite(cost[nr, c])):
+                continue  # no corner cutting
+            step = (SQRT2 if diagonal else 1.0) * cost[nr, nc]
+            nxt = nr * w + nc
+            cand = g[node] + step
+            if cand < g[nxt]:
+                g[nxt] = cand
+                parent[nxt] = node
+                f = cand + octile(nr, nc)
+                pos = size
+                size += 1
+                while pos > 0:
+                    up = (pos - 1) // 2
+                    if heap_f[up] <= f:
+                        break
+                    heap_f[pos], heap_i[pos] = heap_f[up], heap_i[up]
+                    pos = up
+                heap_f[pos], heap_i[pos] = f, nxt
+    if not closed[goal]:
+        return np.empty((0, 2), np.int64), np.inf
+    count = 1
+    node = goal
+    while node != start:
+        node = parent[node]
+        count += 1
+    path = np.empty((count, 2), np.int64)
+    node = goal
+    for i in range(count - 1, -1, -1):
+        path[i, 0] = node // w
+        path[i, 1] = node % w
+        node = parent[node]
+    return path, g[goal]
+
+
+class Planner:
+    """Plans paths on one floorplan and chooses waypoints along them."""
+
+    def __init__(self, floorplan: Floorplan, params: PlannerParams | None = None) -> None:
+        self.floorplan = floorplan
+        self.params = params or PlannerParams()
+        p = self.params
+        free = (floorplan.grid == FREE).astype(np.uint8)
+        # Clearance of each cell centre from the nearest blocked cell's boundary, m.
+        self.clearance = cv2.distanceTransform(free, cv2.DIST_L2, 5) * floorplan.resolution
+        span = max(p.soft_radius - p.inflation_radius, 1e-9)
+        closeness = np.clip((p.soft_radius - self.clearance) / span, 0.0, 1.0)
+        self.cost = 1.0 + p.soft_weight * closeness
+        self.cost[self.clearance < p.inflation_radius] = np.inf
+
+    def passable(self, xy: np.ndarray) -> np.ndarray:
+        """Whether world points (..., 2) lie on cells the planner may use."""
+        cells = self.floorplan.world_to_cell(xy)
+        ok = self.floorplan.inside(cells)
+        rows, cols = np.where(ok, cells[..., 0], 0), np.where(ok, cells[..., 1], 0)
+        return ok & np.isfinite(self.cost[rows, cols])
+
+    def plan(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """Path (N, 2) of cell centres from start to goal (world, m); raises NoPathError."""
+        cells = self.floorplan.world_to_cell(np.stack([start, goal]))
+        for name, xy, cell in (("start", start, cells[0]), ("goal", goal, cells[1])):
+            if not self.passable(np.asarray(xy)):
+                raise NoPathError(f"{self.floorplan.name}: {name} {np.round(xy, 3).tolist()} "
+                                  f"is inside or too close to an obstacle (cell {cell.tolist()})")
+        path, _ = _astar(self.cost, int(cells[0, 0]), int(cells[0, 1]), int(cells[1, 0]),
+                         int(cells[1, 1]))
+        if path.shape[0] == 0:
+            raise NoPathError(f"{self.floorplan.name}: no path from {np.round(start, 3).tolist()}"
+                              f" to {np.round(goal, 3).tolist()}")
+        return self.floorplan.cell_to_world(path)
+
+    def path_cost(self, start: np.ndarray, goal: np.ndarray) -> float:
+        """A*'s cost of the best path (cell steps × cost), for tests and diagnostics."""
+        cells = self.floorplan.world_to_cell(np.stack([start, goal]))
+        _, cost = _astar(self.cost, int(cells[0, 0]), int(cells[0, 1]), int(cells[1, 0]),
+                         int(cells[1, 1]))
+        return float(cost)
+
+    def visible(self, origins: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """Whether the segments origins (..., 2) → targets (..., 2) keep more than
+        ``visibility_clearance`` from obstacles (sampled every half cell)."""
+        res = self.floorplan.resolution
+        length = np.hypot(*(targets - origins).transpose(-1, *range(targets.ndim - 1)))
+        steps = max(int(np.ceil(np.max(length, initial=0.0) / (0.5 * res))), 1)
+        t = np.linspace(0.0, 1.0, steps + 1)
+        samples = origins[..., None, :] + (targets - origins)[..., None, :] * t[:, None]
+        cells = self.floorplan.world_to_cell(samples)
+        ok = self.floorplan.inside(cells)
+        rows, cols = np.where(ok, cells[..., 0], 0), np.where(ok, cells[..., 1], 0)
+        clear = ok & (self.clearance[rows, cols] > self.params.visibility_clearance)
+        return clear.all(axis=-1)
+
+    def waypoints(self, positions: np.ndarray, paths: list[np.ndarray],
+                  previous: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Waypoint (B, 2) and its path index (B,) for B robots at ``positions`` (B, 2).
+
+        Candidates are the path points from ``previous`` up to ``lookahead`` m of path further;
+        the furthest visible one wins; when none is visible the previous choice stays.
+        """
+        out = np.empty((len(paths), 2))
+        index = np.asarray(previous, dtype=np.int64).copy()
+        cells = max(round(self.params.lookahead / self.floorplan.resolution), 1)
+        for b, path in enumerate(paths):
+            lo = int(index[b])
+            hi = min(lo + cells, len(path) - 1)
+            candidates = path[lo:hi + 1]
+            seen = self.visible(np.broadcast_to(positions[b], candidates.shape), candidates)
+            if seen.any():
+                index[b] = lo + int(np.flatnonzero(seen)[-1])
+            out[b] = path[index[b]]
+        return out, index

@@ -1,0 +1,117 @@
+"""A* against a brute-force Dijkstra, inflation and soft cost, and the waypoint rules."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from neural_rmp.sim.floorplan import FREE, OCCUPIED, Floorplan
+from neural_rmp.sim.planner import NoPathError, Planner, PlannerParams
+
+
+def room(h=40, w=60) -> np.ndarray:
+    grid = np.full((h, w), FREE)
+    grid[[0, -1], :] = OCCUPIED
+    grid[:, [0, -1]] = OCCUPIED
+    return grid
+
+
+def brute_force_cost(cost: np.ndarray, start, goal) -> float:
+    """Dijkstra on the explicit 8-connected graph with the same step costs and corner rule."""
+    h, w = cost.shape
+    rows, cols, vals = [], [], []
+    for r in range(h):
+        for c in range(w):
+            if not np.isfinite(cost[r, c]):
+                continue
+            for dr in (-1, 0, 1):
+                for dc in (-1, 0, 1):
+                    nr, nc = r + dr, c + dc
+                    if (dr, dc) == (0, 0) or not (0 <= nr < h and 0 <= nc < w):
+                        continue
+                    if not np.isfinite(cost[nr, nc]):
+                        continue
+                    if dr and dc and not (np.isfinite(cost[r, nc]) and np.isfinite(cost[nr, c])):
+                        continue
+                    rows.append(r * w + c)
+                    cols.append(nr * w + nc)
+                    vals.append((np.sqrt(2) if dr and dc else 1.0) * cost[nr, nc])
+    graph = coo_matrix((vals, (rows, cols)), shape=(h * w, h * w)).tocsr()
+    dist = dijkstra(graph, indices=start[0] * w + start[1])
+    return float(dist[goal[0] * w + goal[1]])
+
+
+def test_astar_cost_equals_brute_force(rng):
+    for trial in range(4):
+        grid = room(30, 40)
+        blobs = rng.integers(1, 29, size=(25, 2))
+        for r, c in blobs:
+            grid[max(r - 2, 0):r + 2, max(c - 1, 0):c + 3] = OCCUPIED
+        plan = Floorplan(grid, 0.05)
+        planner = Planner(plan, PlannerParams(inflation_radius=0.06, soft_radius=0.2))
+        free = np.argwhere(np.isfinite(planner.cost))
+        for _ in range(5):
+            a, b = free[rng.integers(len(free), size=2)]
+            start, goal = plan.cell_to_world(a), plan.cell_to_world(b)
+            expected = brute_force_cost(planner.cost, a, b)
+            got = planner.path_cost(start, goal)
+            if np.isinf(expected):
+                with pytest.raises(NoPathError):
+                    planner.plan(start, goal)
+            else:
+                assert got == pytest.approx(expected, rel=1e-9), trial
+
+
+def test_path_keeps_off_walls_and_avoids_blocked_cells():
+    grid = room()
+    grid[:30, 30] = OCCUPIED  # a wall with a gap at the top
+    plan = Floorplan(grid, 0.05)
+    planner = Planner(plan)
+    path = planner.plan(np.array([0.5, 0.5]), np.array([2.5, 0.5]))
+    assert np.all(planner.passable(path))
+    assert path[:, 1].max() > 30 * 0.05  # goes around through the gap
+    steps = np.hypot(*np.diff(path, axis=0).T)
+    assert steps.max() <= np.sqrt(2) * 0.05 + 1e-9  # 8-connected
+    # The soft cost pulls a path along a wall away from it; without it the path hugs the wall.
+    start, goal = np.array([0.3, 0.3]), np.array([1.3, 0.3])
+    hard = Planner(plan, PlannerParams(soft_weight=0.0)).plan(start, goal)
+    soft = planner.plan(start, goal)
+
+    def mean_clearance(path):
+        return planner.clearance[tuple(plan.world_to_cell(path).T)].mean()
+
+    assert mean_clearance(hard) < 0.3 < mean_clearance(soft)
+
+
+def test_start_inside_a_wall_and_no_path_are_clear_errors():
+    grid = room()
+    grid[:, 30] = OCCUPIED  # split in two
+    planner = Planner(Floorplan(grid, 0.05, name="split"))
+    with pytest.raises(NoPathError, match=r"split: start .* inside or too close"):
+        planner.plan(np.array([0.01, 0.01]), np.array([0.5, 0.5]))
+    with pytest.raises(NoPathError, match="no path"):
+        planner.plan(np.array([0.5, 1.0]), np.array([2.5, 1.0]))
+
+
+def test_waypoint_is_furthest_visible_within_lookahead_never_behind():
+    # An L: along the bottom corridor, then up. The corner hides the upper leg.
+    grid = np.full((80, 80), OCCUPIED)
+    grid[5:20, 5:75] = FREE
+    grid[5:75, 60:75] = FREE
+    plan = Floorplan(grid, 0.05)
+    planner = Planner(plan, PlannerParams(inflation_radius=0.1, soft_radius=0.2, lookahead=5.0))
+    path = planner.plan(np.array([0.5, 0.6]), np.array([3.4, 3.5]))
+    robot = np.array([[0.5, 0.6]])
+    wp, idx = planner.waypoints(robot, [path], np.array([0]))
+    assert planner.visible(robot[0], wp[0])
+    assert 0 < idx[0] <= 100
+    later = path[idx[0] + 1:min(idx[0] + 100, len(path) - 1) + 1]
+    assert not planner.visible(np.broadcast_to(robot[0], later.shape), later).any()
+    # Moving back does not move the waypoint back.
+    _wp2, idx2 = planner.waypoints(np.array([[0.4, 0.6]]), [path], idx)
+    assert idx2[0] >= idx[0]
+    # A robot whose view is blocked keeps its previous choice.
+    _wp3, idx3 = planner.waypoints(np.array([[2.0, 3.5]]), [path], idx)  # inside the wall block
+    assert idx3[0] == idx[0]
