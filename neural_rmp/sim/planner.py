@@ -126,6 +126,41 @@ def _astar(cost, start_r, start_c, goal_r, goal_c):  # pragma: no cover - compil
     return path, g[goal]
 
 
+@numba.njit(cache=True, nogil=True)
+def _segment_clear(clearance, r0, c0, r1, c1, threshold):  # pragma: no cover - compiled
+    """Whether the segment (r0, c0) → (r1, c1) (continuous cell units) stays on cells with
+    clearance > threshold; sampled every quarter cell."""
+    h, w = clearance.shape
+    dr = r1 - r0
+    dc = c1 - c0
+    steps = int(math.ceil(4.0 * math.sqrt(dr * dr + dc * dc))) + 1
+    for k in range(steps + 1):
+        t = k / steps
+        r = int(math.floor(r0 + t * dr))
+        c = int(math.floor(c0 + t * dc))
+        if r < 0 or r >= h or c < 0 or c >= w or clearance[r, c] <= threshold:
+            return False
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def _segments_clear(clearance, origins, targets, threshold):  # pragma: no cover - compiled
+    out = np.empty(origins.shape[0], np.bool_)
+    for i in range(origins.shape[0]):
+        out[i] = _segment_clear(clearance, origins[i, 0], origins[i, 1], targets[i, 0],
+                                targets[i, 1], threshold)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _furthest_visible(clearance, origin, path, lo, hi, threshold):  # pragma: no cover
+    """Largest j in [lo, hi] with a clear segment origin → path[j]; -1 if none."""
+    for j in range(hi, lo - 1, -1):
+        if _segment_clear(clearance, origin[0], origin[1], path[j, 0], path[j, 1], threshold):
+            return j
+    return -1
+
+
 class Planner:
     """Plans paths on one floorplan and chooses waypoints along them."""
 
@@ -135,7 +170,8 @@ class Planner:
         p = self.params
         free = (floorplan.grid == FREE).astype(np.uint8)
         # Clearance of each cell centre from the nearest blocked cell's boundary, m.
-        self.clearance = cv2.distanceTransform(free, cv2.DIST_L2, 5) * floorplan.resolution
+        self.clearance = (cv2.distanceTransform(free, cv2.DIST_L2, 5).astype(np.float64)
+                          * floorplan.resolution)
         span = max(p.soft_radius - p.inflation_radius, 1e-9)
         closeness = np.clip((p.soft_radius - self.clearance) / span, 0.0, 1.0)
         self.cost = 1.0 + p.soft_weight * closeness
@@ -171,17 +207,14 @@ class Planner:
 
     def visible(self, origins: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """Whether the segments origins (..., 2) → targets (..., 2) keep more than
-        ``visibility_clearance`` from obstacles (sampled every half cell)."""
-        res = self.floorplan.resolution
-        length = np.hypot(*(targets - origins).transpose(-1, *range(targets.ndim - 1)))
-        steps = max(int(np.ceil(np.max(length, initial=0.0) / (0.5 * res))), 1)
-        t = np.linspace(0.0, 1.0, steps + 1)
-        samples = origins[..., None, :] + (targets - origins)[..., None, :] * t[:, None]
-        cells = self.floorplan.world_to_cell(samples)
-        ok = self.floorplan.inside(cells)
-        rows, cols = np.where(ok, cells[..., 0], 0), np.where(ok, cells[..., 1], 0)
-        clear = ok & (self.clearance[rows, cols] > self.params.visibility_clearance)
-        return clear.all(axis=-1)
+        ``visibility_clearance`` from obstacles (sampled every quarter cell)."""
+        origins, targets = np.broadcast_arrays(np.asarray(origins, float),
+                                               np.asarray(targets, float))
+        shape = origins.shape[:-1]
+        clear = _segments_clear(self.clearance, self._to_cell_units(origins).reshape(-1, 2),
+                                self._to_cell_units(targets).reshape(-1, 2),
+                                self.params.visibility_clearance)
+        return clear.reshape(shape)
 
     def waypoints(self, positions: np.ndarray, paths: list[np.ndarray],
                   previous: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -193,12 +226,17 @@ class Planner:
         out = np.empty((len(paths), 2))
         index = np.asarray(previous, dtype=np.int64).copy()
         cells = max(round(self.params.lookahead / self.floorplan.resolution), 1)
+        origins = self._to_cell_units(np.asarray(positions, dtype=float))
         for b, path in enumerate(paths):
             lo = int(index[b])
             hi = min(lo + cells, len(path) - 1)
-            candidates = path[lo:hi + 1]
-            seen = self.visible(np.broadcast_to(positions[b], candidates.shape), candidates)
-            if seen.any():
-                index[b] = lo + int(np.flatnonzero(seen)[-1])
+            best = _furthest_visible(self.clearance, origins[b], self._to_cell_units(path), lo,
+                                     hi, self.params.visibility_clearance)
+            if best >= 0:
+                index[b] = best
             out[b] = path[index[b]]
         return out, index
+
+    def _to_cell_units(self, xy: np.ndarray) -> np.ndarray:
+        """World points (..., 2) → continuous (row, col) grid coordinates."""
+        return self.floorplan._to_local(xy)[..., ::-1] / self.floorplan.resolution
