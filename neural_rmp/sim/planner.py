@@ -133,11 +133,11 @@ def _segment_clear(clearance, r0, c0, r1, c1, threshold):  # pragma: no cover - 
     h, w = clearance.shape
     dr = r1 - r0
     dc = c1 - c0
-    steps = int(math.ceil(4.0 * math.sqrt(dr * dr + dc * dc))) + 1
+    steps = math.ceil(4.0 * math.sqrt(dr * dr + dc * dc)) + 1
     for k in range(steps + 1):
         t = k / steps
-        r = int(math.floor(r0 + t * dr))
-        c = int(math.floor(c0 + t * dc))
+        r = math.floor(r0 + t * dr)
+        c = math.floor(c0 + t * dc)
         if r < 0 or r >= h or c < 0 or c >= w or clearance[r, c] <= threshold:
             return False
     return True
