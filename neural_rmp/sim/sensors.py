@@ -1,0 +1,168 @@
+"""Sensors in a pybullet world: a planar laser and a pinhole camera, both on the car.
+
+Robot frame: x forward, y left, z up, metres and radians. The laser (REFERENCE.md §6) casts
+``beams`` rays in a horizontal plane at ``height`` from its mount; a ray that hits nothing
+returns ``max_range``. Two backends see the same geometry: ``analytic`` (default; a compiled
+2-D cast against the world's footprint shapes, exact because every obstacle is taller than the
+beam plane) and ``pybullet`` (rayTestBatch against the extruded 3-D world). Noise models (off
+in ``reference`` mode): Gaussian range noise and dropout (a dropped beam returns
+``max_range``, as a real scanner reports no return).
+"""
+
+from __future__ import annotations
+
+import pkgutil
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as pb
+
+from neural_rmp.rmp.ackermann import CarState
+from neural_rmp.sim.raycast import cast_rays_fast
+
+RAY_BATCH = pb.MAX_RAY_INTERSECTION_BATCH_SIZE if hasattr(
+    pb, "MAX_RAY_INTERSECTION_BATCH_SIZE") else 16384
+
+
+@dataclass(frozen=True)
+class LaserParams:
+    """fov_min/fov_step in degrees; max_range, height, noise_std in m; dropout a probability."""
+
+    beams: int = 50
+    fov_min: float = -120.0
+    fov_step: float = 4.8
+    max_range: float = 50.0
+    height: float = 0.2
+    noise_std: float = 0.0
+    dropout: float = 0.0
+    backend: str = "analytic"  # analytic | pybullet
+
+    def __post_init__(self) -> None:
+        if self.backend not in ("analytic", "pybullet"):
+            raise ValueError(f"laser backend must be analytic or pybullet, got {self.backend!r}")
+        if self.beams < 1 or self.max_range <= 0 or not 0 <= self.dropout <= 1 or \
+                self.noise_std < 0:
+            raise ValueError(f"invalid laser parameters {self}")
+
+    @property
+    def angles(self) -> np.ndarray:
+        """Beam angles in the robot frame, rad (default −120° … +115.2°)."""
+        return np.deg2rad(self.fov_min + self.fov_step * np.arange(self.beams))
+
+
+class Laser:
+    """Batched laser for many cars in one world."""
+
+    def __init__(self, world, mount: tuple[float, float], params: LaserParams | None = None,
+                 rng: np.random.Generator | None = None) -> None:
+        self.world = world
+        self.mount = np.asarray(mount, dtype=float)
+        self.params = params or LaserParams()
+        self.rng = rng or np.random.default_rng(0)
+        self._cos = np.cos(self.params.angles)
+        self._sin = np.sin(self.params.angles)
+
+    def ranges(self, state: CarState) -> np.ndarray:
+        """Ranges (B, beams) in m for B cars."""
+        p = self.params
+        theta = np.atleast_1d(state.theta)
+        c, s = np.cos(theta)[:, None], np.sin(theta)[:, None]
+        x = np.atleast_1d(state.x)[:, None] + c * self.mount[0] - s * self.mount[1]
+        y = np.atleast_1d(state.y)[:, None] + s * self.mount[0] + c * self.mount[1]
+        if p.backend == "analytic":
+            origins = np.concatenate((x, y), axis=1)
+            ranges = cast_rays_fast(origins, theta[:, None] + self.params.angles,
+                                    self.world.shapes, p.max_range)
+        else:
+            ranges = self._pybullet_ranges(x, y, c, s)
+        if p.noise_std > 0:
+            ranges = np.clip(ranges + self.rng.normal(0, p.noise_std, ranges.shape), 0,
+                             p.max_range)
+        if p.dropout > 0:
+            ranges = np.where(self.rng.random(ranges.shape) < p.dropout, p.max_range, ranges)
+        return ranges
+
+    def _pybullet_ranges(self, x, y, c, s) -> np.ndarray:
+        p = self.params
+        dx = c * self._cos - s * self._sin  # world beam directions
+        dy = s * self._cos + c * self._sin
+        x, y = np.broadcast_arrays(x, y, dx)[:2]
+        starts = np.stack((x, y, np.full(dx.shape, p.height)), -1).reshape(-1, 3)
+        ends = np.stack((x + dx * p.max_range, y + dy * p.max_range,
+                         np.full(dx.shape, p.height)), -1).reshape(-1, 3)
+        fractions = np.empty(len(starts))
+        for k in range(0, len(starts), RAY_BATCH):
+            hits = pb.rayTestBatch(starts[k:k + RAY_BATCH].tolist(), ends[k:k + RAY_BATCH].tolist(),
+                                   physicsClientId=self.world.client)
+            fractions[k:k + len(hits)] = [h[2] if h[0] >= 0 else 1.0 for h in hits]
+        return fractions.reshape(dx.shape) * p.max_range
+
+    def points(self, ranges: np.ndarray) -> np.ndarray:
+        """Beam end points (B, beams, 2) in the robot frame, m (the obstacle RMP's input)."""
+        return np.stack((self.mount[0] + ranges * self._cos, self.mount[1] + ranges * self._sin),
+                        axis=-1)
+
+
+@dataclass(frozen=True)
+class CameraParams:
+    """width/height in pixels; fov_horizontal/vertical in degrees; mount x, z and near/far in m."""
+
+    width: int = 64
+    height: int = 64
+    fov_horizontal: float = 118.6
+    fov_vertical: float = 106.9
+    mount_x: float = 0.065
+    mount_z: float = 0.228
+    near: float = 0.02
+    far: float = 30.0
+    renderer: str = "tiny"  # tiny | egl (falls back to tiny when EGL does not load)
+
+    def __post_init__(self) -> None:
+        if not (16 <= self.width <= 1024 and 16 <= self.height <= 1024):
+            raise ValueError(f"camera size must be 16..1024 px, got {self.width}x{self.height}")
+
+
+class Camera:
+    """Pinhole camera looking along the car's x axis; uint8 RGB images (H, W, 3)."""
+
+    def __init__(self, world, params: CameraParams | None = None) -> None:
+        self.client = client = world.client
+        self.params = params or CameraParams()
+        p = self.params
+        aspect = np.tan(np.deg2rad(p.fov_horizontal) / 2) / np.tan(np.deg2rad(p.fov_vertical) / 2)
+        self._projection = pb.computeProjectionMatrixFOV(p.fov_vertical, float(aspect), p.near,
+                                                         p.far, physicsClientId=client)
+        self.light_direction = list(world.look.light_direction)
+        self.renderer_name = "tiny"
+        self._renderer = pb.ER_TINY_RENDERER
+        if p.renderer == "egl" and self._load_egl():
+            self.renderer_name = "egl"
+            self._renderer = pb.ER_BULLET_HARDWARE_OPENGL
+
+    def _load_egl(self) -> bool:
+        egl = pkgutil.get_loader("eglRenderer")
+        if egl is None:
+            return False
+        try:
+            return pb.loadPlugin(egl.get_filename(), "_eglRendererPlugin",
+                                 physicsClientId=self.client) >= 0
+        except pb.error:
+            return False
+
+    def render(self, x: float, y: float, theta: float) -> np.ndarray:
+        """The image seen by a car at world pose (x, y, θ)."""
+        p = self.params
+        c, s = np.cos(theta), np.sin(theta)
+        eye = [x + c * p.mount_x, y + s * p.mount_x, p.mount_z]
+        target = [eye[0] + c, eye[1] + s, p.mount_z]
+        view = pb.computeViewMatrix(eye, target, [0, 0, 1], physicsClientId=self.client)
+        _, _, rgba, _, _ = pb.getCameraImage(
+            p.width, p.height, view, self._projection, renderer=self._renderer,
+            lightDirection=self.light_direction, shadow=0, physicsClientId=self.client)
+        return np.asarray(rgba, dtype=np.uint8).reshape(p.height, p.width, 4)[..., :3].copy()
+
+    def render_batch(self, state: CarState) -> np.ndarray:
+        """Images (B, H, W, 3) for B cars (rendering is per car)."""
+        xs, ys, ts = (np.atleast_1d(v) for v in (state.x, state.y, state.theta))
+        return np.stack([self.render(float(a), float(b), float(t)) for a, b, t in
+                         zip(xs, ys, ts, strict=True)])
