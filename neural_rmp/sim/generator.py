@@ -23,7 +23,8 @@ from neural_rmp.sim.layout import Box, Cylinder, Door, Layout
 STYLES = ("home", "office", "hall")
 INNER_WALL = 0.10  # m
 OUTER_WALL = 0.15  # m
-DOOR_WIDTH = (0.7, 1.2)  # m
+DOOR_WIDTH = (0.7, 1.2)  # m, the range of door widths
+DOOR_MODE = 1.0  # m, the most common door width (interior doors of homes and offices)
 DOOR_CLEARANCE = 0.8  # m kept free on both sides of a door
 
 
@@ -181,7 +182,8 @@ def _doors(rooms, rng, extra: float) -> list[Door]:
         joins = find(i) != find(j)
         if joins or rng.random() < extra:
             parent[find(i)] = find(j)
-            width = min(_snap(rng.uniform(*DOOR_WIDTH)), np.floor((hi - lo - 0.5) / 0.05) * 0.05)
+            width = _snap(rng.triangular(DOOR_WIDTH[0], DOOR_MODE, DOOR_WIDTH[1]))
+            width = min(width, np.floor((hi - lo - 0.5) / 0.05) * 0.05)
             centre = _snap(rng.uniform(lo + 0.25 + width / 2, hi - 0.25 - width / 2))
             x, y = (centre, at) if axis == "x" else (at, centre)
             doors.append(Door(x, y, width, axis))

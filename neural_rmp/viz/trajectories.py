@@ -93,3 +93,23 @@ def scenario_figure(runs: Sequence, outline: np.ndarray, title: str) -> plt.Figu
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def episodes_figure(floorplan, results: Sequence, outline: np.ndarray, title: str,
+                    max_episodes: int = 12) -> plt.Figure:
+    """The paper's Fig. 8: sampled trajectories on the floorplan, start arrows, collision
+    crosses, goals as stars; colour by outcome."""
+    from neural_rmp.viz.atlas import draw_floorplan
+
+    fig, ax = plt.subplots(figsize=(8, 7))
+    draw_floorplan(ax, floorplan)
+    for r in list(results)[:max_episodes]:
+        ax.plot(r.spec.path[:, 0], r.spec.path[:, 1], ":", color="0.55", lw=0.8)
+        draw_run(ax, r.poses, outline, np.asarray(r.spec.goal), r.outcome,
+                 None if r.collision_at is None else np.asarray(r.collision_at), every=25)
+    counts = {k: sum(r.outcome == k for r in results) for k in OUTCOME_COLOURS}
+    ax.set_title(f"{title}\n" + ", ".join(f"{k} {v}" for k, v in counts.items() if v), fontsize=9)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,245 @@
+"""The closed loop shared by evaluation, data generation and DAgger.
+
+A batch of cars drives side by side in one world (cars do not see or touch each other): each
+step the laser scans, the planner picks each car's waypoint, the agent turns the observation
+into controls [v̇, ψ̇], the Ackermann model integrates them, and each car's episode ends when it
+reaches its goal (within 1.5 r), touches an obstacle (first contact stops it), makes no progress
+for ``stuck_time`` seconds, or runs out of time. World frame: metres, radians, seconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from neural_rmp.rmp.ackermann import CarState, integrate
+from neural_rmp.rmp.expert import Expert
+from neural_rmp.rmp.vehicle import Vehicle
+from neural_rmp.sim.collision import FootprintChecker
+from neural_rmp.sim.planner import Planner
+from neural_rmp.sim.sensors import Camera, Laser
+
+OUTCOMES = ("reached", "collision", "stuck", "timeout")
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the agents see for the B active cars. Robot frame unless stated.
+
+    state: the cars' CarState (pose in the world frame); ranges (B, beams) m; obstacles
+    (B, beams, 2) laser end points; waypoint (B, 2); images (B, H, W, 3) uint8 or None.
+    """
+
+    state: CarState
+    ranges: np.ndarray
+    obstacles: np.ndarray
+    waypoint: np.ndarray
+    images: np.ndarray | None
+    car_index: np.ndarray
+
+
+class Agent(Protocol):
+    """Turns observations into controls (B, 2) = [v̇ m/s², ψ̇ rad/s]."""
+
+    needs_images: bool
+
+    def reset(self, cars: int) -> None: ...
+
+    def act(self, obs: Observation) -> np.ndarray: ...
+
+
+class ExpertAgent:
+    """The expert RMP controller as an agent (laser end points → RMPs → controls)."""
+
+    needs_images = False
+
+    def __init__(self, expert: Expert) -> None:
+        self.expert = expert
+
+    def reset(self, cars: int) -> None:
+        pass
+
+    def act(self, obs: Observation) -> np.ndarray:
+        return self.expert.solve_state(obs.state, obs.obstacles, obs.waypoint).controls
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """Start pose (x, y, θ), goal (x, y) and the planned path (N, 2), world frame."""
+
+    start: tuple[float, float, float]
+    goal: tuple[float, float]
+    path: np.ndarray
+
+    @property
+    def path_length(self) -> float:
+        return float(np.hypot(*np.diff(self.path, axis=0).T).sum())
+
+
+@dataclass
+class EpisodeResult:
+    """How one episode ended, its trajectory (T + 1, 3) and distances in m."""
+
+    spec: EpisodeSpec
+    outcome: str
+    steps: int
+    travelled: float
+    poses: np.ndarray
+    collision_at: tuple[float, float] | None = None
+    min_speed: float = 0.0
+
+    @property
+    def spl(self) -> float:
+        """Success weighted by (planned) path length (Anderson et al. 2018)."""
+        if self.outcome != "reached":
+            return 0.0
+        length = self.spec.path_length
+        return length / max(length, self.travelled, 1e-9)
+
+    def row(self, dt: float) -> dict:
+        return {"outcome": self.outcome, "time_s": round(self.steps * dt, 2),
+                "path_length_m": round(self.spec.path_length, 3),
+                "travelled_m": round(self.travelled, 3), "spl": round(self.spl, 4),
+                "start": [round(v, 3) for v in self.spec.start],
+                "goal": [round(v, 3) for v in self.spec.goal],
+                "collision_at": None if self.collision_at is None else
+                [round(v, 3) for v in self.collision_at],
+                "min_speed": round(self.min_speed, 3)}
+
+
+@dataclass(frozen=True)
+class RolloutParams:
+    """dt, stuck_time in s; progress_step in m; max_steps steps; goal_tolerance in units of the
+    vehicle radius r; collision margin m; record trajectories."""
+
+    dt: float = 0.1
+    max_steps: int = 2000
+    goal_tolerance: float = 1.5
+    stuck_time: float = 10.0
+    progress_step: float = 0.05
+    collision_margin: float = 0.0
+    record: bool = True
+
+
+@dataclass
+class _Progress:
+    best_goal_distance: np.ndarray
+    best_path_index: np.ndarray
+    last_improved: np.ndarray
+    path_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+
+class Rollout:
+    """Runs batches of episodes of one vehicle in one world with one planner."""
+
+    def __init__(self, world, planner: Planner, vehicle: Vehicle, laser: Laser,
+                 params: RolloutParams | None = None, camera: Camera | None = None) -> None:
+        self.world = world
+        self.planner = planner
+        self.vehicle = vehicle
+        self.laser = laser
+        self.camera = camera
+        self.params = params or RolloutParams()
+        self.collision = FootprintChecker(world.shapes, vehicle.points,
+                                          self.params.collision_margin, world.floorplan)
+
+    def run(self, agent: Agent, episodes: list[EpisodeSpec], progress=None) -> list[EpisodeResult]:
+        """Drive all episodes at once; ``progress`` (e.g. a tqdm bar) is updated per finished one."""
+        p = self.params
+        n = len(episodes)
+        starts = np.array([e.start for e in episodes], dtype=float).reshape(n, 3)
+        goals = np.array([e.goal for e in episodes], dtype=float).reshape(n, 2)
+        paths = [e.path for e in episodes]
+        state = CarState.at_rest(starts[:, 0], starts[:, 1], starts[:, 2])
+        outcome = np.array(["timeout"] * n, dtype=object)
+        steps = np.zeros(n, dtype=int)
+        travelled = np.zeros(n)
+        min_speed = np.zeros(n)
+        collision_at: list[tuple[float, float] | None] = [None] * n
+        poses = [[starts[i].copy()] for i in range(n)] if p.record else None
+        wp_index = np.zeros(n, dtype=np.int64)
+        prog = _Progress(np.hypot(*(starts[:, :2] - goals).T), np.zeros(n, dtype=np.int64),
+                         np.zeros(n, dtype=int))
+        active = np.ones(n, dtype=bool)
+        tolerance = p.goal_tolerance * self.vehicle.radius
+        stuck_steps = int(round(p.stuck_time / p.dt))
+        agent.reset(n)
+        for step in range(p.max_steps):
+            idx = np.flatnonzero(active)
+            if idx.size == 0:
+                break
+            cars = state.select(idx)
+            position = cars.position
+            ranges = self.laser.ranges(cars)
+            obstacles = self.laser.points(ranges)
+            waypoints, wp_index[idx] = self.planner.waypoints(position, [paths[i] for i in idx],
+                                                              wp_index[idx])
+            waypoint = cars.to_robot_frame(waypoints[:, None, :])[:, 0]
+            images = self.camera.render_batch(cars) if agent.needs_images else None
+            controls = agent.act(Observation(cars, ranges, obstacles, waypoint, images, idx))
+            if not np.all(np.isfinite(controls)):
+                bad = idx[~np.all(np.isfinite(controls), axis=-1)]
+                raise FloatingPointError(f"agent returned non-finite controls for cars "
+                                         f"{bad[:10].tolist()} at step {step}")
+            moved = integrate(cars, np.asarray(controls, dtype=float), self.vehicle, p.dt)
+            travelled[idx] += np.hypot(moved.x - cars.x, moved.y - cars.y)
+            min_speed[idx] = np.minimum(min_speed[idx], moved.speed)
+            state = _scatter(state, idx, moved)
+            steps[idx] += 1
+            if p.record:
+                for k, i in enumerate(idx):
+                    poses[i].append(np.array([moved.x[k], moved.y[k], moved.theta[k]]))
+            done = np.zeros(idx.size, dtype=bool)
+            hit = self.collision.collides(moved)
+            for k in np.flatnonzero(hit):
+                outcome[idx[k]] = "collision"
+                collision_at[idx[k]] = (float(moved.x[k]), float(moved.y[k]))
+            done |= hit
+            here = moved.position
+            reached = ~hit & (np.hypot(*(here - goals[idx]).T) < tolerance)
+            outcome[idx[reached]] = "reached"
+            done |= reached
+            stuck = ~done & self._no_progress(prog, idx, here, goals[idx], paths, step,
+                                              stuck_steps)
+            outcome[idx[stuck]] = "stuck"
+            done |= stuck
+            active[idx[done]] = False
+            if progress is not None and done.any():
+                progress.update(int(done.sum()))
+        if progress is not None and active.any():
+            progress.update(int(active.sum()))
+        return [EpisodeResult(episodes[i], str(outcome[i]), int(steps[i]), float(travelled[i]),
+                              np.array(poses[i]) if p.record else starts[i][None],
+                              collision_at[i], float(min_speed[i])) for i in range(n)]
+
+    def _no_progress(self, prog: _Progress, idx, here, goals, paths, step, window) -> np.ndarray:
+        """Update the progress record; True where nothing improved for ``window`` steps.
+
+        Progress is getting closer to the goal or further along the planned path (the nearest
+        path point within 3 m of path ahead), each by more than ``progress_step``.
+        """
+        step_cells = max(self.params.progress_step / self.planner.floorplan.resolution, 1.0)
+        dist = np.hypot(*(here - goals).T)
+        improved = dist < prog.best_goal_distance[idx] - self.params.progress_step
+        prog.best_goal_distance[idx] = np.minimum(prog.best_goal_distance[idx], dist)
+        ahead = int(round(3.0 / self.planner.floorplan.resolution))
+        for k, i in enumerate(idx):
+            lo = int(prog.best_path_index[i])
+            window_pts = paths[i][lo:lo + ahead]
+            j = lo + int(np.argmin(np.hypot(*(window_pts - here[k]).T)))
+            if j >= prog.best_path_index[i] + step_cells:
+                prog.best_path_index[i] = j
+                improved[k] = True
+        prog.last_improved[idx[improved]] = step
+        return step - prog.last_improved[idx] >= window
+
+
+def _scatter(state: CarState, idx: np.ndarray, part: CarState) -> CarState:
+    fields = {}
+    for name in ("x", "y", "theta", "speed", "steering", "yaw_rate"):
+        values = np.array(getattr(state, name), dtype=float, copy=True)
+        values[idx] = getattr(part, name)
+        fields[name] = values
+    return CarState(**fields)

@@ -1,0 +1,45 @@
+"""Episode sampling (REFERENCE.md §7): start and goal are distinct reachable cells at least
+``min_path_length`` m apart along the planned path; the heading is uniform in [0, 2π)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from neural_rmp.rollout import EpisodeSpec
+from neural_rmp.sim.generator import stable_seed
+from neural_rmp.sim.planner import NoPathError, Planner
+
+
+def sample_episodes(name: str, planner: Planner, count: int, seed: int, clearance: float,
+                    min_path_length: float = 3.0) -> list[EpisodeSpec]:
+    """``count`` episodes in space ``name``, the same for the same (name, seed).
+
+    Starts and goals lie on cells at least ``clearance`` m from any obstacle, so the car fits
+    there at any heading; the path must exist and be at least ``min_path_length`` m long.
+    """
+    rng = np.random.default_rng([seed, stable_seed(name) % 2**32])
+    cells = np.argwhere(planner.clearance >= clearance)
+    if len(cells) < 2:
+        raise NoPathError(f"{name}: no free cell has {clearance} m of clearance for a start")
+    plan = planner.floorplan
+    episodes: list[EpisodeSpec] = []
+    attempts = 0
+    while len(episodes) < count:
+        attempts += 1
+        if attempts > 100 * count + 100:
+            raise NoPathError(f"{name}: found only {len(episodes)} of {count} start/goal pairs "
+                              f"at least {min_path_length} m apart along a path")
+        a, b = rng.integers(len(cells), size=2)
+        if a == b:
+            continue
+        start, goal = plan.cell_to_world(cells[a]), plan.cell_to_world(cells[b])
+        heading = float(rng.uniform(0.0, 2 * np.pi))
+        try:
+            path = planner.plan(start, goal)
+        except NoPathError:
+            continue
+        spec = EpisodeSpec((float(start[0]), float(start[1]), heading),
+                           (float(goal[0]), float(goal[1])), path)
+        if spec.path_length >= min_path_length:
+            episodes.append(spec)
+    return episodes
