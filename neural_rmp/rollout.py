@@ -146,7 +146,7 @@ class Rollout:
                                           self.params.collision_margin, world.floorplan)
 
     def run(self, agent: Agent, episodes: list[EpisodeSpec], progress=None) -> list[EpisodeResult]:
-        """Drive all episodes at once; ``progress`` (e.g. a tqdm bar) is updated per finished one."""
+        """Drive all episodes at once; ``progress`` (a tqdm bar) counts finished episodes."""
         p = self.params
         n = len(episodes)
         starts = np.array([e.start for e in episodes], dtype=float).reshape(n, 3)
@@ -164,7 +164,7 @@ class Rollout:
                          np.zeros(n, dtype=int))
         active = np.ones(n, dtype=bool)
         tolerance = p.goal_tolerance * self.vehicle.radius
-        stuck_steps = int(round(p.stuck_time / p.dt))
+        stuck_steps = round(p.stuck_time / p.dt)
         agent.reset(n)
         for step in range(p.max_steps):
             idx = np.flatnonzero(active)
@@ -224,7 +224,7 @@ class Rollout:
         dist = np.hypot(*(here - goals).T)
         improved = dist < prog.best_goal_distance[idx] - self.params.progress_step
         prog.best_goal_distance[idx] = np.minimum(prog.best_goal_distance[idx], dist)
-        ahead = int(round(3.0 / self.planner.floorplan.resolution))
+        ahead = round(3.0 / self.planner.floorplan.resolution)
         for k, i in enumerate(idx):
             lo = int(prog.best_path_index[i])
             window_pts = paths[i][lo:lo + ahead]

@@ -52,8 +52,9 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
         from neural_rmp.viz.trajectories import episodes_figure, save_figure
 
         title = f"{cfg.agent} ({expert.params.name} expert) in {space.name}"
-        save_figure(episodes_figure(space.floorplan, results, expert.vehicle.points, title,
-                                    int(cfg.plot_episodes)), out_dir / f"trajectories_{space.name}.png")
+        figure = episodes_figure(space.floorplan, results, expert.vehicle.points, title,
+                                 int(cfg.plot_episodes))
+        save_figure(figure, out_dir / f"trajectories_{space.name}.png")
     return summary
 
 
