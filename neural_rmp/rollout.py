@@ -15,7 +15,6 @@ from typing import Protocol
 import numpy as np
 
 from neural_rmp.rmp.ackermann import CarState, integrate
-from neural_rmp.rmp.expert import Expert
 from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.sim.collision import FootprintChecker
 from neural_rmp.sim.planner import Planner
@@ -48,21 +47,6 @@ class Agent(Protocol):
     def reset(self, cars: int) -> None: ...
 
     def act(self, obs: Observation) -> np.ndarray: ...
-
-
-class ExpertAgent:
-    """The expert RMP controller as an agent (laser end points → RMPs → controls)."""
-
-    needs_images = False
-
-    def __init__(self, expert: Expert) -> None:
-        self.expert = expert
-
-    def reset(self, cars: int) -> None:
-        pass
-
-    def act(self, obs: Observation) -> np.ndarray:
-        return self.expert.solve_state(obs.state, obs.obstacles, obs.waypoint).controls
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,13 @@ obstacle_metric_decay: 9.0     # c, 1/m
 obstacle_metric_offset: 0.49   # b, m
 rcond: 1.0e-15                 # relative pseudo-inverse cut-off (numpy.linalg.pinv's default)
 backend: numba                 # obstacle RMP sums: numba (compiled loop) | numpy (arrays); equal
+# Improvements over the authors' expert, all off here (see conf/expert/default.yaml):
+rear_sensing: none             # none | map (cast the laser's blind sector on the known map) | memory
+rear_beams: 25                 # beams filling the blind sector (4.8 deg apart, like the laser's)
+memory_time: 3.0               # s of past scan points kept in the world frame (rear_sensing=memory)
+all_points_avoid: false        # obstacle RMPs on every control point, the rear ones too
+escape_after: 0.0              # s of standstill before backing out of a deadlock (0: never)
+escape_time: 2.0               # s spent backing out
 # Leaf RMPs added from config, NAME: {_target_: CLASS, points: [indices], ...}; e.g.
 #   slow: {_target_: neural_rmp.rmp.leaves.SpeedLimitRMP, points: [0, 1, 11], max_speed: 0.5}
 extra_rmps: {}

@@ -8,11 +8,12 @@ from joblib import Parallel, delayed
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.config import ConfigError
 from neural_rmp.eval.metrics import mean_over_spaces, summarise, table1_markdown
 from neural_rmp.io import write_json, write_text
 from neural_rmp.rmp import Expert
-from neural_rmp.rollout import ExpertAgent, Rollout, RolloutParams
+from neural_rmp.rollout import Rollout, RolloutParams
 from neural_rmp.sim.episodes import sample_episodes
 from neural_rmp.sim.planner import Planner, PlannerParams
 from neural_rmp.sim.sensors import Laser, LaserParams
@@ -22,9 +23,11 @@ from neural_rmp.sim.world import World
 AGENTS = ("expert",)
 
 
-def make_agent(cfg: DictConfig, expert: Expert):
+def make_agent(cfg: DictConfig, expert: Expert, world: World):
     if cfg.agent == "expert":
-        return ExpertAgent(expert)
+        laser = cfg.laser
+        return ExpertAgent(expert, world, float(cfg.rollout.dt), float(laser.fov_min),
+                           float(laser.fov_step), int(laser.beams))
     if cfg.agent in ("rmp", "depth", "controls"):
         raise ConfigError(f"config key agent={cfg.agent} needs a trained checkpoint; the learned "
                           "agents are not built yet (issue 6)")
@@ -34,7 +37,6 @@ def make_agent(cfg: DictConfig, expert: Expert):
 def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_progress: bool):
     """Run cfg.episodes episodes of the agent in one space; returns (summary, results)."""
     expert = Expert.from_config(cfg)
-    agent = make_agent(cfg, expert)
     planner = Planner(space.floorplan, PlannerParams(**cfg.planner))
     clearance = cfg.start_clearance
     clearance = expert.vehicle.radius + 0.02 if clearance is None else float(clearance)
@@ -44,6 +46,7 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
     with World.from_space(space) as world:
         laser = Laser(world, expert.vehicle.laser_mount, LaserParams(**cfg.laser))
         rollout = Rollout(world, planner, expert.vehicle, laser, params)
+        agent = make_agent(cfg, expert, world)
         bar = tqdm(total=len(episodes), desc=space.name, unit="episode", disable=not show_progress)
         results = rollout.run(agent, episodes, progress=bar)
         bar.close()
@@ -64,6 +67,8 @@ def evaluate(cfg: DictConfig) -> dict:
     spaces = resolve_spaces(OmegaConf.to_object(cfg.spaces) if not isinstance(cfg.spaces, str)
                             else cfg.spaces)
     Expert.from_config(cfg)  # fail on a bad config before any work
+    if cfg.agent != "expert":
+        make_agent(cfg, None, None)
     jobs = int(cfg.n_jobs)
     if jobs == 1:
         summaries = [evaluate_space(s, cfg, out_dir, True) for s in spaces]

@@ -40,6 +40,7 @@ from neural_rmp.rmp.leaves import (
 from neural_rmp.rmp.vehicle import Vehicle
 
 BACKENDS = ("numba", "numpy")
+REAR_SENSING = ("none", "map", "memory")
 
 
 @dataclass(frozen=True)
@@ -52,7 +53,11 @@ class ExpertParams:
     obstacle metric w(d) = scale · exp(−decay (d − offset)), decay in 1/m, offset in m;
     rcond: relative pseudo-inverse cut-off; backend: ``numba`` (compiled obstacle sums) or
     ``numpy`` (the same formula in array form; equal results); extra_rmps: leaves added from
-    config.
+    config. Improvements over the authors' expert (off in ``reference``), used by the
+    ExpertAgent: rear_sensing ``none`` | ``map`` (rear_beams more beams cast on the known map
+    fill the laser's blind sector) | ``memory`` (scan points of the last memory_time s, carried
+    in the world frame); all_points_avoid gives every control point obstacle RMPs;
+    escape_after (s of standstill, 0: off) starts escape_time s of backing out of a deadlock.
     """
 
     name: str = "reference"
@@ -68,6 +73,12 @@ class ExpertParams:
     obstacle_metric_offset: float = 0.49
     rcond: float = algebra.DEFAULT_RCOND
     backend: str = "numba"
+    rear_sensing: str = "none"
+    rear_beams: int = 25
+    memory_time: float = 3.0
+    all_points_avoid: bool = False
+    escape_after: float = 0.0
+    escape_time: float = 2.0
     extra_rmps: tuple[tuple[str, ExtraRMP], ...] = ()
 
     @classmethod
@@ -93,6 +104,12 @@ class ExpertParams:
             obstacle_metric_offset=check.number("obstacle_metric_offset"),
             rcond=check.number("rcond", **pos),
             backend=check.choice("backend", BACKENDS),
+            rear_sensing=check.choice("rear_sensing", REAR_SENSING),
+            rear_beams=int(check.number("rear_beams", positive=True)),
+            memory_time=check.number("memory_time", positive=True),
+            all_points_avoid=bool(check.get("all_points_avoid")),
+            escape_after=check.number("escape_after", nonnegative=True),
+            escape_time=check.number("escape_time", positive=True),
             extra_rmps=_extra_rmps(check, num_points),
         )
 
@@ -154,7 +171,9 @@ class Expert:
                 raise ConfigError(f"config key expert.extra_rmps.{name}.points must be indices "
                                   f"in [0, {vehicle.num_points}) for vehicle {vehicle.name}")
         self._goal_weight = vehicle.goal_mask.astype(float)
-        self._obstacle_index = np.flatnonzero(vehicle.obstacle_mask)
+        avoid = np.ones(vehicle.num_points, bool) if self.params.all_points_avoid \
+            else vehicle.obstacle_mask
+        self._obstacle_index = np.flatnonzero(avoid)
         self._obstacle_points = vehicle.points[self._obstacle_index]
         self._obstacle_gain = vehicle.obstacle_gain[self._obstacle_index]
         self._workspace = Workspace()

@@ -1,0 +1,1 @@
+"""Agents turn observations into controls: the expert here; the learned heads later."""

@@ -1,0 +1,136 @@
+"""The expert RMP controller as a closed-loop agent, with the default expert's improvements.
+
+The authors' expert sees only the 240° laser, and its rear control points ignore obstacles, so
+it reverses blind (REFERENCE.md §7: all its collisions). Per config (``conf/expert/*.yaml``):
+
+- ``rear_sensing: map`` casts ``rear_beams`` more beams into the laser's blind sector against
+  the known map (the car localises on that map to plan, as the paper's car does);
+  ``rear_sensing: memory`` carries the scan points of the last ``memory_time`` s in the world
+  frame and offers those behind the laser's field of view;
+- ``all_points_avoid`` lets every control point, the rear ones too, feel obstacles;
+- ``escape_after`` > 0: a car standing still (|v| < 2 cm/s) that long, away from its goal, backs
+  out for ``escape_time`` s toward a point behind it on the side away from its waypoint, which
+  turns its heading toward the waypoint (the wall-facing deadlock).
+
+All of it prepares the expert's inputs (obstacle points, waypoint); the RMP solve is unchanged.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from neural_rmp.rmp.expert import Expert
+from neural_rmp.rollout import Observation
+from neural_rmp.sim.raycast import cast_rays_fast
+
+STANDSTILL_SPEED = 0.02  # m/s
+ESCAPE_TARGET = (-1.0, 0.6)  # m, robot frame at escape start: behind, away from the waypoint
+
+
+class ExpertAgent:
+    """Expert agent for a batch of cars in one world (``world`` needed for rear_sensing=map)."""
+
+    needs_images = False
+
+    def __init__(self, expert: Expert, world=None, dt: float = 0.1, fov_min: float = -120.0,
+                 fov_step: float = 4.8, beams: int = 50) -> None:
+        self.expert = expert
+        self.world = world
+        self.dt = dt
+        p = expert.params
+        if p.rear_sensing == "map" and world is None:
+            raise ValueError("expert.rear_sensing=map needs the world (its map) in ExpertAgent")
+        start = fov_min + fov_step * beams  # first angle past the laser's last beam
+        self.rear_angles = np.deg2rad(start + fov_step * np.arange(p.rear_beams))
+        self.half_fov = np.deg2rad(max(abs(fov_min), abs(fov_min + fov_step * (beams - 1))))
+        self.reset(0)
+
+    def reset(self, cars: int) -> None:
+        p = self.expert.params
+        self.still = np.zeros(cars)
+        self.escape_left = np.zeros(cars)
+        self.escape_goal = np.zeros((cars, 2))
+        self.memory_steps = max(int(round(p.memory_time / self.dt)), 1)
+        self.memory: np.ndarray | None = None  # (cars, steps, beams, 2) world frame
+        self.memory_valid: np.ndarray | None = None
+        self.memory_head = 0
+
+    def obstacles(self, obs: Observation) -> tuple[np.ndarray, np.ndarray | None]:
+        """Obstacle points (B, M, 2) robot frame and their validity mask (or None)."""
+        p = self.expert.params
+        points = obs.obstacles
+        if p.rear_sensing == "map":
+            state = obs.state
+            mx, my = self.expert.vehicle.laser_mount
+            c, s = np.cos(state.theta), np.sin(state.theta)
+            origin = np.stack((state.x + c * mx - s * my, state.y + s * mx + c * my), -1)
+            ranges = cast_rays_fast(origin, state.theta[:, None] + self.rear_angles,
+                                    self.world.shapes, float(obs.ranges.max(initial=50.0)))
+            rear = np.stack((mx + ranges * np.cos(self.rear_angles),
+                             my + ranges * np.sin(self.rear_angles)), -1)
+            return np.concatenate((points, rear), axis=1), None
+        if p.rear_sensing == "memory":
+            return self._remember(obs)
+        return points, None
+
+    def _remember(self, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
+        state = obs.state
+        n_all = int(obs.car_index.max(initial=-1)) + 1
+        beams = obs.obstacles.shape[1]
+        if self.memory is None or self.memory.shape[0] < n_all:
+            size = max(n_all, len(self.still))
+            self.memory = np.zeros((size, self.memory_steps, beams, 2))
+            self.memory_valid = np.zeros((size, self.memory_steps, beams), dtype=bool)
+        idx = obs.car_index
+        near = np.hypot(*obs.obstacles.transpose(2, 0, 1)) < 0.8 * obs.ranges.max(initial=50.0)
+        self.memory[idx, self.memory_head] = state.to_world_frame(obs.obstacles)
+        self.memory_valid[idx, self.memory_head] = near
+        self.memory_head = (self.memory_head + 1) % self.memory_steps
+        past = self.memory[idx].reshape(len(idx), -1, 2)
+        local = state.to_robot_frame(past)
+        mx, my = self.expert.vehicle.laser_mount
+        bearing = np.arctan2(local[..., 1] - my, local[..., 0] - mx)
+        blind = np.abs(bearing) > self.half_fov
+        valid = self.memory_valid[idx].reshape(len(idx), -1) & blind
+        points = np.concatenate((obs.obstacles, local), axis=1)
+        mask = np.concatenate((np.ones(obs.obstacles.shape[:2], bool), valid), axis=1)
+        return points, mask
+
+    def waypoints(self, obs: Observation) -> np.ndarray:
+        """The waypoint (B, 2), replaced by the escape target while a car backs out."""
+        p = self.expert.params
+        waypoint = obs.waypoint
+        if p.escape_after <= 0:
+            return waypoint
+        idx = obs.car_index
+        if len(self.still) <= idx.max(initial=-1):
+            grow = idx.max() + 1 - len(self.still)
+            self.still = np.concatenate((self.still, np.zeros(grow)))
+            self.escape_left = np.concatenate((self.escape_left, np.zeros(grow)))
+            self.escape_goal = np.concatenate((self.escape_goal, np.zeros((grow, 2))))
+        state = obs.state
+        tolerance = 1.5 * self.expert.vehicle.radius
+        still = (np.abs(state.speed) < STANDSTILL_SPEED) & \
+            (np.hypot(*waypoint.T) > tolerance)
+        self.still[idx] = np.where(still, self.still[idx] + self.dt, 0.0)
+        start = (self.still[idx] >= p.escape_after) & (self.escape_left[idx] <= 0)
+        if start.any():
+            side = -np.sign(waypoint[start, 1] + 1e-9)
+            target = np.stack((np.full(side.shape, ESCAPE_TARGET[0]), side * ESCAPE_TARGET[1]),
+                              -1)
+            self.escape_goal[idx[start]] = state.select(np.flatnonzero(start)).to_world_frame(
+                target[:, None, :])[:, 0]
+            self.escape_left[idx[start]] = p.escape_time
+            self.still[idx[start]] = 0.0
+        escaping = self.escape_left[idx] > 0
+        self.escape_left[idx[escaping]] -= self.dt
+        if escaping.any():
+            waypoint = waypoint.copy()
+            waypoint[escaping] = state.select(np.flatnonzero(escaping)).to_robot_frame(
+                self.escape_goal[idx[escaping]][:, None, :])[:, 0]
+        return waypoint
+
+    def act(self, obs: Observation) -> np.ndarray:
+        obstacles, mask = self.obstacles(obs)
+        waypoint = self.waypoints(obs)
+        return self.expert.solve_state(obs.state, obstacles, waypoint, mask).controls
