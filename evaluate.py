@@ -18,6 +18,7 @@ from omegaconf import DictConfig
 
 from neural_rmp.config import ConfigError, config_dir
 from neural_rmp.sim.floorplan import FloorplanError
+from neural_rmp.sim.planner import NoPathError
 
 
 @hydra.main(config_path=str(config_dir()), config_name="evaluate", version_base="1.3")
@@ -26,7 +27,7 @@ def main(cfg: DictConfig) -> None:
 
     try:
         metrics = evaluate(cfg)
-    except (ConfigError, FloorplanError) as exc:
+    except (ConfigError, FloorplanError, NoPathError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
     for name, s in metrics["spaces"].items():

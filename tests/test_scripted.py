@@ -91,7 +91,7 @@ def test_main_job_bad_config_is_one_clear_line(tmp_path):
     assert result.returncode == 2 and "unknown scenario" in result.stderr
 
 
-@pytest.mark.parametrize("script,missing", [("train.py", "issue 4"), ("evaluate.py", "issue 3"),
+@pytest.mark.parametrize("script,missing", [("train.py", "issue 4"),
                                             ("export_tensorrt.py", "issue 7")])
 def test_unbuilt_entry_points_say_what_is_missing(script, missing):
     result = subprocess.run([sys.executable, script], cwd=REPO, capture_output=True, text=True,

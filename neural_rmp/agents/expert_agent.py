@@ -50,7 +50,7 @@ class ExpertAgent:
         self.still = np.zeros(cars)
         self.escape_left = np.zeros(cars)
         self.escape_goal = np.zeros((cars, 2))
-        self.memory_steps = max(int(round(p.memory_time / self.dt)), 1)
+        self.memory_steps = max(round(p.memory_time / self.dt), 1)
         self.memory: np.ndarray | None = None  # (cars, steps, beams, 2) world frame
         self.memory_valid: np.ndarray | None = None
         self.memory_head = 0

@@ -1,0 +1,124 @@
+"""evaluate.py end to end, the rollout's termination rules, and the paper's Fig. 5 in pybullet."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from neural_rmp.agents.expert_agent import ExpertAgent
+from neural_rmp.eval.metrics import wilson_interval
+from neural_rmp.rollout import EpisodeSpec, Rollout, RolloutParams
+from neural_rmp.sim.floorplan import FREE, OCCUPIED, Floorplan
+from neural_rmp.sim.layout import Box, Layout
+from neural_rmp.sim.planner import Planner
+from neural_rmp.sim.rosmap import write_ros_map
+from neural_rmp.sim.sensors import Laser
+from neural_rmp.sim.world import World
+from tests.conftest import make_expert
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def run_evaluate(tmp_path, *overrides, check=True):
+    result = subprocess.run([sys.executable, "evaluate.py", f"hydra.run.dir={tmp_path}",
+                             *overrides], cwd=REPO, capture_output=True, text=True, timeout=600)
+    if check:
+        assert result.returncode == 0, result.stderr[-2000:]
+    return result
+
+
+def test_evaluate_writes_metrics_table_and_figures(tmp_path):
+    grid = np.full((60, 100), FREE)
+    grid[[0, -1], :] = OCCUPIED
+    grid[:, [0, -1]] = OCCUPIED
+    grid[20:60, 50] = OCCUPIED  # a wall with a passage at the bottom
+    map_yaml = write_ros_map(Floorplan(grid, 0.05), tmp_path / "maps" / "lab.yaml")
+    run_evaluate(tmp_path / "run", f"spaces=[home_h1,{map_yaml}]", "episodes=6", "seed=3")
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["agent"] == "expert" and set(metrics["spaces"]) == {"home_h1", "lab"}
+    for space in metrics["spaces"].values():
+        assert space["episodes"] == 6 and len(space["rows"]) == 6
+        total = sum(space[k] for k in ("reached", "collision", "stuck", "timeout"))
+        assert total == pytest.approx(1.0)
+        lo, hi = space["reached_ci95"]
+        assert 0.0 <= lo <= space["reached"] <= hi <= 1.0
+        assert all(row["path_length_m"] >= 3.0 for row in space["rows"])
+    assert "| expert (default) |" in (tmp_path / "run" / "table.md").read_text()
+    for name in ("home_h1", "lab"):
+        assert (tmp_path / "run" / f"trajectories_{name}.png").read_bytes()[:4] == b"\x89PNG"
+    # Same seed, same episodes and outcomes.
+    run_evaluate(tmp_path / "again", f"spaces=[home_h1,{map_yaml}]", "episodes=6", "seed=3")
+    again = json.loads((tmp_path / "again" / "metrics.json").read_text())
+    assert again["spaces"]["lab"]["rows"] == metrics["spaces"]["lab"]["rows"]
+
+
+@pytest.mark.parametrize("override,message", [
+    ("spaces=[kitchen_9]", "unknown space 'kitchen_9'"),
+    ("spaces=[/nowhere/map.yaml]", "does not exist"),
+    ("agent=rmp", "needs a trained checkpoint"),
+    ("expert.rear_sensing=radar", "expert.rear_sensing"),
+])
+def test_evaluate_bad_input_is_one_clear_error(tmp_path, override, message):
+    result = run_evaluate(tmp_path, override, "episodes=2", check=False)
+    assert result.returncode == 2
+    assert message in result.stderr and "Traceback" not in result.stderr
+
+
+def test_wilson_interval():
+    lo, hi = wilson_interval(0, 200)
+    assert lo == 0.0 and 0.015 < hi < 0.02
+    lo, hi = wilson_interval(190, 200)
+    assert lo < 0.95 < hi
+
+
+def fig5_world() -> tuple[World, Planner]:
+    """A room; the car faces a wall 0.37 m ahead; the goal hides behind a box to its left."""
+    walls = [Box(2.0, -0.05, 4.2, 0.1), Box(2.0, 4.05, 4.2, 0.1), Box(-0.05, 2.0, 0.1, 4.2),
+             Box(4.05, 2.0, 0.1, 4.2), Box(2.0, 2.2, 1.0, 0.5, 0.0, 1.0, "furniture")]
+    layout = Layout((0.0, 0.0, 4.0, 4.0), walls)
+    plan = layout.rasterise(0.05, name="fig5")
+    return World(plan, walls, [], name="fig5"), Planner(plan)
+
+
+@pytest.mark.parametrize("expert_name", ["reference", "default"])
+def test_fig5_backs_up_turns_and_reaches_without_collision(expert_name):
+    expert = make_expert(f"expert={expert_name}")
+    world, planner = fig5_world()
+    with world:
+        start, goal = (3.45, 1.0, 0.0), (2.0, 3.2)
+        path = planner.plan(np.array(start[:2]), np.array(goal))
+        rollout = Rollout(world, planner, expert.vehicle, Laser(world, expert.vehicle.laser_mount),
+                          RolloutParams(max_steps=600))
+        (result,) = rollout.run(ExpertAgent(expert, world), [EpisodeSpec(start, goal, path)])
+    assert result.outcome == "reached", result.outcome
+    assert result.min_speed < -0.05  # it backed up first
+    headings = result.poses[:, 2]
+    assert np.ptp(headings) > np.pi / 2  # and turned
+
+
+def test_collision_stops_the_car_and_stuck_is_detected():
+    world, planner = fig5_world()
+    with world:
+        laser = Laser(world, (0.08, 0.0))
+        params = RolloutParams(max_steps=300, stuck_time=3.0)
+        # Blind to obstacles, a car drives straight into the box (its face at x = 1.5 m).
+        blind = make_expert("expert=reference", "vehicle.gains.obstacle_repel_gain=0",
+                            "expert.obstacle_metric_scale=0")
+        planner.params = type(planner.params)(visibility_clearance=-1.0)  # sees through it
+        line = np.stack((np.linspace(0.5, 3.5, 61), np.full(61, 2.2)), -1)  # through the box
+        spec = EpisodeSpec((0.5, 2.2, 0.0), (3.5, 2.2), line)
+        (hit,) = Rollout(world, planner, blind.vehicle, laser, params).run(
+            ExpertAgent(blind, world), [spec])
+        assert hit.outcome == "collision"
+        assert hit.collision_at[0] == pytest.approx(1.5 - 0.18, abs=0.1)
+        assert hit.poses[-1, 0] < 1.5  # stopped at the first contact
+        # Without goal attraction nothing moves: stuck after stuck_time.
+        idle = make_expert("expert=reference", "expert.goal_attraction_gain=0")
+        (stuck,) = Rollout(world, planner, idle.vehicle, laser, params).run(
+            ExpertAgent(idle, world), [spec])
+        assert stuck.outcome == "stuck" and 30 <= stuck.steps <= 31
