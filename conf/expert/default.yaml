@@ -1,7 +1,9 @@
 # The project's default expert: the reference expert plus the improvements that measured
-# better (docs/results.md). Only what differs from reference.yaml is listed here.
+# better in closed loop (docs/results.md §4). Only what differs from reference.yaml is listed.
 defaults:
   - reference
   - _self_
 
 name: default
+rear_sensing: map        # the laser's blind sector cast on the known map: no more blind reversing
+all_points_avoid: true   # the rear control points feel obstacles too

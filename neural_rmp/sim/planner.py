@@ -129,18 +129,30 @@ def _astar(cost, start_r, start_c, goal_r, goal_c):  # pragma: no cover - compil
 @numba.njit(cache=True, nogil=True)
 def _segment_clear(clearance, r0, c0, r1, c1, threshold):  # pragma: no cover - compiled
     """Whether the segment (r0, c0) → (r1, c1) (continuous cell units) stays on cells with
-    clearance > threshold; sampled every quarter cell."""
+    clearance > threshold (clearance and threshold in cells).
+
+    Sphere tracing: the clearance field is 1-Lipschitz, so from a point with clearance c the
+    next c − threshold cells of the segment are clear; each step is that minus one cell of
+    slack for the cell-centre discretisation, and at least a quarter cell.
+    """
     h, w = clearance.shape
     dr = r1 - r0
     dc = c1 - c0
-    steps = math.ceil(4.0 * math.sqrt(dr * dr + dc * dc)) + 1
-    for k in range(steps + 1):
-        t = k / steps
-        r = math.floor(r0 + t * dr)
-        c = math.floor(c0 + t * dc)
-        if r < 0 or r >= h or c < 0 or c >= w or clearance[r, c] <= threshold:
+    length = math.sqrt(dr * dr + dc * dc)
+    t = 0.0
+    while True:
+        pos = min(t, length)
+        frac = pos / length if length > 0 else 0.0
+        r = math.floor(r0 + frac * dr)
+        c = math.floor(c0 + frac * dc)
+        if r < 0 or r >= h or c < 0 or c >= w:
             return False
-    return True
+        room = clearance[r, c] - threshold
+        if room <= 0.0:
+            return False
+        if pos >= length:
+            return True
+        t += max(room - 1.0, 0.25)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -172,6 +184,7 @@ class Planner:
         # Clearance of each cell centre from the nearest blocked cell's boundary, m.
         self.clearance = (cv2.distanceTransform(free, cv2.DIST_L2, 5).astype(np.float64)
                           * floorplan.resolution)
+        self._clearance_cells = self.clearance / floorplan.resolution
         span = max(p.soft_radius - p.inflation_radius, 1e-9)
         closeness = np.clip((p.soft_radius - self.clearance) / span, 0.0, 1.0)
         self.cost = 1.0 + p.soft_weight * closeness
@@ -211,9 +224,9 @@ class Planner:
         origins, targets = np.broadcast_arrays(np.asarray(origins, float),
                                                np.asarray(targets, float))
         shape = origins.shape[:-1]
-        clear = _segments_clear(self.clearance, self._to_cell_units(origins).reshape(-1, 2),
+        clear = _segments_clear(self._clearance_cells, self._to_cell_units(origins).reshape(-1, 2),
                                 self._to_cell_units(targets).reshape(-1, 2),
-                                self.params.visibility_clearance)
+                                self.params.visibility_clearance / self.floorplan.resolution)
         return clear.reshape(shape)
 
     def waypoints(self, positions: np.ndarray, paths: list[np.ndarray],
@@ -230,8 +243,9 @@ class Planner:
         for b, path in enumerate(paths):
             lo = int(index[b])
             hi = min(lo + cells, len(path) - 1)
-            best = _furthest_visible(self.clearance, origins[b], self._to_cell_units(path), lo,
-                                     hi, self.params.visibility_clearance)
+            best = _furthest_visible(self._clearance_cells, origins[b], self._to_cell_units(path),
+                                     lo, hi,
+                                     self.params.visibility_clearance / self.floorplan.resolution)
             if best >= 0:
                 index[b] = best
             out[b] = path[index[b]]

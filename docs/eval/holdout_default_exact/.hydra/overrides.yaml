@@ -1,0 +1,3 @@
+- expert=default
+- expert.jacobian=exact
+- plot_episodes=0

@@ -1,0 +1,3 @@
+- expert=reference
+- expert.jacobian=exact
+- plot_episodes=0

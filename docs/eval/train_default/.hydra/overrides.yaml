@@ -1,0 +1,3 @@
+- expert=default
+- spaces=train
+- plot_episodes=0

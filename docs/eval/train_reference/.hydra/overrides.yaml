@@ -1,0 +1,3 @@
+- expert=reference
+- spaces=train
+- plot_episodes=0
