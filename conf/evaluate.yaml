@@ -13,6 +13,7 @@ seed: 0
 n_jobs: 1                # spaces evaluated in parallel processes (joblib)
 plot_episodes: 12        # trajectories drawn per space
 min_path_length: 3.0     # m between start and goal along the planned path
+start_heading: uniform   # uniform in [0, 2 pi) (the paper) | path (along the planned path)
 start_clearance: null    # m from obstacles for starts and goals (null: vehicle radius + 0.02)
 rollout:
   dt: 0.1                # control period, s

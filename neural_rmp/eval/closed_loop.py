@@ -14,7 +14,7 @@ from neural_rmp.eval.metrics import mean_over_spaces, summarise, table1_markdown
 from neural_rmp.io import write_json, write_text
 from neural_rmp.rmp import Expert
 from neural_rmp.rollout import Rollout, RolloutParams
-from neural_rmp.sim.episodes import sample_episodes
+from neural_rmp.sim.episodes import HEADINGS, sample_episodes
 from neural_rmp.sim.planner import Planner, PlannerParams
 from neural_rmp.sim.sensors import Laser, LaserParams
 from neural_rmp.sim.spaces import Space, resolve_spaces
@@ -40,8 +40,11 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
     planner = Planner(space.floorplan, PlannerParams(**cfg.planner))
     clearance = cfg.start_clearance
     clearance = expert.vehicle.radius + 0.02 if clearance is None else float(clearance)
+    if cfg.start_heading not in HEADINGS:
+        raise ConfigError(f"config key start_heading must be one of {', '.join(HEADINGS)}; "
+                          f"got {cfg.start_heading!r}")
     episodes = sample_episodes(space.name, planner, int(cfg.episodes), int(cfg.seed), clearance,
-                               float(cfg.min_path_length))
+                               float(cfg.min_path_length), str(cfg.start_heading))
     params = RolloutParams(**cfg.rollout)
     with World.from_space(space) as world:
         laser = Laser(world, expert.vehicle.laser_mount, LaserParams(**cfg.laser))

@@ -1,5 +1,6 @@
 """Episode sampling (REFERENCE.md §7): start and goal are distinct reachable cells at least
-``min_path_length`` m apart along the planned path; the heading is uniform in [0, 2π)."""
+``min_path_length`` m apart along the planned path; the heading is uniform in [0, 2π)
+(``heading="uniform"``, the paper's protocol) or along the path's first 0.5 m (``"path"``)."""
 
 from __future__ import annotations
 
@@ -9,14 +10,18 @@ from neural_rmp.rollout import EpisodeSpec
 from neural_rmp.sim.generator import stable_seed
 from neural_rmp.sim.planner import NoPathError, Planner
 
+HEADINGS = ("uniform", "path")
+
 
 def sample_episodes(name: str, planner: Planner, count: int, seed: int, clearance: float,
-                    min_path_length: float = 3.0) -> list[EpisodeSpec]:
+                    min_path_length: float = 3.0, heading: str = "uniform") -> list[EpisodeSpec]:
     """``count`` episodes in space ``name``, the same for the same (name, seed).
 
     Starts and goals lie on cells at least ``clearance`` m from any obstacle, so the car fits
     there at any heading; the path must exist and be at least ``min_path_length`` m long.
     """
+    if heading not in HEADINGS:
+        raise ValueError(f"heading must be one of {HEADINGS}, got {heading!r}")
     rng = np.random.default_rng([seed, stable_seed(name) % 2**32])
     cells = np.argwhere(planner.clearance >= clearance)
     if len(cells) < 2:
@@ -33,12 +38,15 @@ def sample_episodes(name: str, planner: Planner, count: int, seed: int, clearanc
         if a == b:
             continue
         start, goal = plan.cell_to_world(cells[a]), plan.cell_to_world(cells[b])
-        heading = float(rng.uniform(0.0, 2 * np.pi))
+        theta = float(rng.uniform(0.0, 2 * np.pi))
         try:
             path = planner.plan(start, goal)
         except NoPathError:
             continue
-        spec = EpisodeSpec((float(start[0]), float(start[1]), heading),
+        if heading == "path":
+            ahead = path[min(10, len(path) - 1)] - path[0]
+            theta = float(np.arctan2(ahead[1], ahead[0]))
+        spec = EpisodeSpec((float(start[0]), float(start[1]), theta),
                            (float(goal[0]), float(goal[1])), path)
         if spec.path_length >= min_path_length:
             episodes.append(spec)

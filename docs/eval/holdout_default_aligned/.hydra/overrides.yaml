@@ -1,0 +1,3 @@
+- expert=default
+- start_heading=path
+- plot_episodes=0

@@ -1,0 +1,3 @@
+- expert=reference
+- start_heading=path
+- plot_episodes=0
