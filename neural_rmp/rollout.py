@@ -9,7 +9,7 @@ for ``stuck_time`` seconds, or runs out of time. World frame: metres, radians, s
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -112,7 +112,6 @@ class _Progress:
     best_goal_distance: np.ndarray
     best_path_index: np.ndarray
     last_improved: np.ndarray
-    path_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
 
 class Rollout:

@@ -144,3 +144,14 @@ def test_grid_maps_become_boxes_that_cover_the_occupied_cells(rng):
         centre = plan.cell_to_world(np.array([r, c]))
         checker = FootprintChecker(world.shapes, MINI_OUTLINE * 0.1, floorplan=plan)
         assert checker.collides(CarState.at_rest(centre[0], centre[1]))[0]
+
+
+def test_spaces_differ_in_look_and_textures_are_deterministic():
+    from neural_rmp.sim.world import FLOOR_TEXTURES, Look, texture_image
+
+    looks = [Look.for_space(name) for name in registry()]
+    assert len({(lk.floor, lk.wall) for lk in looks}) == len(looks)
+    assert {lk.floor_texture for lk in looks} == set(FLOOR_TEXTURES)
+    a = texture_image("planks", (0.5, 0.4, 0.3), 7)
+    np.testing.assert_array_equal(a, texture_image("planks", (0.5, 0.4, 0.3), 7))
+    assert a.dtype == np.uint8 and a.shape == (256, 256, 3) and a.std() > 3

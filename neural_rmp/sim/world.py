@@ -47,15 +47,46 @@ def rectangles_from_grid(blocked: np.ndarray) -> list[tuple[int, int, int, int]]
     return rects
 
 
+FLOOR_TEXTURES = ("planks", "tiles", "carpet")
+WALL_TEXTURES = ("plaster", "stripes")
+
+
+def texture_image(kind: str, rgb: tuple[float, float, float], seed: int,
+                  size: int = 256) -> np.ndarray:
+    """A procedural texture (size, size, 3) uint8 around colour ``rgb``: planks, tiles, carpet
+    (floors) or plaster, stripes (walls)."""
+    rng = np.random.default_rng(seed)
+    shade = np.ones((size, size))
+    if kind == "planks":
+        planks = 24
+        rows = np.arange(size) * planks // size
+        shade *= (1.0 + rng.normal(0, 0.08, planks))[rows][:, None]
+        shade *= 1.0 + 0.05 * np.sin(np.linspace(0, 60, size))[None, :] * rng.uniform(0.5, 1.0)
+        shade[np.diff(rows, prepend=-1) != 0] *= 0.6  # plank seams
+    elif kind == "tiles":
+        step = size // 16
+        grid = np.zeros((size, size), bool)
+        grid[::step] = True
+        grid[:, ::step] = True
+        shade[grid] = 0.7
+    elif kind == "stripes":
+        shade *= 1.0 + 0.08 * (np.arange(size) // (size // 32) % 2)[None, :]
+    shade *= 1.0 + rng.normal(0, 0.06 if kind == "carpet" else 0.02, (size, size))
+    image = np.clip(np.asarray(rgb)[None, None, :] * shade[..., None], 0.0, 1.0)
+    return (255 * image).astype(np.uint8)
+
+
 @dataclass(frozen=True)
 class Look:
-    """Colours of one space (RGB in [0, 1]) and its light direction."""
+    """Colours of one space (RGB in [0, 1]), its floor and wall textures and light direction."""
 
     wall: tuple[float, float, float]
     floor: tuple[float, float, float]
     furniture: tuple[float, float, float]
     clutter: tuple[float, float, float]
     light_direction: tuple[float, float, float]
+    floor_texture: str = "planks"
+    wall_texture: str = "plaster"
 
     @classmethod
     def for_space(cls, name: str) -> Look:
@@ -67,7 +98,9 @@ class Look:
 
         light = rng.normal(size=3)
         light[2] = abs(light[2]) + 1.0
-        return cls(*(jitter(c) for c in palette), tuple(float(v) for v in light))
+        return cls(*(jitter(c) for c in palette), tuple(float(v) for v in light),
+                   FLOOR_TEXTURES[int(rng.integers(len(FLOOR_TEXTURES)))],
+                   WALL_TEXTURES[int(rng.integers(len(WALL_TEXTURES)))])
 
 
 class World:
@@ -120,16 +153,38 @@ class World:
         pb.configureDebugVisualizer(pb.COV_ENABLE_GUI, 0, physicsClientId=cid)
         x0, x1, y0, y1 = self.floorplan.extent
         half = [0.5 * (x1 - x0) + 1.0, 0.5 * (y1 - y0) + 1.0, 0.01]
-        self._body(pb.GEOM_BOX, {"halfExtents": half}, [0.5 * (x0 + x1), 0.5 * (y0 + y1), -0.01],
-                   0.0, (*self.look.floor, 1.0), collide=False)
+        floor = self._body(pb.GEOM_BOX, {"halfExtents": half},
+                           [0.5 * (x0 + x1), 0.5 * (y0 + y1), -0.01], 0.0, (1, 1, 1, 1),
+                           collide=False)
+        seed = stable_seed(f"texture/{self.name}")
+        self._apply_texture(floor, texture_image(self.look.floor_texture, self.look.floor, seed))
+        wall_texture = texture_image(self.look.wall_texture, self.look.wall, seed + 1)
+        wall_id = None
         for box in self.boxes:
-            colour = {"wall": self.look.wall, "furniture": self.look.furniture}.get(
+            colour = {"wall": (1.0, 1.0, 1.0), "furniture": self.look.furniture}.get(
                 box.kind, self.look.clutter)
-            self._body(pb.GEOM_BOX, {"halfExtents": [box.sx / 2, box.sy / 2, box.height / 2]},
-                       [box.cx, box.cy, box.height / 2], box.yaw, (*colour, 1.0))
+            body = self._body(pb.GEOM_BOX, {"halfExtents": [box.sx / 2, box.sy / 2,
+                                                            box.height / 2]},
+                              [box.cx, box.cy, box.height / 2], box.yaw, (*colour, 1.0))
+            if box.kind == "wall":
+                wall_id = self._apply_texture(body, wall_texture, wall_id)
         for cyl in self.cylinders:
             self._body(pb.GEOM_CYLINDER, {"radius": cyl.radius, "height": cyl.height},
                        [cyl.cx, cyl.cy, cyl.height / 2], 0.0, (*self.look.clutter, 1.0))
+
+    def _apply_texture(self, body: int, image: np.ndarray, texture_id: int | None = None) -> int:
+        """Give a body a texture (loaded once per world from a temporary PNG)."""
+        if texture_id is None:
+            import tempfile
+
+            import cv2
+
+            with tempfile.TemporaryDirectory() as tmp:
+                path = f"{tmp}/texture.png"
+                cv2.imwrite(path, cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
+                texture_id = pb.loadTexture(path, physicsClientId=self.client)
+        pb.changeVisualShape(body, -1, textureUniqueId=texture_id, physicsClientId=self.client)
+        return texture_id
 
     def _body(self, geom, dims, position, yaw, rgba, collide=True) -> int:
         cid = self.client
