@@ -2,6 +2,7 @@
 defaults:
   - vehicle: minirccar
   - expert: default
+  - planner: default
   - override hydra/launcher: joblib     # -m sweeps run in parallel locally
   - override hydra/job_logging: stdout
   - _self_
@@ -14,7 +15,7 @@ n_jobs: 1                # spaces evaluated in parallel processes (joblib)
 plot_episodes: 12        # trajectories drawn per space
 min_path_length: 3.0     # m between start and goal along the planned path
 start_heading: uniform   # uniform in [0, 2 pi) (the paper) | path (along the planned path)
-start_clearance: null    # m from obstacles for starts and goals (null: vehicle radius + 0.02)
+start_clearance: null    # m from obstacles for starts and goals (null: vehicle radius + 0.05)
 rollout:
   dt: 0.1                # control period, s
   max_steps: 2000        # timeout, steps
@@ -22,12 +23,6 @@ rollout:
   stuck_time: 10.0       # s without progress
   progress_step: 0.05    # m that count as progress
   collision_margin: 0.0  # m added around the footprint
-planner:
-  inflation_radius: 0.15 # m, impassable around obstacles
-  soft_radius: 0.45      # m, paths pay more closer than this
-  soft_weight: 4.0       # extra cost per step at the inflation ring
-  lookahead: 5.0         # m of path (at 1 point per cell) the waypoint may run ahead
-  visibility_clearance: 0.05  # m the robot-to-waypoint line must keep from obstacles
 laser:
   beams: 50
   fov_min: -120.0        # deg

@@ -48,7 +48,7 @@ def test_evaluate_writes_metrics_table_and_figures(tmp_path):
         lo, hi = space["reached_ci95"]
         assert 0.0 <= lo <= space["reached"] <= hi <= 1.0
         assert all(row["path_length_m"] >= 3.0 for row in space["rows"])
-    assert "| expert (default) |" in (tmp_path / "run" / "table.md").read_text()
+    assert "| expert (default, planner default) |" in (tmp_path / "run" / "table.md").read_text()
     for name in ("home_h1", "lab"):
         assert (tmp_path / "run" / f"trajectories_{name}.png").read_bytes()[:4] == b"\x89PNG"
     # Same seed, same episodes and outcomes.

@@ -34,12 +34,21 @@ def make_agent(cfg: DictConfig, expert: Expert, world: World):
     raise ConfigError(f"config key agent must be one of {', '.join(AGENTS)}; got {cfg.agent!r}")
 
 
+def planner_params(node) -> PlannerParams:
+    """Planner parameters from a ``planner`` config node (its ``name`` is a label only)."""
+    values = {k: v for k, v in node.items() if k != "name"}
+    try:
+        return PlannerParams(**values)
+    except TypeError as exc:
+        raise ConfigError(f"config group planner: {exc}") from None
+
+
 def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_progress: bool):
     """Run cfg.episodes episodes of the agent in one space; returns (summary, results)."""
     expert = Expert.from_config(cfg)
-    planner = Planner(space.floorplan, PlannerParams(**cfg.planner))
+    planner = Planner(space.floorplan, planner_params(cfg.planner))
     clearance = cfg.start_clearance
-    clearance = expert.vehicle.radius + 0.02 if clearance is None else float(clearance)
+    clearance = expert.vehicle.radius + 0.05 if clearance is None else float(clearance)
     if cfg.start_heading not in HEADINGS:
         raise ConfigError(f"config key start_heading must be one of {', '.join(HEADINGS)}; "
                           f"got {cfg.start_heading!r}")
@@ -79,10 +88,11 @@ def evaluate(cfg: DictConfig) -> dict:
         summaries = Parallel(n_jobs=jobs)(delayed(evaluate_space)(s, cfg, out_dir, False)
                                           for s in tqdm(spaces, desc="spaces", unit="space"))
     per_space = {s.name: m for s, m in zip(spaces, summaries, strict=True)}
-    metrics = {"agent": cfg.agent, "expert": cfg.expert.name,
+    metrics = {"agent": cfg.agent, "expert": cfg.expert.name, "planner": cfg.planner.name,
                "jacobian": cfg.expert.jacobian, "vehicle": cfg.vehicle.name,
                "seed": int(cfg.seed), "spaces": per_space, "mean": mean_over_spaces(per_space)}
     write_json(out_dir / "metrics.json", metrics)
-    label = f"{cfg.agent} ({cfg.expert.name})" if cfg.agent == "expert" else str(cfg.agent)
+    label = (f"{cfg.agent} ({cfg.expert.name}, planner {cfg.planner.name})"
+             if cfg.agent == "expert" else str(cfg.agent))
     write_text(out_dir / "table.md", table1_markdown({label: metrics}))
     return metrics

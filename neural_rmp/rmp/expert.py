@@ -56,7 +56,8 @@ class ExpertParams:
     config. Improvements over the authors' expert (off in ``reference``), used by the
     ExpertAgent: rear_sensing ``none`` | ``map`` (rear_beams more beams cast on the known map
     fill the laser's blind sector) | ``memory`` (scan points of the last memory_time s, carried
-    in the world frame); all_points_avoid gives every control point obstacle RMPs;
+    in the world frame); all_points_avoid gives every control point obstacle RMPs (those the
+    vehicle table leaves without get rear_obstacle_gain as their obstacle acceleration gain);
     escape_after (s of standstill, 0: off) starts escape_time s of backing out of a deadlock.
     """
 
@@ -77,6 +78,7 @@ class ExpertParams:
     rear_beams: int = 25
     memory_time: float = 3.0
     all_points_avoid: bool = False
+    rear_obstacle_gain: float = 1.0
     escape_after: float = 0.0
     escape_time: float = 2.0
     extra_rmps: tuple[tuple[str, ExtraRMP], ...] = ()
@@ -108,6 +110,7 @@ class ExpertParams:
             rear_beams=int(check.number("rear_beams", positive=True)),
             memory_time=check.number("memory_time", positive=True),
             all_points_avoid=bool(check.get("all_points_avoid")),
+            rear_obstacle_gain=check.number("rear_obstacle_gain", nonnegative=True),
             escape_after=check.number("escape_after", nonnegative=True),
             escape_time=check.number("escape_time", positive=True),
             extra_rmps=_extra_rmps(check, num_points),
@@ -175,7 +178,9 @@ class Expert:
             else vehicle.obstacle_mask
         self._obstacle_index = np.flatnonzero(avoid)
         self._obstacle_points = vehicle.points[self._obstacle_index]
-        self._obstacle_gain = vehicle.obstacle_gain[self._obstacle_index]
+        gain = np.where(vehicle.obstacle_mask, vehicle.obstacle_gain,
+                        self.params.rear_obstacle_gain)
+        self._obstacle_gain = gain[self._obstacle_index]
         self._workspace = Workspace()
         p = self.params
         self._obstacle_params = ObstacleParams(

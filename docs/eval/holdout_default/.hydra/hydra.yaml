@@ -120,10 +120,11 @@ hydra:
     - hydra.mode=RUN
     task:
     - expert=default
+    - planner=default
   job:
     name: evaluate
     chdir: false
-    override_dirname: expert=default
+    override_dirname: expert=default,planner=default
     id: ???
     num: ???
     config_name: evaluate
@@ -150,6 +151,7 @@ hydra:
       provider: schema
     output_dir: /work/main/docs/eval/holdout_default
     choices:
+      planner: default
       expert: default
       vehicle: minirccar
       hydra/env: default

@@ -1,1 +1,2 @@
 - expert=default
+- planner=default

@@ -103,9 +103,17 @@ expert:
   rear_beams: 25
   memory_time: 3.0
   all_points_avoid: true
-  escape_after: 0.0
+  rear_obstacle_gain: 3.0
+  escape_after: 3.0
   escape_time: 2.0
   extra_rmps: {}
+planner:
+  name: default
+  inflation_radius: 0.15
+  soft_radius: 0.45
+  soft_weight: 4.0
+  lookahead: 5.0
+  visibility_clearance: 0.3
 agent: expert
 spaces: holdout
 episodes: 200
@@ -122,12 +130,6 @@ rollout:
   stuck_time: 10.0
   progress_step: 0.05
   collision_margin: 0.0
-planner:
-  inflation_radius: 0.15
-  soft_radius: 0.45
-  soft_weight: 4.0
-  lookahead: 5.0
-  visibility_clearance: 0.05
 laser:
   beams: 50
   fov_min: -120.0

@@ -1,3 +1,4 @@
 - expert=default
+- planner=default
 - start_heading=path
 - plot_episodes=0

@@ -120,12 +120,13 @@ hydra:
     - hydra.mode=RUN
     task:
     - expert=default
+    - planner=default
     - expert.jacobian=exact
     - plot_episodes=0
   job:
     name: evaluate
     chdir: false
-    override_dirname: expert.jacobian=exact,expert=default,plot_episodes=0
+    override_dirname: expert.jacobian=exact,expert=default,planner=default,plot_episodes=0
     id: ???
     num: ???
     config_name: evaluate
@@ -152,6 +153,7 @@ hydra:
       provider: schema
     output_dir: /work/main/docs/eval/holdout_default_exact
     choices:
+      planner: default
       expert: default
       vehicle: minirccar
       hydra/env: default

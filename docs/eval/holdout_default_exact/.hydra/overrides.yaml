@@ -1,3 +1,4 @@
 - expert=default
+- planner=default
 - expert.jacobian=exact
 - plot_episodes=0

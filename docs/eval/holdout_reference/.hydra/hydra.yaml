@@ -120,10 +120,11 @@ hydra:
     - hydra.mode=RUN
     task:
     - expert=reference
+    - planner=reference
   job:
     name: evaluate
     chdir: false
-    override_dirname: expert=reference
+    override_dirname: expert=reference,planner=reference
     id: ???
     num: ???
     config_name: evaluate
@@ -150,6 +151,7 @@ hydra:
       provider: schema
     output_dir: /work/main/docs/eval/holdout_reference
     choices:
+      planner: reference
       expert: reference
       vehicle: minirccar
       hydra/env: default

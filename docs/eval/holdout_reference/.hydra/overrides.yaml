@@ -1,1 +1,2 @@
 - expert=reference
+- planner=reference

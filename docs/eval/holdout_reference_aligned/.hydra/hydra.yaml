@@ -120,12 +120,13 @@ hydra:
     - hydra.mode=RUN
     task:
     - expert=reference
+    - planner=reference
     - start_heading=path
     - plot_episodes=0
   job:
     name: evaluate
     chdir: false
-    override_dirname: expert=reference,plot_episodes=0,start_heading=path
+    override_dirname: expert=reference,planner=reference,plot_episodes=0,start_heading=path
     id: ???
     num: ???
     config_name: evaluate
@@ -152,6 +153,7 @@ hydra:
       provider: schema
     output_dir: /work/main/docs/eval/holdout_reference_aligned
     choices:
+      planner: reference
       expert: reference
       vehicle: minirccar
       hydra/env: default

@@ -1,3 +1,4 @@
 - expert=reference
+- planner=reference
 - start_heading=path
 - plot_episodes=0

@@ -120,12 +120,13 @@ hydra:
     - hydra.mode=RUN
     task:
     - expert=reference
+    - planner=reference
     - expert.jacobian=exact
     - plot_episodes=0
   job:
     name: evaluate
     chdir: false
-    override_dirname: expert.jacobian=exact,expert=reference,plot_episodes=0
+    override_dirname: expert.jacobian=exact,expert=reference,planner=reference,plot_episodes=0
     id: ???
     num: ???
     config_name: evaluate
@@ -152,6 +153,7 @@ hydra:
       provider: schema
     output_dir: /work/main/docs/eval/holdout_reference_exact
     choices:
+      planner: reference
       expert: reference
       vehicle: minirccar
       hydra/env: default

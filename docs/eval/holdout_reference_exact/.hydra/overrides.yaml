@@ -1,3 +1,4 @@
 - expert=reference
+- planner=reference
 - expert.jacobian=exact
 - plot_episodes=0

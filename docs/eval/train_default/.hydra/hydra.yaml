@@ -120,12 +120,13 @@ hydra:
     - hydra.mode=RUN
     task:
     - expert=default
+    - planner=default
     - spaces=train
     - plot_episodes=0
   job:
     name: evaluate
     chdir: false
-    override_dirname: expert=default,plot_episodes=0,spaces=train
+    override_dirname: expert=default,planner=default,plot_episodes=0,spaces=train
     id: ???
     num: ???
     config_name: evaluate
@@ -152,6 +153,7 @@ hydra:
       provider: schema
     output_dir: /work/main/docs/eval/train_default
     choices:
+      planner: default
       expert: default
       vehicle: minirccar
       hydra/env: default

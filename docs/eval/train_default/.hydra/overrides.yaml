@@ -1,3 +1,4 @@
 - expert=default
+- planner=default
 - spaces=train
 - plot_episodes=0

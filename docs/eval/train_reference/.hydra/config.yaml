@@ -103,9 +103,17 @@ expert:
   rear_beams: 25
   memory_time: 3.0
   all_points_avoid: false
+  rear_obstacle_gain: 1.0
   escape_after: 0.0
   escape_time: 2.0
   extra_rmps: {}
+planner:
+  name: reference
+  inflation_radius: 0.15
+  soft_radius: 0.45
+  soft_weight: 4.0
+  lookahead: 5.0
+  visibility_clearance: 0.05
 agent: expert
 spaces: train
 episodes: 200
@@ -113,6 +121,7 @@ seed: 0
 n_jobs: 1
 plot_episodes: 0
 min_path_length: 3.0
+start_heading: uniform
 start_clearance: null
 rollout:
   dt: 0.1
@@ -121,12 +130,6 @@ rollout:
   stuck_time: 10.0
   progress_step: 0.05
   collision_margin: 0.0
-planner:
-  inflation_radius: 0.15
-  soft_radius: 0.45
-  soft_weight: 4.0
-  lookahead: 5.0
-  visibility_clearance: 0.05
 laser:
   beams: 50
   fov_min: -120.0

@@ -1,3 +1,4 @@
 - expert=reference
+- planner=reference
 - spaces=train
 - plot_episodes=0

@@ -1,0 +1,7 @@
+# The authors' planner and waypoint rule (REFERENCE.md §7).
+name: reference
+inflation_radius: 0.15      # m, impassable around obstacles (authors: 2-6 cells of 0.05 m)
+soft_radius: 0.45           # m, paths pay more closer than this
+soft_weight: 4.0            # extra cost per step at the inflation ring
+lookahead: 5.0              # m of path (one point per cell; authors: 100 cells) the waypoint may run ahead
+visibility_clearance: 0.05  # m the robot-to-waypoint line must keep from obstacles (authors: 0.05)

@@ -1,0 +1,3 @@
+- expert=default
+- planner=reference
+- plot_episodes=0

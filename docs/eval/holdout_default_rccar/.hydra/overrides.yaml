@@ -1,0 +1,4 @@
+- expert=default
+- planner=default
+- vehicle=rccar
+- plot_episodes=0

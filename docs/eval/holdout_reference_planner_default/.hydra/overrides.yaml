@@ -1,0 +1,3 @@
+- expert=reference
+- planner=default
+- plot_episodes=0

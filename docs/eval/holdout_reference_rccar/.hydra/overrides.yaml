@@ -1,0 +1,4 @@
+- expert=reference
+- planner=reference
+- vehicle=rccar
+- plot_episodes=0

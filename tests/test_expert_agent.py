@@ -1,0 +1,70 @@
+"""The default expert's improvements: rear sensing on the map, rear obstacle RMPs, escape."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from neural_rmp.agents.expert_agent import ExpertAgent
+from neural_rmp.rmp import CarState
+from neural_rmp.rollout import Observation
+from neural_rmp.sim.floorplan import Floorplan
+from neural_rmp.sim.layout import Box
+from neural_rmp.sim.sensors import Laser
+from neural_rmp.sim.world import World
+from tests.conftest import make_expert
+
+
+def wall_behind() -> World:
+    """A single wall 0.5 m behind a car at the origin facing +x."""
+    plan = Floorplan(np.zeros((80, 80)), 0.05, (-2.0, -2.0, 0.0), name="behind")
+    return World(plan, [Box(-0.55, 0.0, 0.1, 3.0)], [])
+
+
+def observe(world, expert, state, waypoint) -> Observation:
+    laser = Laser(world, expert.vehicle.laser_mount)
+    ranges = laser.ranges(state)
+    return Observation(state, ranges, laser.points(ranges), waypoint, None,
+                       np.arange(np.size(state.x)))
+
+
+def test_default_config_turns_the_improvements_on():
+    p = make_expert("expert=default").params
+    assert p.rear_sensing == "map" and p.all_points_avoid and p.rear_obstacle_gain == 3.0
+    assert p.escape_after > 0
+    r = make_expert("expert=reference").params
+    assert r.rear_sensing == "none" and not r.all_points_avoid and r.escape_after == 0
+
+
+def test_map_rear_sensing_sees_the_wall_behind_and_the_reference_does_not():
+    state = CarState.at_rest(np.zeros(1), np.zeros(1), np.zeros(1))
+    with wall_behind() as world:
+        default = make_expert("expert=default")
+        obs = observe(world, default, state, np.array([[-2.0, 0.3]]))
+        points, mask = ExpertAgent(default, world).obstacles(obs)
+        assert mask is None and points.shape == (1, 75, 2)
+        behind = np.argmin(np.abs(np.arctan2(points[0, 50:, 1], points[0, 50:, 0] - 0.08)
+                                  - np.pi))
+        assert points[0, 50 + behind, 0] == pytest.approx(-0.5, abs=0.01)
+        laser_behind = obs.obstacles[0][obs.obstacles[0, :, 0] < 0]
+        assert np.abs(laser_behind[:, 1]).min() > 0.5  # the laser alone sees only the sides
+        # Goal behind: the reference backs into the wall region at full pull, the default brakes.
+        reference = make_expert("expert=reference")
+        moving = CarState(*(np.array([v]) for v in (0.0, 0.0, 0.0, -0.3, 0.0, 0.0)))
+        obs = observe(world, default, moving, np.array([[-2.0, 0.0]]))
+        ref_u = ExpertAgent(reference, world).act(obs)
+        def_u = ExpertAgent(default, world).act(obs)
+        assert def_u[0, 0] > ref_u[0, 0] + 0.1  # decelerates its reversing
+
+
+def test_escape_backs_out_after_standing_still():
+    expert = make_expert("expert=default", "expert.escape_after=1.0", "expert.escape_time=2.0")
+    with wall_behind() as world:
+        agent = ExpertAgent(expert, world)
+        agent.reset(1)
+        state = CarState.at_rest(np.zeros(1), np.zeros(1), np.zeros(1))
+        waypoint = np.array([[0.5, 1.5]])  # to the left; the car does not move
+        used = [agent.waypoints(observe(world, expert, state, waypoint)) for _ in range(12)]
+        assert np.allclose(used[0], waypoint)
+        escaping = used[-1][0]
+        assert escaping[0] < 0 and escaping[1] < 0  # behind, on the side away from the waypoint
