@@ -2,10 +2,11 @@
 
     python benchmarks/rollout.py [--quick] [--json PATH]
 
-One core. Closed-loop car-steps include the laser scan, the waypoint choice, the expert solve,
-the integration and the footprint collision test. Targets (issue 3): ≥ 20,000 50-beam scans/s
-batched; ≥ 2,000 single-car steps/s and ≥ 50,000 batched car-steps/s (the authors' full step:
-177 steps/s); frames/s at 64² and 224²; episodes per minute of the 200 × 5 holdout evaluation.
+One core, planner=default. Closed-loop car-steps include the laser scan, the waypoint choice,
+the expert solve, the integration and the footprint collision test. Targets (issue 3):
+≥ 20,000 50-beam scans/s batched; ≥ 2,000 single-car steps/s and ≥ 50,000 batched car-steps/s
+(the authors' full step: 177 steps/s); frames/s at 64² and 224²; episodes per minute of the
+200 × 5 holdout evaluation.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numpy as np  # noqa: E402
 
 from neural_rmp.agents.expert_agent import ExpertAgent  # noqa: E402
 from neural_rmp.config import compose  # noqa: E402
+from neural_rmp.eval.closed_loop import planner_params  # noqa: E402
 from neural_rmp.rmp import CarState, Expert  # noqa: E402
 from neural_rmp.rollout import Rollout, RolloutParams  # noqa: E402
 from neural_rmp.sim.episodes import sample_episodes  # noqa: E402
@@ -55,7 +57,7 @@ def main() -> None:
     args = common.parser(__doc__.splitlines()[0]).parse_args()
     quick = args.quick
     space = registry()[SPACE]
-    planner = Planner(space.floorplan)
+    planner = Planner(space.floorplan, planner_params(compose("evaluate").planner))
     results: dict = {"command": common.command_line(), "pinning": CORE, "space": SPACE,
                      "env": common.environment()}
     rows = []

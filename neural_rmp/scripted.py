@@ -8,25 +8,14 @@ contact. Used by the main job's demo and by behaviour tests (the paper's Fig. 5)
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from neural_rmp.geometry2d import Shapes2D, cast_rays, polygon_contacts
 from neural_rmp.rmp.ackermann import CarState, integrate
 from neural_rmp.rmp.expert import Expert
-
-
-@dataclass(frozen=True)
-class LaserSpec:
-    """A planar laser: beam angles (rad, robot frame, 0 = forward) and max range (m).
-
-    Default: the authors' 50 beams from −120° to +115.2° (4.8° apart), 50 m, noiseless.
-    """
-
-    angles: np.ndarray = field(
-        default_factory=lambda: np.deg2rad(-120.0 + 4.8 * np.arange(50)))
-    max_range: float = 50.0
+from neural_rmp.sim.sensors import LaserParams
 
 
 @dataclass(frozen=True)
@@ -95,21 +84,21 @@ def footprint(expert: Expert, state: CarState) -> np.ndarray:
 
 
 def scan_obstacles(expert: Expert, state: CarState, shapes: Shapes2D,
-                   laser: LaserSpec) -> np.ndarray:
+                   laser: LaserParams) -> np.ndarray:
     """Laser end points in the robot frame (..., R, 2) for cars at ``state``."""
     mx, my = expert.vehicle.laser_mount
     c, s = np.cos(state.theta), np.sin(state.theta)
     origin = np.stack((state.x + c * mx - s * my, state.y + s * mx + c * my), axis=-1)
-    ranges = cast_rays(origin, state.theta[..., None] + laser.angles, shapes, laser.max_range)
-    return np.stack((mx + ranges * np.cos(laser.angles), my + ranges * np.sin(laser.angles)),
-                    axis=-1)
+    angles = laser.angles
+    ranges = cast_rays(origin, state.theta[..., None] + angles, shapes, laser.max_range)
+    return np.stack((mx + ranges * np.cos(angles), my + ranges * np.sin(angles)), axis=-1)
 
 
 def run_scenario(expert: Expert, scenario: Scenario, dt: float = 0.1, max_steps: int = 600,
-                 laser: LaserSpec | None = None, margin: float = 0.0) -> ScriptedRun:
+                 laser: LaserParams | None = None, margin: float = 0.0) -> ScriptedRun:
     """Drive the expert through a scenario until it reaches the last waypoint, touches an
     obstacle (footprint within ``margin`` m) or runs out of steps."""
-    laser = laser or LaserSpec()
+    laser = laser or LaserParams()
     state = CarState.at_rest(*scenario.start)
     target = 0
     goal_tolerance = 1.5 * expert.vehicle.radius

@@ -10,14 +10,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from neural_rmp.scripted import LaserSpec, builtin_scenarios, run_scenario, scan_obstacles
+from neural_rmp.scripted import builtin_scenarios, run_scenario, scan_obstacles
+from neural_rmp.sim.sensors import LaserParams
 from tests.conftest import make_expert
 
 REPO = Path(__file__).resolve().parents[1]
 
 
 def test_laser_geometry_matches_reference(reference_expert):
-    laser = LaserSpec()
+    laser = LaserParams()
     assert laser.angles.size == 50
     assert np.rad2deg(laser.angles[[0, -1]]) == pytest.approx([-120.0, 115.2])
     # A car facing a wall 1 m ahead of its laser sees it at 1 m straight ahead.
