@@ -1,8 +1,10 @@
 """The main job on the embedded default: ``python -m neural_rmp``.
 
 Today it drives the expert through the scripted scenarios (no simulator) and writes, into the
-Hydra run directory, ``scenarios.png`` (trajectories, speed and steering) and ``summary.json``.
-Later issues grow it into the whole pipeline (data, training, evaluation, export).
+Hydra run directory, ``scenarios.png`` (trajectories, speed and steering) and ``summary.json``;
+then it evaluates the expert in closed loop on a few holdout spaces in pybullet (the
+``evaluate.py`` protocol, a short run) into ``evaluation/``. Later issues grow it into the
+whole pipeline (data, training, evaluation of the learned agents, export).
 """
 
 from __future__ import annotations
@@ -58,7 +60,27 @@ def run(cfg: DictConfig) -> dict:
         print(f"{name:<14}{row['outcome']:<11}{row['time_s']:>9.1f}"
               f"{row['min_speed']:>8.2f}{row['max_speed']:>8.2f}")
     print(f"figure: {figure}\nsummary: {out_dir / 'summary.json'}")
+    if cfg.evaluation.spaces:
+        summary["evaluation"] = closed_loop(cfg, out_dir / "evaluation")
+        write_json(out_dir / "summary.json", summary)
     return summary
+
+
+def closed_loop(cfg: DictConfig, out_dir: Path) -> dict:
+    """A short evaluate.py run of the same expert and vehicle; returns its mean metrics."""
+    from neural_rmp.config import compose
+    from neural_rmp.eval.closed_loop import evaluate
+
+    spaces = ",".join(str(s) for s in cfg.evaluation.spaces)
+    overrides = [f"vehicle={cfg.vehicle.name}", f"expert={cfg.expert.name}",
+                 f"episodes={int(cfg.evaluation.episodes)}", f"spaces=[{spaces}]",
+                 f"output_dir={out_dir}", *cfg.evaluation.overrides]
+    metrics = evaluate(compose("evaluate", overrides))
+    for name, s in metrics["spaces"].items():
+        print(f"closed loop {name:<10} reached {100 * s['reached']:5.1f} %  collision "
+              f"{100 * s['collision']:5.1f} %  ({s['episodes']} episodes)")
+    print(f"evaluation: {out_dir} (metrics.json, table.md, trajectories_*.png)")
+    return {k: metrics["mean"][k] for k in ("reached", "collision", "stuck", "spl")}
 
 
 @hydra.main(config_path=str(config_dir()), config_name="main", version_base="1.3")

@@ -67,7 +67,8 @@ def test_main_job_writes_plot_and_summary(tmp_path):
     out = tmp_path / "run"
     result = subprocess.run(
         [sys.executable, "-m", "neural_rmp", f"hydra.run.dir={out}",
-         "scenarios=[goal_ahead,facing_wall]", "max_steps=300"],
+         "scenarios=[goal_ahead,facing_wall]", "max_steps=300", "evaluation.episodes=4",
+         "evaluation.spaces=[home_h1]"],
         cwd=REPO, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     summary = json.loads((out / "summary.json").read_text())
@@ -76,6 +77,9 @@ def test_main_job_writes_plot_and_summary(tmp_path):
     png = (out / "scenarios.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     assert not list(out.glob(".*.tmp"))  # atomic writes leave no temporary files
+    assert 0.0 <= summary["evaluation"]["reached"] <= 1.0
+    metrics = json.loads((out / "evaluation" / "metrics.json").read_text())
+    assert metrics["spaces"]["home_h1"]["episodes"] == 4
 
 
 def test_main_job_bad_config_is_one_clear_line(tmp_path):
