@@ -122,3 +122,12 @@ def test_collision_stops_the_car_and_stuck_is_detected():
         (stuck,) = Rollout(world, planner, idle.vehicle, laser, params).run(
             ExpertAgent(idle, world), [spec])
         assert stuck.outcome == "stuck" and 30 <= stuck.steps <= 31
+
+
+def test_spaces_in_parallel_match_sequential(tmp_path):
+    run_evaluate(tmp_path / "seq", "spaces=[home_h1,hall_h1]", "episodes=3", "plot_episodes=0")
+    run_evaluate(tmp_path / "par", "spaces=[home_h1,hall_h1]", "episodes=3", "plot_episodes=0",
+                 "n_jobs=2")
+    seq = json.loads((tmp_path / "seq" / "metrics.json").read_text())
+    par = json.loads((tmp_path / "par" / "metrics.json").read_text())
+    assert seq["spaces"] == par["spaces"]
