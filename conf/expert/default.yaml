@@ -9,3 +9,4 @@ rear_sensing: map        # the laser's blind sector cast on the known map: no mo
 all_points_avoid: true   # the rear control points feel obstacles too ...
 rear_obstacle_gain: 3.0  # ... three times as strongly as the side points (the head has 25)
 escape_after: 3.0        # s of standstill before backing out of a wall-facing deadlock
+head_damping: 2.5        # s m/rad: half the authors' D = 5 (minirccar); turns into doors sooner

@@ -19,6 +19,7 @@ rear_beams: 25                 # beams filling the blind sector (4.8 deg apart, 
 memory_time: 3.0               # s of past scan points kept in the world frame (rear_sensing=memory)
 all_points_avoid: false        # obstacle RMPs on every control point, the rear ones too
 rear_obstacle_gain: 1.0        # obstacle accel gain of the points the vehicle table leaves blind
+head_damping: null             # s m/rad, replaces the vehicle's heading-RMP damping D (null: keep it)
 escape_after: 0.0              # s of standstill before backing out of a deadlock (0: never)
 escape_time: 2.0               # s spent backing out
 # Leaf RMPs added from config, NAME: {_target_: CLASS, points: [indices], ...}; e.g.

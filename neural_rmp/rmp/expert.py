@@ -58,7 +58,8 @@ class ExpertParams:
     fill the laser's blind sector) | ``memory`` (scan points of the last memory_time s, carried
     in the world frame); all_points_avoid gives every control point obstacle RMPs (those the
     vehicle table leaves without get rear_obstacle_gain as their obstacle acceleration gain);
-    escape_after (s of standstill, 0: off) starts escape_time s of backing out of a deadlock.
+    escape_after (s of standstill, 0: off) starts escape_time s of backing out of a deadlock;
+    head_damping (s m/rad) replaces the vehicle's heading-RMP damping D when not None.
     """
 
     name: str = "reference"
@@ -79,6 +80,7 @@ class ExpertParams:
     memory_time: float = 3.0
     all_points_avoid: bool = False
     rear_obstacle_gain: float = 1.0
+    head_damping: float | None = None
     escape_after: float = 0.0
     escape_time: float = 2.0
     extra_rmps: tuple[tuple[str, ExtraRMP], ...] = ()
@@ -111,6 +113,7 @@ class ExpertParams:
             memory_time=check.number("memory_time", positive=True),
             all_points_avoid=bool(check.get("all_points_avoid")),
             rear_obstacle_gain=check.number("rear_obstacle_gain", nonnegative=True),
+            head_damping=check.optional_number("head_damping", positive=True),
             escape_after=check.number("escape_after", nonnegative=True),
             escape_time=check.number("escape_time", positive=True),
             extra_rmps=_extra_rmps(check, num_points),
@@ -182,6 +185,8 @@ class Expert:
                         self.params.rear_obstacle_gain)
         self._obstacle_gain = gain[self._obstacle_index]
         self._workspace = Workspace()
+        self._head_damping = (vehicle.head_damping if self.params.head_damping is None
+                              else self.params.head_damping)
         p = self.params
         self._obstacle_params = ObstacleParams(
             vehicle.obstacle_repel_gain, p.obstacle_damping, p.obstacle_offset, p.obstacle_epsilon,
@@ -222,7 +227,7 @@ class Expert:
             force[..., idx, :] += f_obs
             metric[..., idx, :, :] += m_obs
         head_accel, head_weight = heading_rmp(goal[..., 1], yaw_rate, goal_on, v.head_gain,
-                                              v.head_damping, v.head_distance)
+                                              self._head_damping, v.head_distance)
         force[..., v.head_index, 1] += head_accel  # metric I: the natural force is a
         metric[..., v.head_index, 0, 0] += head_weight
         metric[..., v.head_index, 1, 1] += head_weight
