@@ -104,6 +104,7 @@ expert:
   memory_time: 3.0
   all_points_avoid: true
   rear_obstacle_gain: 3.0
+  head_damping: 2.5
   escape_after: 3.0
   escape_time: 2.0
   extra_rmps: {}
