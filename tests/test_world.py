@@ -155,3 +155,18 @@ def test_spaces_differ_in_look_and_textures_are_deterministic():
     a = texture_image("planks", (0.5, 0.4, 0.3), 7)
     np.testing.assert_array_equal(a, texture_image("planks", (0.5, 0.4, 0.3), 7))
     assert a.dtype == np.uint8 and a.shape == (256, 256, 3) and a.std() > 3
+
+
+def test_grid_ray_caster_equals_the_brute_force_cast(rng):
+    from neural_rmp.sim.raycast import GridRayCaster, cast_rays_fast
+
+    space = registry()["office_01"]
+    with World.from_space(space) as world:
+        cells = np.argwhere(Planner(space.floorplan).clearance > 0.05)
+        origins = space.floorplan.cell_to_world(cells[rng.integers(len(cells), size=128)])
+        origins = np.concatenate([origins, [[-50.0, -50.0]]])  # one outside the grid
+        angles = rng.uniform(0, 2 * np.pi, (129, 1)) + np.linspace(0, 2 * np.pi, 90)
+        for cell in (0.25, 0.5, 2.0):
+            grid = GridRayCaster(world.shapes, cell).cast(origins, angles, 50.0)
+            np.testing.assert_array_equal(grid, cast_rays_fast(origins, angles, world.shapes,
+                                                               50.0))

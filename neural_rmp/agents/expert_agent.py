@@ -21,7 +21,6 @@ import numpy as np
 
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.rollout import Observation
-from neural_rmp.sim.raycast import cast_rays_fast
 
 STANDSTILL_SPEED = 0.02  # m/s
 ESCAPE_TARGET = (-1.0, 0.6)  # m, robot frame at escape start: behind, away from the waypoint
@@ -64,8 +63,8 @@ class ExpertAgent:
             mx, my = self.expert.vehicle.laser_mount
             c, s = np.cos(state.theta), np.sin(state.theta)
             origin = np.stack((state.x + c * mx - s * my, state.y + s * mx + c * my), -1)
-            ranges = cast_rays_fast(origin, state.theta[:, None] + self.rear_angles,
-                                    self.world.shapes, float(obs.ranges.max(initial=50.0)))
+            ranges = self.world.raycaster.cast(origin, state.theta[:, None] + self.rear_angles,
+                                               float(obs.ranges.max(initial=50.0)))
             rear = np.stack((mx + ranges * np.cos(self.rear_angles),
                              my + ranges * np.sin(self.rear_angles)), -1)
             return np.concatenate((points, rear), axis=1), None

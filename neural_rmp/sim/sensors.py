@@ -18,7 +18,6 @@ import numpy as np
 import pybullet as pb
 
 from neural_rmp.rmp.ackermann import CarState
-from neural_rmp.sim.raycast import cast_rays_fast
 
 RAY_BATCH = pb.MAX_RAY_INTERSECTION_BATCH_SIZE if hasattr(
     pb, "MAX_RAY_INTERSECTION_BATCH_SIZE") else 16384
@@ -71,8 +70,8 @@ class Laser:
         y = np.atleast_1d(state.y)[:, None] + s * self.mount[0] + c * self.mount[1]
         if p.backend == "analytic":
             origins = np.concatenate((x, y), axis=1)
-            ranges = cast_rays_fast(origins, theta[:, None] + self.params.angles,
-                                    self.world.shapes, p.max_range)
+            ranges = self.world.raycaster.cast(origins, theta[:, None] + self.params.angles,
+                                               p.max_range)
         else:
             ranges = self._pybullet_ranges(x, y, c, s)
         if p.noise_std > 0:

@@ -127,6 +127,15 @@ class World:
             else np.zeros((0, 2, 2)),
             np.array([[c.cx, c.cy, c.radius] for c in self.cylinders]).reshape(-1, 3))
 
+    @property
+    def raycaster(self):
+        """The world's grid-accelerated 2-D ray caster (built on first use)."""
+        if getattr(self, "_raycaster", None) is None:
+            from neural_rmp.sim.raycast import GridRayCaster
+
+            self._raycaster = GridRayCaster(self.shapes)
+        return self._raycaster
+
     @classmethod
     def from_space(cls, space) -> World:
         """Build from a :class:`neural_rmp.sim.spaces.Space`."""
