@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
+import numba
 import numpy as np
 
 from neural_rmp.rmp.ackermann import CarState, integrate
@@ -135,6 +136,7 @@ class Rollout:
         starts = np.array([e.start for e in episodes], dtype=float).reshape(n, 3)
         goals = np.array([e.goal for e in episodes], dtype=float).reshape(n, 2)
         paths = [e.path for e in episodes]
+        packed = self.planner.pack(paths)
         state = CarState.at_rest(starts[:, 0], starts[:, 1], starts[:, 2])
         outcome = np.array(["timeout"] * n, dtype=object)
         steps = np.zeros(n, dtype=int)
@@ -157,8 +159,8 @@ class Rollout:
             position = cars.position
             ranges = self.laser.ranges(cars)
             obstacles = self.laser.points(ranges)
-            waypoints, wp_index[idx] = self.planner.waypoints(position, [paths[i] for i in idx],
-                                                              wp_index[idx])
+            waypoints, wp_index[idx] = self.planner.waypoints_packed(position, packed, idx,
+                                                                     wp_index[idx])
             waypoint = cars.to_robot_frame(waypoints[:, None, :])[:, 0]
             images = self.camera.render_batch(cars) if agent.needs_images else None
             controls = agent.act(Observation(cars, ranges, obstacles, waypoint, images, idx))
@@ -184,7 +186,7 @@ class Rollout:
             reached = ~hit & (np.hypot(*(here - goals[idx]).T) < tolerance)
             outcome[idx[reached]] = "reached"
             done |= reached
-            stuck = ~done & self._no_progress(prog, idx, here, goals[idx], paths, step,
+            stuck = ~done & self._no_progress(prog, idx, here, goals[idx], packed, step,
                                               stuck_steps)
             outcome[idx[stuck]] = "stuck"
             done |= stuck
@@ -197,7 +199,7 @@ class Rollout:
                               np.array(poses[i]) if p.record else starts[i][None],
                               collision_at[i], float(min_speed[i])) for i in range(n)]
 
-    def _no_progress(self, prog: _Progress, idx, here, goals, paths, step, window) -> np.ndarray:
+    def _no_progress(self, prog: _Progress, idx, here, goals, packed, step, window) -> np.ndarray:
         """Update the progress record; True where nothing improved for ``window`` steps.
 
         Progress is getting closer to the goal or further along the planned path (the nearest
@@ -208,15 +210,30 @@ class Rollout:
         improved = dist < prog.best_goal_distance[idx] - self.params.progress_step
         prog.best_goal_distance[idx] = np.minimum(prog.best_goal_distance[idx], dist)
         ahead = round(3.0 / self.planner.floorplan.resolution)
-        for k, i in enumerate(idx):
-            lo = int(prog.best_path_index[i])
-            window_pts = paths[i][lo:lo + ahead]
-            j = lo + int(np.argmin(np.hypot(*(window_pts - here[k]).T)))
-            if j >= prog.best_path_index[i] + step_cells:
-                prog.best_path_index[i] = j
-                improved[k] = True
+        nearest = _nearest_ahead(packed.points, packed.offsets, idx, here,
+                                 prog.best_path_index[idx], ahead)
+        moved_on = nearest >= prog.best_path_index[idx] + step_cells
+        prog.best_path_index[idx] = np.where(moved_on, nearest, prog.best_path_index[idx])
+        improved |= moved_on
         prog.last_improved[idx[improved]] = step
         return step - prog.last_improved[idx] >= window
+
+
+@numba.njit(cache=True, nogil=True)
+def _nearest_ahead(points, offsets, cars, here, start, ahead):  # pragma: no cover - compiled
+    """Per robot: the index (along its path) of the path point nearest to it among the
+    ``ahead`` points from ``start``."""
+    out = np.empty(cars.shape[0], np.int64)
+    for b in range(cars.shape[0]):
+        first = offsets[cars[b]] + start[b]
+        last = min(first + ahead, offsets[cars[b] + 1])
+        best, best_d = first, np.inf
+        for k in range(first, last):
+            d = (points[k, 0] - here[b, 0]) ** 2 + (points[k, 1] - here[b, 1]) ** 2
+            if d < best_d:
+                best, best_d = k, d
+        out[b] = best - offsets[cars[b]]
+    return out
 
 
 def _scatter(state: CarState, idx: np.ndarray, part: CarState) -> CarState:

@@ -173,6 +173,37 @@ def _furthest_visible(clearance, origin, path, lo, hi, threshold):  # pragma: no
     return -1
 
 
+@numba.njit(cache=True, nogil=True)
+def _waypoint_batch(clearance, origins, points, offsets, cars, previous, lookahead,
+                    threshold):  # pragma: no cover - compiled
+    """For each robot b (path cars[b] of the packed paths): the furthest visible index in
+    [previous, previous + lookahead] of its path, or previous when none is visible."""
+    out = previous.copy()
+    for b in range(origins.shape[0]):
+        start = offsets[cars[b]]
+        end = offsets[cars[b] + 1] - 1
+        lo = start + previous[b]
+        hi = min(lo + lookahead, end)
+        best = _furthest_visible(clearance, origins[b], points, lo, hi, threshold)
+        if best >= 0:
+            out[b] = best - start
+    return out
+
+
+@dataclass(frozen=True)
+class PackedPaths:
+    """Many paths in one array: points (N, 2) world m, cells (N, 2) grid units, and the
+    offsets (P + 1,) of each path's first point."""
+
+    points: np.ndarray
+    cells: np.ndarray
+    offsets: np.ndarray
+
+    def point(self, path: np.ndarray, index: np.ndarray) -> np.ndarray:
+        """World points (B, 2) at ``index`` along paths ``path`` (B,)."""
+        return self.points[self.offsets[path] + index]
+
+
 class Planner:
     """Plans paths on one floorplan and chooses waypoints along them."""
 
@@ -236,20 +267,27 @@ class Planner:
         Candidates are the path points from ``previous`` up to ``lookahead`` m of path further;
         the furthest visible one wins; when none is visible the previous choice stays.
         """
-        out = np.empty((len(paths), 2))
-        index = np.asarray(previous, dtype=np.int64).copy()
-        cells = max(round(self.params.lookahead / self.floorplan.resolution), 1)
-        origins = self._to_cell_units(np.asarray(positions, dtype=float))
-        for b, path in enumerate(paths):
-            lo = int(index[b])
-            hi = min(lo + cells, len(path) - 1)
-            best = _furthest_visible(self._clearance_cells, origins[b], self._to_cell_units(path),
-                                     lo, hi,
-                                     self.params.visibility_clearance / self.floorplan.resolution)
-            if best >= 0:
-                index[b] = best
-            out[b] = path[index[b]]
-        return out, index
+        packed = self.pack(paths)
+        cars = np.arange(len(paths))
+        return self.waypoints_packed(positions, packed, cars, previous)
+
+    def pack(self, paths: list[np.ndarray]) -> PackedPaths:
+        """Paths as one :class:`PackedPaths` for :meth:`waypoints_packed`."""
+        offsets = np.zeros(len(paths) + 1, dtype=np.int64)
+        offsets[1:] = np.cumsum([len(p) for p in paths])
+        points = np.concatenate(paths).astype(np.float64) if paths else np.zeros((0, 2))
+        return PackedPaths(points, np.ascontiguousarray(self._to_cell_units(points)), offsets)
+
+    def waypoints_packed(self, positions: np.ndarray, packed: PackedPaths, cars: np.ndarray,
+                         previous: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`waypoints` for robots following paths ``cars`` (B,) of ``packed``."""
+        lookahead = max(round(self.params.lookahead / self.floorplan.resolution), 1)
+        origins = np.ascontiguousarray(self._to_cell_units(np.asarray(positions, dtype=float)))
+        index = _waypoint_batch(self._clearance_cells, origins, packed.cells, packed.offsets,
+                                np.asarray(cars, dtype=np.int64),
+                                np.asarray(previous, dtype=np.int64), lookahead,
+                                self.params.visibility_clearance / self.floorplan.resolution)
+        return packed.point(np.asarray(cars, dtype=np.int64), index), index
 
     def _to_cell_units(self, xy: np.ndarray) -> np.ndarray:
         """World points (..., 2) → continuous (row, col) grid coordinates."""
