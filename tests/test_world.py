@@ -170,3 +170,15 @@ def test_grid_ray_caster_equals_the_brute_force_cast(rng):
             grid = GridRayCaster(world.shapes, cell).cast(origins, angles, 50.0)
             np.testing.assert_array_equal(grid, cast_rays_fast(origins, angles, world.shapes,
                                                                50.0))
+
+
+def test_collision_prefilter_on_the_grid_changes_no_answer(rng):
+    space = registry()["home_h2"]
+    with World.from_space(space) as world:
+        cells = np.argwhere(space.floorplan.grid == FREE)
+        xy = space.floorplan.cell_to_world(cells[rng.integers(len(cells), size=3000)])
+        state = CarState.at_rest(xy[:, 0], xy[:, 1], rng.uniform(0, 2 * np.pi, 3000))
+        exact = FootprintChecker(world.shapes, MINI_OUTLINE, 0.02).collides(state)
+        fast = FootprintChecker(world.shapes, MINI_OUTLINE, 0.02, space.floorplan)
+        np.testing.assert_array_equal(fast.collides(state), exact)
+        assert 0.05 < exact.mean() < 0.95  # both outcomes occur

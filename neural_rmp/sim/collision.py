@@ -13,7 +13,7 @@ import numpy as np
 
 from neural_rmp.geometry2d import Shapes2D, polygon_contacts
 from neural_rmp.rmp.ackermann import CarState
-from neural_rmp.sim.floorplan import OCCUPIED, Floorplan
+from neural_rmp.sim.floorplan import FREE, OCCUPIED, Floorplan
 
 
 class FootprintChecker:
@@ -32,9 +32,37 @@ class FootprintChecker:
         self._p0 = seg[:, 0]
         self._edge = seg[:, 1] - seg[:, 0]
         self._edge_len2 = np.maximum((self._edge**2).sum(-1), 1e-18)
+        self._clearance = None
+        if floorplan is not None:
+            import cv2
+
+            free = (floorplan.grid == FREE).astype(np.uint8)
+            self._clearance = (cv2.distanceTransform(free, cv2.DIST_L2, 5).astype(np.float64)
+                               * floorplan.resolution)
 
     def _near(self, centres: np.ndarray) -> np.ndarray:
-        """(B,) whether anything lies within the car's reach of its origin."""
+        """(B,) whether anything may lie within the car's reach of its origin.
+
+        With a floorplan, a car whose cell keeps more than reach + 1.5 cells of clearance is
+        certainly clear (a cell centre is at most half a cell diagonal from the car's origin,
+        and obstacles at most half a cell diagonal beyond the cells they occupy); the rest get
+        the exact distance test to every edge and disc.
+        """
+        near = np.ones(len(centres), dtype=bool)
+        if self._clearance is not None:
+            cells = self.floorplan.world_to_cell(centres)
+            inside = self.floorplan.inside(cells)
+            rows, cols = np.where(inside, cells[:, 0], 0), np.where(inside, cells[:, 1], 0)
+            slack = 1.5 * self.floorplan.resolution
+            near = ~inside | (self._clearance[rows, cols] <= self.reach + slack)
+            if not near.any():
+                return near
+            exact = np.zeros(len(centres), dtype=bool)
+            exact[near] = self._near_exact(centres[near])
+            return exact
+        return self._near_exact(centres)
+
+    def _near_exact(self, centres: np.ndarray) -> np.ndarray:
         near = np.zeros(len(centres), dtype=bool)
         if len(self._p0):
             w = centres[:, None, :] - self._p0
