@@ -2,8 +2,9 @@
 
     python benchmarks/expert.py [--quick] [--json PATH]
 
-Rows: both Jacobians with the compiled obstacle sums (the default backend), and the numpy
-backend (the same formula in array form) for comparison.
+Rows: the authors' expert (9 control points with obstacle RMPs) with both Jacobians and the
+compiled obstacle sums (the default backend), the numpy backend (the same formula in array
+form) for comparison, and the default expert (obstacle RMPs on all 12 points).
 A "solve" is the whole expert decision: 12 control points × 50 obstacle points of leaf RMPs,
 the per-point combine, the Jacobians and the pull-back solve (what the authors' solver does in
 1.15 ms, 872 solves/s, on one core of the development machine: REFERENCE.md §7).
@@ -44,8 +45,11 @@ def main() -> None:
     results = {"command": common.command_line(), "pinning": CORE, "env": common.environment(),
                "authors_single_car_solves_per_s": AUTHORS_SOLVES_PER_S, "modes": {}}
     rows = []
-    for mode, backend in (("reference", "numba"), ("exact", "numba"), ("reference", "numpy")):
-        expert = Expert.from_config(compose("main", [f"expert.jacobian={mode}",
+    for name, mode, backend in (("reference", "reference", "numba"),
+                                ("reference", "exact", "numba"),
+                                ("reference", "reference", "numpy"),
+                                ("default", "reference", "numba")):
+        expert = Expert.from_config(compose("main", [f"expert={name}", f"expert.jacobian={mode}",
                                                      f"expert.backend={backend}"]))
         one_car = tuple(x[0] for x in inputs(1))
         single = common.rate(lambda e=expert, a=one_car: e.solve(*a), 1, min_time, repeats)
@@ -54,15 +58,15 @@ def main() -> None:
             batch_args = inputs(b)
             batched[b] = common.rate(lambda e=expert, a=batch_args: e.solve(*a), b, min_time,
                                      repeats)
-        results["modes"][f"{mode}/{backend}"] = {"single_car_solves_per_s": single,
-                                                 "batched_car_solves_per_s": batched}
-        rows.append([mode, backend, "1 (unbatched)", f"{single:,.0f}", f"{1e6 / single:.0f}",
+        results["modes"][f"{name}/{mode}/{backend}"] = {"single_car_solves_per_s": single,
+                                                        "batched_car_solves_per_s": batched}
+        rows.append([name, mode, backend, "1 (unbatched)", f"{single:,.0f}", f"{1e6 / single:.0f}",
                      f"{single / AUTHORS_SOLVES_PER_S:.1f}x"])
-        rows += [[mode, backend, b, f"{r:,.0f}", f"{1e6 * b / r:.0f}",
+        rows += [[name, mode, backend, b, f"{r:,.0f}", f"{1e6 * b / r:.0f}",
                   f"{r / AUTHORS_SOLVES_PER_S:.0f}x"] for b, r in batched.items()]
     print(f"expert solves, 12 control points x 50 obstacle points, {CORE}")
-    common.print_table(["jacobian", "obstacle sums", "cars/call", "car-solves/s", "us/call",
-                        "vs authors"], rows)
+    common.print_table(["expert", "jacobian", "obstacle sums", "cars/call", "car-solves/s",
+                        "us/call", "vs authors"], rows)
     print(f"targets: single >= 5,000/s, batched >= 100,000/s; authors: {AUTHORS_SOLVES_PER_S:.0f}"
           "/s single (REFERENCE.md §7, not re-measured here)")
     common.write_json(args.json, results)
