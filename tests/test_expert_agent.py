@@ -57,14 +57,22 @@ def test_map_rear_sensing_sees_the_wall_behind_and_the_reference_does_not():
         assert def_u[0, 0] > ref_u[0, 0] + 0.1  # decelerates its reversing
 
 
-def test_escape_backs_out_after_standing_still():
+@pytest.mark.parametrize("wall_x,expect_forward", [(-0.55, True), (0.6, False)])
+def test_escape_after_standing_still_goes_the_freer_way(wall_x, expect_forward):
     expert = make_expert("expert=default", "expert.escape_after=1.0", "expert.escape_time=2.0")
-    with wall_behind() as world:
+    plan = Floorplan(np.zeros((80, 80)), 0.05, (-2.0, -2.0, 0.0), name="wall")
+    with World(plan, [Box(wall_x, 0.0, 0.1, 3.0)], []) as world:
         agent = ExpertAgent(expert, world)
         agent.reset(1)
         state = CarState.at_rest(np.zeros(1), np.zeros(1), np.zeros(1))
         waypoint = np.array([[0.5, 1.5]])  # to the left; the car does not move
-        used = [agent.waypoints(observe(world, expert, state, waypoint)) for _ in range(12)]
+        used = []
+        for _ in range(12):
+            obs = observe(world, expert, state, waypoint)
+            used.append(agent.waypoints(obs, agent.obstacles(obs)[0]))
         assert np.allclose(used[0], waypoint)
-        escaping = used[-1][0]
-        assert escaping[0] < 0 and escaping[1] < 0  # behind, on the side away from the waypoint
+        x, y = used[-1][0]
+        if expect_forward:  # the wall is behind: escape ahead, toward the waypoint's side
+            assert x > 0 and y > 0
+        else:  # the wall is ahead: back out on the side away from the waypoint
+            assert x < 0 and y < 0

@@ -8,9 +8,10 @@ it reverses blind (REFERENCE.md §7: all its collisions). Per config (``conf/exp
   ``rear_sensing: memory`` carries the scan points of the last ``memory_time`` s in the world
   frame and offers those behind the laser's field of view;
 - ``all_points_avoid`` lets every control point, the rear ones too, feel obstacles;
-- ``escape_after`` > 0: a car standing still (|v| < 2 cm/s) that long, away from its goal, backs
-  out for ``escape_time`` s toward a point behind it on the side away from its waypoint, which
-  turns its heading toward the waypoint (the wall-facing deadlock).
+- ``escape_after`` > 0: a car standing still (|v| < 2 cm/s) that long, away from its goal,
+  drives for ``escape_time`` s toward a point 1 m behind it on the side away from its waypoint
+  (which turns its heading toward the waypoint: the wall-facing deadlock), or, when its nearest
+  obstacle is behind rather than ahead, 1 m ahead on the waypoint's side.
 
 All of it prepares the expert's inputs (obstacle points, waypoint); the RMP solve is unchanged.
 """
@@ -95,8 +96,11 @@ class ExpertAgent:
         mask = np.concatenate((np.ones(obs.obstacles.shape[:2], bool), valid), axis=1)
         return points, mask
 
-    def waypoints(self, obs: Observation) -> np.ndarray:
-        """The waypoint (B, 2), replaced by the escape target while a car backs out."""
+    def waypoints(self, obs: Observation, obstacles: np.ndarray | None = None) -> np.ndarray:
+        """The waypoint (B, 2), replaced by the escape target while a car escapes a deadlock.
+
+        ``obstacles`` (B, M, 2), robot frame, choose the escape's direction (None: backwards).
+        """
         p = self.expert.params
         waypoint = obs.waypoint
         if p.escape_after <= 0:
@@ -115,8 +119,15 @@ class ExpertAgent:
         start = (self.still[idx] >= p.escape_after) & (self.escape_left[idx] <= 0)
         if start.any():
             side = -np.sign(waypoint[start, 1] + 1e-9)
-            target = np.stack((np.full(side.shape, ESCAPE_TARGET[0]), side * ESCAPE_TARGET[1]),
-                              -1)
+            forward = np.zeros(side.shape, dtype=bool)
+            if obstacles is not None:
+                pts = obstacles[start]
+                dist = np.hypot(pts[..., 0], pts[..., 1])
+                ahead = np.where(pts[..., 0] > 0, dist, np.inf).min(axis=1)
+                behind = np.where(pts[..., 0] < 0, dist, np.inf).min(axis=1)
+                forward = behind < ahead
+            along = np.where(forward, -ESCAPE_TARGET[0], ESCAPE_TARGET[0])
+            target = np.stack((along, np.where(forward, -side, side) * ESCAPE_TARGET[1]), -1)
             self.escape_goal[idx[start]] = state.select(np.flatnonzero(start)).to_world_frame(
                 target[:, None, :])[:, 0]
             self.escape_left[idx[start]] = p.escape_time
@@ -131,5 +142,5 @@ class ExpertAgent:
 
     def act(self, obs: Observation) -> np.ndarray:
         obstacles, mask = self.obstacles(obs)
-        waypoint = self.waypoints(obs)
+        waypoint = self.waypoints(obs, obstacles)
         return self.expert.solve_state(obs.state, obstacles, waypoint, mask).controls
