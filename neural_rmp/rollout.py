@@ -50,6 +50,16 @@ class Agent(Protocol):
     def act(self, obs: Observation) -> np.ndarray: ...
 
 
+class RolloutObserver(Protocol):
+    """Sees every step of a rollout (data generation, DAgger): ``step`` after the agent acted
+    (controls (B, 2) for the cars ``obs.car_index``), ``finish`` when episodes end (their
+    indices into the episode list and their outcomes)."""
+
+    def step(self, step: int, obs: Observation, controls: np.ndarray) -> None: ...
+
+    def finish(self, episodes: np.ndarray, outcomes: list[str]) -> None: ...
+
+
 @dataclass(frozen=True)
 class EpisodeSpec:
     """Start pose (x, y, θ), goal (x, y) and the planned path (N, 2), world frame."""
@@ -129,8 +139,12 @@ class Rollout:
         self.collision = FootprintChecker(world.shapes, vehicle.points,
                                           self.params.collision_margin, world.floorplan)
 
-    def run(self, agent: Agent, episodes: list[EpisodeSpec], progress=None) -> list[EpisodeResult]:
-        """Drive all episodes at once; ``progress`` (a tqdm bar) counts finished episodes."""
+    def run(self, agent: Agent, episodes: list[EpisodeSpec], progress=None,
+            observer: RolloutObserver | None = None,
+            lights: list | None = None) -> list[EpisodeResult]:
+        """Drive all episodes at once; ``progress`` (a tqdm bar) counts finished episodes,
+        ``observer`` sees each step, ``lights`` (one sensors.Lighting per episode) light the
+        camera images."""
         p = self.params
         n = len(episodes)
         starts = np.array([e.start for e in episodes], dtype=float).reshape(n, 3)
@@ -162,12 +176,18 @@ class Rollout:
             waypoints, wp_index[idx] = self.planner.waypoints_packed(position, packed, idx,
                                                                      wp_index[idx])
             waypoint = cars.to_robot_frame(waypoints[:, None, :])[:, 0]
-            images = self.camera.render_batch(cars) if agent.needs_images else None
-            controls = agent.act(Observation(cars, ranges, obstacles, waypoint, images, idx))
+            images = None
+            if agent.needs_images or (observer is not None and self.camera is not None):
+                images = self.camera.render_batch(
+                    cars, None if lights is None else [lights[i] for i in idx])
+            obs = Observation(cars, ranges, obstacles, waypoint, images, idx)
+            controls = agent.act(obs)
             if not np.all(np.isfinite(controls)):
                 bad = idx[~np.all(np.isfinite(controls), axis=-1)]
                 raise FloatingPointError(f"agent returned non-finite controls for cars "
                                          f"{bad[:10].tolist()} at step {step}")
+            if observer is not None:
+                observer.step(step, obs, controls)
             moved = integrate(cars, np.asarray(controls, dtype=float), self.vehicle, p.dt)
             travelled[idx] += np.hypot(moved.x - cars.x, moved.y - cars.y)
             min_speed[idx] = np.minimum(min_speed[idx], moved.speed)
@@ -191,8 +211,12 @@ class Rollout:
             outcome[idx[stuck]] = "stuck"
             done |= stuck
             active[idx[done]] = False
+            if observer is not None and done.any():
+                observer.finish(idx[done], [str(outcome[i]) for i in idx[done]])
             if progress is not None and done.any():
                 progress.update(int(done.sum()))
+        if observer is not None and active.any():
+            observer.finish(np.flatnonzero(active), ["timeout"] * int(active.sum()))
         if progress is not None and active.any():
             progress.update(int(active.sum()))
         return [EpisodeResult(episodes[i], str(outcome[i]), int(steps[i]), float(travelled[i]),

@@ -18,6 +18,8 @@ All of it prepares the expert's inputs (obstacle points, waypoint); the RMP solv
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from neural_rmp.rmp.expert import Expert
@@ -25,6 +27,18 @@ from neural_rmp.rollout import Observation
 
 STANDSTILL_SPEED = 0.02  # m/s
 ESCAPE_TARGET = (-1.0, 0.6)  # m, robot frame at escape start: behind, away from the waypoint
+
+
+@dataclass(frozen=True)
+class ExpertInputs:
+    """The expert's inputs at one step, robot frame: obstacle points (B, M, 2) m — the laser's
+    end points first, then any the default expert adds (rear beams, memory) — their validity
+    (B, M) or None (all valid), and the waypoint (B, 2) m it steers to (the escape target
+    while escaping)."""
+
+    obstacles: np.ndarray
+    mask: np.ndarray | None
+    waypoint: np.ndarray
 
 
 class ExpertAgent:
@@ -54,6 +68,7 @@ class ExpertAgent:
         self.memory: np.ndarray | None = None  # (cars, steps, beams, 2) world frame
         self.memory_valid: np.ndarray | None = None
         self.memory_head = 0
+        self.last: ExpertInputs | None = None
 
     def obstacles(self, obs: Observation) -> tuple[np.ndarray, np.ndarray | None]:
         """Obstacle points (B, M, 2) robot frame and their validity mask (or None)."""
@@ -140,7 +155,21 @@ class ExpertAgent:
                 self.escape_goal[idx[escaping]][:, None, :])[:, 0]
         return waypoint
 
-    def act(self, obs: Observation) -> np.ndarray:
+    def extra_points(self, beams: int) -> int:
+        """How many obstacle points the expert adds to a ``beams``-beam scan's end points."""
+        p = self.expert.params
+        if p.rear_sensing == "map":
+            return p.rear_beams
+        if p.rear_sensing == "memory":
+            return max(round(p.memory_time / self.dt), 1) * beams
+        return 0
+
+    def inputs(self, obs: Observation) -> ExpertInputs:
+        """What the expert decides from this step (advances the memory and escape timers)."""
         obstacles, mask = self.obstacles(obs)
-        waypoint = self.waypoints(obs, obstacles)
-        return self.expert.solve_state(obs.state, obstacles, waypoint, mask).controls
+        return ExpertInputs(obstacles, mask, self.waypoints(obs, obstacles))
+
+    def act(self, obs: Observation) -> np.ndarray:
+        self.last = inputs = self.inputs(obs)
+        return self.expert.solve_state(obs.state, inputs.obstacles, inputs.waypoint,
+                                       inputs.mask).controls

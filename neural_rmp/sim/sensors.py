@@ -98,8 +98,14 @@ class Laser:
 
     def points(self, ranges: np.ndarray) -> np.ndarray:
         """Beam end points (B, beams, 2) in the robot frame, m (the obstacle RMP's input)."""
-        return np.stack((self.mount[0] + ranges * self._cos, self.mount[1] + ranges * self._sin),
-                        axis=-1)
+        return beam_end_points(ranges, self._cos, self._sin, self.mount)
+
+
+def beam_end_points(ranges: np.ndarray, cos: np.ndarray, sin: np.ndarray,
+                    mount: np.ndarray) -> np.ndarray:
+    """End points (..., beams, 2), robot frame, m, of beams with ranges (..., beams) m, whose
+    angles have cosines ``cos`` and sines ``sin``, cast from the laser ``mount`` (x, y) m."""
+    return np.stack((mount[0] + ranges * cos, mount[1] + ranges * sin), axis=-1)
 
 
 @dataclass(frozen=True)
@@ -148,20 +154,59 @@ class Camera:
         except pb.error:
             return False
 
-    def render(self, x: float, y: float, theta: float) -> np.ndarray:
-        """The image seen by a car at world pose (x, y, θ)."""
+    def render(self, x: float, y: float, theta: float,
+               light: Lighting | None = None) -> np.ndarray:
+        """The image seen by a car at world pose (x, y, θ), lit by ``light`` (None: the
+        space's own light)."""
         p = self.params
         c, s = np.cos(theta), np.sin(theta)
         eye = [x + c * p.mount_x, y + s * p.mount_x, p.mount_z]
         target = [eye[0] + c, eye[1] + s, p.mount_z]
         view = pb.computeViewMatrix(eye, target, [0, 0, 1], physicsClientId=self.client)
+        extra = {} if light is None else light.pybullet_args()
+        if light is None:
+            extra["lightDirection"] = self.light_direction
         _, _, rgba, _, _ = pb.getCameraImage(
-            p.width, p.height, view, self._projection, renderer=self._renderer,
-            lightDirection=self.light_direction, shadow=0, physicsClientId=self.client)
+            p.width, p.height, view, self._projection, renderer=self._renderer, shadow=0,
+            physicsClientId=self.client, **extra)
         return np.asarray(rgba, dtype=np.uint8).reshape(p.height, p.width, 4)[..., :3].copy()
 
-    def render_batch(self, state: CarState) -> np.ndarray:
-        """Images (B, H, W, 3) for B cars (rendering is per car)."""
+    def render_batch(self, state: CarState,
+                     lights: list[Lighting] | None = None) -> np.ndarray:
+        """Images (B, H, W, 3) for B cars (rendering is per car); ``lights`` one per car."""
         xs, ys, ts = (np.atleast_1d(v) for v in (state.x, state.y, state.theta))
-        return np.stack([self.render(float(a), float(b), float(t)) for a, b, t in
-                         zip(xs, ys, ts, strict=True)])
+        per_car = lights if lights is not None else [None] * len(xs)
+        return np.stack([self.render(float(a), float(b), float(t), light) for a, b, t, light in
+                         zip(xs, ys, ts, per_car, strict=True)])
+
+
+@dataclass(frozen=True)
+class Lighting:
+    """One light for the TinyRenderer: direction (world frame, towards the light), colour RGB in
+    [0, 1] and the ambient / diffuse / specular coefficients."""
+
+    direction: tuple[float, float, float]
+    color: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    ambient: float = 0.6
+    diffuse: float = 0.35
+    specular: float = 0.05
+
+    def pybullet_args(self) -> dict:
+        return {"lightDirection": list(self.direction), "lightColor": list(self.color),
+                "lightAmbientCoeff": self.ambient, "lightDiffuseCoeff": self.diffuse,
+                "lightSpecularCoeff": self.specular}
+
+    @classmethod
+    def random(cls, rng: np.random.Generator, ambient: tuple[float, float] = (0.4, 0.8),
+               diffuse: tuple[float, float] = (0.2, 0.6),
+               tint: float = 0.15) -> Lighting:
+        """A random light above the floor (lighting randomisation, REFERENCE.md §8): direction
+        uniform over the upper hemisphere's upper part, coefficients uniform in their ranges,
+        colour 1 − U(0, tint) per channel."""
+        azimuth = rng.uniform(0.0, 2 * np.pi)
+        elevation = rng.uniform(np.deg2rad(20.0), np.deg2rad(90.0))
+        direction = (np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth),
+                     np.sin(elevation))
+        color = 1.0 - rng.uniform(0.0, tint, 3)
+        return cls(tuple(float(v) for v in direction), tuple(float(v) for v in color),
+                   float(rng.uniform(*ambient)), float(rng.uniform(*diffuse)), 0.05)

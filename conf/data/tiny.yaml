@@ -1,0 +1,11 @@
+# A few short episodes in two train spaces: the test suite's data (seconds to generate).
+defaults:
+  - cpu
+  - _self_
+
+name: tiny
+spaces: [home_01, office_01]
+episodes_per_space: 3
+cars: 3
+max_steps: 200
+min_steps: 10

@@ -1,0 +1,185 @@
+"""The torch Dataset over expert shards: raw frames → augmentation → expert labels.
+
+Shards are opened lazily in each process (a handle opened before a DataLoader forks its
+workers would corrupt reads). A sample's augmentation is drawn from a generator seeded by
+(seed, epoch, index), so it is the same whichever worker or batch reads it. A DataLoader with
+``batch_size`` reads a whole batch through :meth:`ShardDataset.__getitems__`: one vectorised
+expert call labels it. Images leave as uint8 (3, H, W); normalise them on the device.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+
+import h5py
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+from neural_rmp.data.augment import AugmentParams, augment_batch
+from neural_rmp.data.labels import Labeller
+from neural_rmp.data.shards import FRAME_DATASETS, ShardError, check_shard, read_manifest
+from neural_rmp.rmp.expert import Expert
+
+INPUTS = ("waypoint", "local_velocity", "yaw_rate", "steering", "speed")
+LABELS = ("rmp", "depth", "controls")
+READ = tuple(name for name in FRAME_DATASETS if name not in ("episode", "step", "pose"))
+CHUNK_CACHE = 8 << 20  # bytes of HDF5 chunk cache per dataset
+
+
+class ShardDataset(Dataset):
+    """All complete shards of a data directory (optionally only some DAgger ``rounds`` or
+    ``files``). ``verify``: ``size`` or ``checksum`` against the manifest; ``on_corrupt``:
+    ``fail`` raises ShardError naming the file, ``skip`` warns and leaves the shard out."""
+
+    def __init__(self, directory: str | Path, expert: Expert, augment: AugmentParams | None = None,
+                 seed: int = 0, rounds: Sequence[int] | None = None,
+                 files: Sequence[str] | None = None, verify: str = "size",
+                 on_corrupt: str = "fail") -> None:
+        self.directory = Path(directory)
+        if on_corrupt not in ("fail", "skip") or verify not in ("size", "checksum"):
+            raise ValueError(f"on_corrupt must be fail|skip and verify size|checksum, got "
+                             f"{on_corrupt!r}, {verify!r}")
+        manifest = read_manifest(self.directory)
+        if not manifest:
+            raise ShardError(f"{self.directory / 'manifest.json'}: no complete shards (generate "
+                             "them with python -m neural_rmp.data.generate)")
+        records = [r for name, r in manifest.items()
+                   if (rounds is None or r.round in rounds) and (files is None or name in files)]
+        self.files: list[Path] = []
+        counts = []
+        self.skipped: list[tuple[Path, str]] = []
+        for record in records:
+            path = self.directory / record.file
+            try:
+                frames = check_shard(path, record, verify)
+            except ShardError as exc:
+                if on_corrupt == "fail":
+                    raise
+                warnings.warn(f"skipping shard: {exc}", stacklevel=2)
+                self.skipped.append((path, str(exc)))
+                continue
+            if frames:
+                self.files.append(path)
+                counts.append(frames)
+        if not self.files:
+            raise ShardError(f"{self.directory}: no readable frames in the selected shards")
+        self.offsets = np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
+        self.augment = augment or AugmentParams(enabled=False)
+        self.seed = seed
+        self.epoch = 0
+        self.expert = expert
+        self._geometry()
+        self._handles: list[dict] | None = None
+        self._pid = -1
+
+    def _geometry(self) -> None:
+        """Laser geometry and frame shapes, which every shard must share."""
+        reference = None
+        for path in self.files:
+            with h5py.File(path, "r") as f:
+                geometry = (f["laser/angles"][()], f["laser"].attrs["mount"],
+                            f["images"].shape[1:], f["extra_obstacles"].shape[1:])
+            if reference is None:
+                reference = geometry
+            elif not (np.array_equal(geometry[0], reference[0])
+                      and np.array_equal(geometry[1], reference[1])
+                      and geometry[2:] == reference[2:]):
+                raise ShardError(f"{path}: laser geometry, image size or expert inputs differ "
+                                 f"from {self.files[0]}")
+        angles, mount, self.image_shape, _ = reference
+        self.labeller = Labeller(self.expert, angles, mount)
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_handles"], state["_pid"] = None, -1
+        return state
+
+    def __len__(self) -> int:
+        return int(self.offsets[-1])
+
+    def set_epoch(self, epoch: int) -> None:
+        """Draw new augmentations (the Lightning DataModule calls this each epoch)."""
+        self.epoch = int(epoch)
+
+    def _open(self) -> list[dict[str, h5py.Dataset]]:
+        """This process's open shards, as their per-frame datasets."""
+        if self._handles is None or self._pid != os.getpid():
+            self._handles = []
+            for path in self.files:
+                try:
+                    f = h5py.File(path, "r", rdcc_nbytes=CHUNK_CACHE, rdcc_nslots=10007)
+                except OSError as exc:
+                    raise ShardError(f"{path}: cannot be opened ({exc})") from None
+                self._handles.append({"file": f, **{name: f[name] for name in READ}})
+            self._pid = os.getpid()
+        return self._handles
+
+    def close(self) -> None:
+        if self._handles is not None and self._pid == os.getpid():
+            for handle in self._handles:
+                handle["file"].close()
+        self._handles = None
+
+    def read(self, indices: Sequence[int]) -> dict[str, np.ndarray]:
+        """Stored frames (float64, uint8 images) at global ``indices``, in their order."""
+        indices = np.asarray(indices, dtype=np.int64)
+        if indices.size and (indices.min() < 0 or indices.max() >= len(self)):
+            raise IndexError(f"index out of range [0, {len(self)})")
+        handles = self._open()
+        shard = np.searchsorted(self.offsets, indices, side="right") - 1
+        out: dict[str, np.ndarray] = {}
+        for s in np.unique(shard):
+            rows = np.flatnonzero(shard == s)
+            local = indices[rows] - self.offsets[s]
+            unique, inverse = np.unique(local, return_inverse=True)
+            for name in READ:
+                try:
+                    ds = handles[s][name]
+                    if ds.ndim > 2:  # one frame per chunk: frame reads beat a point selection
+                        values = np.stack([ds[int(i)] for i in unique])
+                    else:
+                        values = ds[unique]
+                except Exception as exc:
+                    raise ShardError(f"{self.files[s]}: cannot read {name!r} ({exc})") from None
+                if name not in out:
+                    out[name] = np.empty((len(indices), *values.shape[1:]), values.dtype)
+                out[name][rows] = values[inverse]
+        return out
+
+    def batch(self, indices: Sequence[int], augment: bool = True) -> dict[str, np.ndarray]:
+        """Frames at ``indices``, augmented (when enabled) and labelled, as numpy arrays."""
+        raw = self.read(indices)
+        if augment and self.augment.enabled:
+            rngs = [np.random.default_rng([self.seed, self.epoch, int(i)]) for i in indices]
+            raw = augment_batch(raw, self.augment, rngs)
+        raw.update(self.labeller(raw))
+        raw["index"] = np.asarray(indices, dtype=np.int64)
+        return raw
+
+    def __getitems__(self, indices: Sequence[int]) -> list[dict[str, torch.Tensor]]:
+        b = self.batch(indices)
+        images = torch.from_numpy(np.ascontiguousarray(b["images"].transpose(0, 3, 1, 2)))
+        tensors = {name: torch.from_numpy(b[name].astype(np.float32)) for name in
+                   (*INPUTS, *LABELS)}
+        index = torch.from_numpy(b["index"])
+        return [{"image": images[k], "index": index[k],
+                 **{name: t[k] for name, t in tensors.items()}} for k in range(len(indices))]
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        return self.__getitems__([int(index)])[0]
+
+
+def dataset_from_config(cfg, augment: bool = True) -> ShardDataset:
+    """The ShardDataset of a composed config (``data``, ``vehicle``, ``expert`` nodes)."""
+    from neural_rmp.config import group_file
+
+    data = cfg.data
+    params = (AugmentParams.from_config(data.augment, group_file("data", str(data.name)))
+              if augment else AugmentParams(enabled=False))
+    rounds = None if data.rounds is None else [int(r) for r in data.rounds]
+    return ShardDataset(str(data.dir), Expert.from_config(cfg), params, int(data.seed), rounds,
+                        verify=str(data.verify), on_corrupt=str(data.on_corrupt))

@@ -1,0 +1,220 @@
+"""Expert data generation: ``python -m neural_rmp.data.generate [data=tiny|cpu|paper]``.
+
+Per space of ``data.spaces`` this worker writes one shard (``data.worker`` of ``data.workers``,
+DAgger round ``data.round``): its share of ``data.episodes_per_space`` sampled start/goal
+pairs (REFERENCE.md §7), driven by the expert in pybullet with one random light per episode,
+collided and short episodes dropped. A shard already complete in the manifest is skipped, so a
+re-run after an interruption finishes only what is missing. Spread it over processes with
+Hydra: ``python -m neural_rmp.data.generate -m data.workers=4 data.worker=0,1,2,3``.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import hydra
+import numpy as np
+from joblib import Parallel, delayed
+from omegaconf import DictConfig, OmegaConf
+from tqdm import tqdm
+
+from neural_rmp.agents.expert_agent import ExpertAgent
+from neural_rmp.config import Checker, ConfigError, config_dir, group_file
+from neural_rmp.data.recorder import EpisodeRecorder
+from neural_rmp.data.shards import (
+    ShardError,
+    ShardRecord,
+    ShardWriter,
+    add_to_manifest,
+    code_version,
+    is_complete,
+    read_manifest,
+    remove_stale_temporaries,
+    sha256,
+    shard_name,
+)
+from neural_rmp.eval.closed_loop import planner_params
+from neural_rmp.io import atomic_path
+from neural_rmp.rmp import Expert
+from neural_rmp.rollout import Rollout, RolloutParams
+from neural_rmp.sim.episodes import HEADINGS, sample_episodes
+from neural_rmp.sim.floorplan import FloorplanError
+from neural_rmp.sim.generator import stable_seed
+from neural_rmp.sim.planner import NoPathError, Planner
+from neural_rmp.sim.sensors import Camera, CameraParams, Laser, LaserParams, Lighting
+from neural_rmp.sim.spaces import Space, resolve_spaces
+from neural_rmp.sim.world import World
+
+COMPRESSIONS = (None, "lzf", "gzip")
+
+
+@dataclass(frozen=True)
+class GenerationParams:
+    """The generation keys of a ``data`` config node, validated (see conf/data/cpu.yaml)."""
+
+    directory: Path
+    episodes_per_space: int
+    workers: int
+    worker: int
+    round: int
+    seed: int
+    cars: int
+    max_steps: int
+    min_steps: int
+    drop_outcomes: tuple[str, ...]
+    min_path_length: float
+    start_heading: str
+    n_jobs: int
+    compression: str | None
+    camera: CameraParams
+    randomise_lighting: bool
+    ambient: tuple[float, float]
+    diffuse: tuple[float, float]
+    tint: float
+
+    @classmethod
+    def from_config(cls, node) -> GenerationParams:
+        check = Checker(node, "data", group_file("data", str(node.get("name", "?"))))
+
+        def count(key: str, minimum: int = 1) -> int:
+            value = check.number(key)
+            if value != int(value) or value < minimum:
+                raise check.fail(key, f"must be an integer >= {minimum}, got {value!r}")
+            return int(value)
+
+        workers = count("workers")
+        worker = count("worker", 0)
+        if worker >= workers:
+            raise check.fail("worker", f"must be in [0, data.workers={workers}), got {worker}")
+        compression = check.get("compression")
+        if compression not in COMPRESSIONS:
+            raise check.fail("compression", f"must be null, lzf or gzip; got {compression!r}")
+        heading = check.choice("start_heading", HEADINGS)
+        camera = check.get("camera")
+        try:
+            camera_params = CameraParams(**camera)
+        except (TypeError, ValueError) as exc:
+            raise check.fail("camera", f"is invalid: {exc}") from None
+        light = Checker(check.get("lighting"), "data.lighting", check.origin)
+        return cls(Path(str(check.get("dir"))), count("episodes_per_space"), workers, worker,
+                   count("round", 0), count("seed", 0), count("cars"), count("max_steps"),
+                   count("min_steps", 0), tuple(check.get("drop_outcomes") or ()),
+                   check.number("min_path_length", nonnegative=True), heading, count("n_jobs"),
+                   compression, camera_params, bool(light.get("randomise")),
+                   light.vector("ambient", 2), light.vector("diffuse", 2),
+                   light.number("tint", nonnegative=True))
+
+
+def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True
+                   ) -> ShardRecord | None:
+    """Write this worker's shard of one space; None when it was already complete."""
+    gen = GenerationParams.from_config(cfg.data)
+    name = shard_name(space.name, gen.round, gen.worker, gen.workers)
+    if is_complete(gen.directory, name):
+        return None
+    remove_stale_temporaries(gen.directory, name)
+    expert = Expert.from_config(cfg)
+    planner = Planner(space.floorplan, planner_params(cfg.planner))
+    seed = gen.seed + 1_000_003 * gen.round
+    everything = sample_episodes(space.name, planner, gen.episodes_per_space, seed,
+                                 expert.vehicle.radius + 0.05, gen.min_path_length,
+                                 gen.start_heading)
+    episodes = everything[gen.worker::gen.workers]
+    rng = np.random.default_rng([gen.seed, gen.round, gen.worker, stable_seed(space.name) % 2**32])
+    lights = ([Lighting.random(rng, gen.ambient, gen.diffuse, gen.tint) for _ in episodes]
+              if gen.randomise_lighting else None)
+    params = RolloutParams(**{**cfg.rollout, "max_steps": gen.max_steps, "record": False})
+    laser_params = LaserParams(**cfg.laser)
+    cam = gen.camera
+    with World.from_space(space) as world, atomic_path(gen.directory / name) as tmp:
+        laser = Laser(world, expert.vehicle.laser_mount, laser_params, rng=np.random.default_rng(
+            [gen.seed, gen.round, gen.worker, 7]))
+        rollout = Rollout(world, planner, expert.vehicle, laser, params, Camera(world, cam))
+        agent = ExpertAgent(expert, world, params.dt, laser_params.fov_min,
+                            laser_params.fov_step, laser_params.beams)
+        writer = ShardWriter(tmp, (cam.height, cam.width, 3), laser_params.beams,
+                             agent.extra_points(laser_params.beams), gen.compression)
+        outcomes: dict[str, int] = {}
+        dropped: dict[str, int] = {}
+        bar = tqdm(total=len(episodes), desc=name, unit="episode", disable=not show_progress)
+        for first in range(0, len(episodes), gen.cars):
+            batch = episodes[first:first + gen.cars]
+
+            def keep(k: int, frames: dict, outcome: str, batch=batch) -> None:
+                e = batch[k]
+                writer.append_episode(frames, e.start, e.goal, outcome)
+
+            recorder = EpisodeRecorder(agent, batch, gen.min_steps, gen.drop_outcomes, keep)
+            results = rollout.run(agent, batch, bar, recorder,
+                                  None if lights is None else lights[first:first + gen.cars])
+            for r in results:
+                outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
+            for reason, n in recorder.dropped.items():
+                dropped[reason] = dropped.get(reason, 0) + n
+        bar.close()
+        attrs = {"config": OmegaConf.to_yaml(cfg, resolve=True), "seed": gen.seed,
+                 "round": gen.round, "worker": gen.worker, "workers": gen.workers,
+                 "space": space.name, "code_version": code_version(), "dt": params.dt,
+                 "outcomes": json.dumps(outcomes), "dropped": json.dumps(dropped),
+                 "expert": str(cfg.expert.name), "vehicle": str(cfg.vehicle.name)}
+        frames, kept = writer.frames, len(writer.episode_rows)
+        writer.close(attrs, laser_params.angles, expert.vehicle.laser_mount)
+        size, digest = tmp.stat().st_size, sha256(tmp)
+    record = ShardRecord(name, space.name, gen.round, gen.worker, gen.workers, frames, kept,
+                         sum(dropped.values()), size, digest)
+    add_to_manifest(gen.directory, record)
+    return record
+
+
+def generate(cfg: DictConfig) -> list[tuple[str, ShardRecord | None]]:
+    """This worker's shards for every configured space: (space, record or None if skipped)."""
+    gen = GenerationParams.from_config(cfg.data)
+    Expert.from_config(cfg)  # a bad config fails before any work
+    spaces = resolve_spaces(OmegaConf.to_object(cfg.data.spaces)
+                            if not isinstance(cfg.data.spaces, str) else cfg.data.spaces)
+    if gen.n_jobs == 1:
+        records = [generate_shard(s, cfg) for s in spaces]
+    else:
+        records = Parallel(n_jobs=gen.n_jobs)(delayed(generate_shard)(s, cfg, False)
+                                              for s in tqdm(spaces, desc="spaces", unit="space"))
+    return [(s.name, r) for s, r in zip(spaces, records, strict=True)]
+
+
+def ensure_shards(cfg: DictConfig) -> dict[str, ShardRecord]:
+    """Generate every worker's missing shards of the configured data (one process after the
+    other); returns the manifest. ``train.py`` calls this before training."""
+    for worker in range(int(cfg.data.workers)):
+        part = cfg.copy()
+        part.data.worker = worker
+        generate(part)
+    return read_manifest(Path(str(cfg.data.dir)))
+
+
+def summary_lines(results: list[tuple[str, ShardRecord | None]], directory: Path) -> list[str]:
+    lines = []
+    for space, record in results:
+        if record is None:
+            lines.append(f"{space:<12} complete already (skipped)")
+        else:
+            lines.append(f"{space:<12} {record.file}: {record.episodes} episodes, "
+                         f"{record.frames} frames, {record.dropped_episodes} dropped, "
+                         f"{record.bytes / 1e6:.1f} MB")
+    lines.append(f"shards and manifest: {directory / 'manifest.json'}")
+    return lines
+
+
+@hydra.main(config_path=str(config_dir()), config_name="generate", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    try:
+        results = generate(cfg)
+    except (ConfigError, FloorplanError, NoPathError, ShardError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    print("\n".join(summary_lines(results, Path(str(cfg.data.dir)))))
+
+
+if __name__ == "__main__":
+    main()

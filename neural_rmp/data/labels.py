@@ -1,0 +1,65 @@
+"""Labels computed by the expert at load time (DESIGN.md §2), vectorised over a batch.
+
+From the stored scan, the expert's extra obstacle points, the (augmented) odometry and the
+(augmented) waypoint, the expert gives the three heads' targets:
+
+- ``rmp`` (B, P, 5): per control point the combined acceleration (ẍ, ÿ) m/s² and the metric's
+  upper triangle (m11, m12, m22), robot frame — the paper's RMP head;
+- ``depth`` (B, beams): the scan, m;
+- ``controls`` (B, 2): the expert's command [v̇ m/s², ψ̇ rad/s] (ψ̇ clipped to the limit).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from neural_rmp.rmp.expert import Expert, ExpertOutput
+from neural_rmp.sim.sensors import beam_end_points
+
+RMP_FIELDS = ("accel_x", "accel_y", "m11", "m12", "m22")
+
+
+def pack_rmp(accel: np.ndarray, metric: np.ndarray) -> np.ndarray:
+    """(..., P, 2) accelerations and (..., P, 2, 2) metrics → (..., P, 5)."""
+    return np.concatenate((accel, metric[..., 0, 0:1], metric[..., 0, 1:2], metric[..., 1, 1:2]),
+                          axis=-1)
+
+
+def unpack_rmp(packed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(..., P, 5) → accelerations (..., P, 2) and symmetric metrics (..., P, 2, 2)."""
+    accel = packed[..., 0:2]
+    m11, m12, m22 = packed[..., 2], packed[..., 3], packed[..., 4]
+    metric = np.stack((np.stack((m11, m12), -1), np.stack((m12, m22), -1)), -2)
+    return accel, metric
+
+
+class Labeller:
+    """The expert applied to stored frames. ``angles`` (beams,) rad and ``mount`` (x, y) m are
+    the laser geometry the scans were taken with."""
+
+    def __init__(self, expert: Expert, angles: np.ndarray, mount: np.ndarray) -> None:
+        self.expert = expert
+        self.angles = np.asarray(angles, dtype=float)
+        self.mount = np.asarray(mount, dtype=float)
+        self._cos, self._sin = np.cos(self.angles), np.sin(self.angles)
+
+    def obstacles(self, batch: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray | None]:
+        """The expert's obstacle points (B, M, 2) and validity mask (None when all valid)."""
+        points = beam_end_points(batch["scan"], self._cos, self._sin, self.mount)
+        extra, valid = batch["extra_obstacles"], batch["extra_valid"]
+        if extra.shape[1] == 0:
+            return points, None
+        points = np.concatenate((points, extra), axis=1)
+        if valid.all():
+            return points, None
+        return points, np.concatenate((np.ones(batch["scan"].shape, bool), valid), axis=1)
+
+    def decide(self, batch: dict[str, np.ndarray]) -> ExpertOutput:
+        obstacles, mask = self.obstacles(batch)
+        return self.expert.solve(batch["steering"], batch["yaw_rate"], batch["local_velocity"],
+                                 obstacles, batch["waypoint"], mask)
+
+    def __call__(self, batch: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        out = self.decide(batch)
+        return {"rmp": pack_rmp(out.accel, out.metric), "depth": batch["scan"].copy(),
+                "controls": out.controls}

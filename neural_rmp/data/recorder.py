@@ -1,0 +1,67 @@
+"""Records an expert rollout frame by frame and hands whole kept episodes to a shard writer."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from neural_rmp.agents.expert_agent import ExpertAgent
+from neural_rmp.rollout import EpisodeSpec, Observation
+
+FIELDS = ("images", "scan", "extra_obstacles", "extra_valid", "waypoint", "path_waypoint",
+          "speed", "steering", "yaw_rate", "local_velocity", "pose", "controls")
+
+
+class EpisodeRecorder:
+    """A rollout observer: buffers each car's frames and, when its episode ends, passes the
+    frames to ``keep(episode index, frames, outcome)`` unless the episode collided (or ended
+    in another of ``drop_outcomes``) or is shorter than ``min_steps``.
+
+    ``agent`` is the ExpertAgent that drives (its last inputs are what the labels need).
+    """
+
+    def __init__(self, agent: ExpertAgent, episodes: list[EpisodeSpec], min_steps: int,
+                 drop_outcomes: tuple[str, ...],
+                 keep: Callable[[int, dict[str, np.ndarray], str], None]) -> None:
+        self.agent = agent
+        self.episodes = episodes
+        self.min_steps = min_steps
+        self.drop_outcomes = tuple(drop_outcomes)
+        self.keep = keep
+        self.buffers: dict[int, dict[str, list]] = {}
+        self.dropped: dict[str, int] = {}
+        self.kept = 0
+
+    def step(self, step: int, obs: Observation, controls: np.ndarray) -> None:
+        inputs = self.agent.last
+        if inputs is None or obs.images is None:
+            raise RuntimeError("EpisodeRecorder needs an ExpertAgent that acted and a camera")
+        beams = obs.ranges.shape[1]
+        extra = inputs.obstacles[:, beams:]
+        valid = (np.ones(extra.shape[:2], bool) if inputs.mask is None
+                 else inputs.mask[:, beams:])
+        s = obs.state
+        values = {"images": obs.images, "scan": obs.ranges, "extra_obstacles": extra,
+                  "extra_valid": valid, "waypoint": inputs.waypoint,
+                  "path_waypoint": obs.waypoint, "speed": s.speed, "steering": s.steering,
+                  "yaw_rate": s.yaw_rate, "local_velocity": s.local_velocity,
+                  "pose": np.stack((s.x, s.y, s.theta), -1), "controls": controls}
+        for k, car in enumerate(obs.car_index):
+            buffer = self.buffers.setdefault(int(car), {name: [] for name in FIELDS})
+            for name in FIELDS:
+                buffer[name].append(np.array(values[name][k], copy=True))
+
+    def finish(self, episodes: np.ndarray, outcomes: list[str]) -> None:
+        for car, outcome in zip(episodes, outcomes, strict=True):
+            buffer = self.buffers.pop(int(car), None)
+            frames = 0 if buffer is None else len(buffer["images"])
+            if outcome in self.drop_outcomes or outcome == "collision":
+                reason = outcome
+            elif frames < self.min_steps:
+                reason = "short"
+            else:
+                self.keep(int(car), {k: np.stack(v) for k, v in buffer.items()}, outcome)
+                self.kept += 1
+                continue
+            self.dropped[reason] = self.dropped.get(reason, 0) + 1
