@@ -1,5 +1,8 @@
-# Training (python train.py): the configured data is generated first when its shards are
-# missing (neural_rmp.data.generate.ensure_shards).
+# Training (python train.py): config groups in the lightning-hydra-template way. The configured
+# data is generated first when its shards are missing.
+#   python train.py experiment=cpu model=rmp
+#   python train.py -m experiment=cpu model=rmp,depth,controls
+#   python train.py experiment=cpu model=rmp ckpt_path=last     # resume the newest run of NAME
 defaults:
   - vehicle: minirccar
   - expert: default
@@ -7,16 +10,30 @@ defaults:
   - rollout: default
   - laser: default
   - data: cpu
+  - model: rmp
+  - dagger: default
+  - trainer: default
+  - callbacks: default
+  - logger: tensorboard
+  - paths: default
+  - _self_
+  - experiment: null
+  - debug: null
   - override hydra/launcher: joblib
   - override hydra/job_logging: stdout
-  - _self_
 
+name: ${model.name}         # run name: runs/NAME/TIME
+seed: 0
+ckpt_path: null             # null | last (newest runs/NAME/*/checkpoints/last.ckpt) | a path
 output_dir: ${hydra:runtime.output_dir}
 
 hydra:
   run:
-    dir: outputs/train/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}
+    dir: ${paths.runs_dir}/${name}/${now:%Y-%m-%d_%H-%M-%S-%f}
   sweep:
-    dir: multirun/train/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}
+    dir: ${paths.runs_dir}
+    subdir: ${name}/${now:%Y-%m-%d_%H-%M-%S-%f}
   job:
     chdir: false
+  launcher:
+    n_jobs: 1               # -m sweeps train one after the other (each uses all cores)

@@ -11,7 +11,7 @@ seed: 0
 cars: 16                    # episodes driven side by side in one world
 max_steps: 1000             # timeout of a generation episode, steps of rollout.dt
 min_steps: 50               # shorter episodes are dropped (the authors drop < 200)
-drop_outcomes: [collision]  # episodes ending so are dropped (collided: always)
+drop_outcomes: [collision]  # episodes ending so are dropped (DAgger rounds keep all)
 min_path_length: 3.0        # m between start and goal along the path
 start_heading: uniform      # uniform (the paper) | path
 n_jobs: 1                   # spaces generated in parallel processes within this worker
@@ -43,3 +43,8 @@ augment:                    # the paper's randomisation (REFERENCE.md §8), per 
   image_probability: 0.5
   contrast: [0.5, 2.0]
   brightness: [-0.2, 0.2]   # in units of full scale
+loader:
+  batch_size: 64
+  num_workers: 2
+  val_fraction: 0.05        # of the expert episodes, held out for validation
+  samples_per_epoch: null   # frames per training epoch (null: all expert training frames)

@@ -9,3 +9,7 @@ episodes_per_space: 3
 cars: 3
 max_steps: 200
 min_steps: 10
+loader:
+  batch_size: 16
+  num_workers: 0
+  val_fraction: 0.2

@@ -69,6 +69,7 @@ class ExpertAgent:
         self.memory_valid: np.ndarray | None = None
         self.memory_head = 0
         self.last: ExpertInputs | None = None
+        self.last_controls: np.ndarray | None = None
 
     def obstacles(self, obs: Observation) -> tuple[np.ndarray, np.ndarray | None]:
         """Obstacle points (B, M, 2) robot frame and their validity mask (or None)."""
@@ -171,5 +172,6 @@ class ExpertAgent:
 
     def act(self, obs: Observation) -> np.ndarray:
         self.last = inputs = self.inputs(obs)
-        return self.expert.solve_state(obs.state, inputs.obstacles, inputs.waypoint,
-                                       inputs.mask).controls
+        self.last_controls = self.expert.solve_state(obs.state, inputs.obstacles,
+                                                     inputs.waypoint, inputs.mask).controls
+        return self.last_controls

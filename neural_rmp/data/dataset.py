@@ -173,13 +173,16 @@ class ShardDataset(Dataset):
         return self.__getitems__([int(index)])[0]
 
 
-def dataset_from_config(cfg, augment: bool = True) -> ShardDataset:
-    """The ShardDataset of a composed config (``data``, ``vehicle``, ``expert`` nodes)."""
+def dataset_from_config(cfg, augment: bool = True,
+                        rounds: Sequence[int] | None = None) -> ShardDataset:
+    """The ShardDataset of a composed config (``data``, ``vehicle``, ``expert`` nodes);
+    ``rounds`` overrides ``data.rounds``."""
     from neural_rmp.config import group_file
 
     data = cfg.data
     params = (AugmentParams.from_config(data.augment, group_file("data", str(data.name)))
               if augment else AugmentParams(enabled=False))
-    rounds = None if data.rounds is None else [int(r) for r in data.rounds]
+    if rounds is None and data.rounds is not None:
+        rounds = [int(r) for r in data.rounds]
     return ShardDataset(str(data.dir), Expert.from_config(cfg), params, int(data.seed), rounds,
                         verify=str(data.verify), on_corrupt=str(data.on_corrupt))

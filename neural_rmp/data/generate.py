@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import json
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import hydra
 import numpy as np
@@ -108,9 +110,18 @@ class GenerationParams:
                    light.number("tint", nonnegative=True))
 
 
-def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True
-                   ) -> ShardRecord | None:
-    """Write this worker's shard of one space; None when it was already complete."""
+def expert_driver(expert: Expert, world: World, laser: LaserParams, dt: float) -> ExpertAgent:
+    """The default driver of generation: the expert itself."""
+    return ExpertAgent(expert, world, dt, laser.fov_min, laser.fov_step, laser.beams)
+
+
+def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
+                   driver: Callable[..., Any] = expert_driver) -> ShardRecord | None:
+    """Write this worker's shard of one space; None when it was already complete.
+
+    ``driver(expert, world, laser_params, dt)`` makes the agent that drives (DAgger: a mixture
+    of learner and expert); the labels are always the expert's.
+    """
     gen = GenerationParams.from_config(cfg.data)
     name = shard_name(space.name, gen.round, gen.worker, gen.workers)
     if is_complete(gen.directory, name):
@@ -133,10 +144,10 @@ def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True
         laser = Laser(world, expert.vehicle.laser_mount, laser_params, rng=np.random.default_rng(
             [gen.seed, gen.round, gen.worker, 7]))
         rollout = Rollout(world, planner, expert.vehicle, laser, params, Camera(world, cam))
-        agent = ExpertAgent(expert, world, params.dt, laser_params.fov_min,
-                            laser_params.fov_step, laser_params.beams)
+        agent = driver(expert, world, laser_params, params.dt)
+        labeller = agent if isinstance(agent, ExpertAgent) else agent.expert
         writer = ShardWriter(tmp, (cam.height, cam.width, 3), laser_params.beams,
-                             agent.extra_points(laser_params.beams), gen.compression)
+                             labeller.extra_points(laser_params.beams), gen.compression)
         outcomes: dict[str, int] = {}
         dropped: dict[str, int] = {}
         bar = tqdm(total=len(episodes), desc=name, unit="episode", disable=not show_progress)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -15,13 +16,16 @@ FIELDS = ("images", "scan", "extra_obstacles", "extra_valid", "waypoint", "path_
 
 class EpisodeRecorder:
     """A rollout observer: buffers each car's frames and, when its episode ends, passes the
-    frames to ``keep(episode index, frames, outcome)`` unless the episode collided (or ended
-    in another of ``drop_outcomes``) or is shorter than ``min_steps``.
+    frames to ``keep(episode index, frames, outcome)`` unless the episode ended in one of
+    ``drop_outcomes`` (expert data: collisions; DAgger keeps them) or is shorter than
+    ``min_steps``.
 
-    ``agent`` is the ExpertAgent that drives (its last inputs are what the labels need).
+    ``agent`` is the ExpertAgent that drives, or a DAgger mixture of learner and expert: its
+    ``last`` expert inputs are what the labels need and ``last_controls`` the expert's command
+    (stored as the ``controls`` label, whoever drove).
     """
 
-    def __init__(self, agent: ExpertAgent, episodes: list[EpisodeSpec], min_steps: int,
+    def __init__(self, agent: ExpertAgent | Any, episodes: list[EpisodeSpec], min_steps: int,
                  drop_outcomes: tuple[str, ...],
                  keep: Callable[[int, dict[str, np.ndarray], str], None]) -> None:
         self.agent = agent
@@ -46,7 +50,10 @@ class EpisodeRecorder:
                   "extra_valid": valid, "waypoint": inputs.waypoint,
                   "path_waypoint": obs.waypoint, "speed": s.speed, "steering": s.steering,
                   "yaw_rate": s.yaw_rate, "local_velocity": s.local_velocity,
-                  "pose": np.stack((s.x, s.y, s.theta), -1), "controls": controls}
+                  "pose": np.stack((s.x, s.y, s.theta), -1),
+                  "controls": getattr(self.agent, "last_controls", None)}
+        if values["controls"] is None:
+            values["controls"] = controls
         for k, car in enumerate(obs.car_index):
             buffer = self.buffers.setdefault(int(car), {name: [] for name in FIELDS})
             for name in FIELDS:
@@ -56,7 +63,7 @@ class EpisodeRecorder:
         for car, outcome in zip(episodes, outcomes, strict=True):
             buffer = self.buffers.pop(int(car), None)
             frames = 0 if buffer is None else len(buffer["images"])
-            if outcome in self.drop_outcomes or outcome == "collision":
+            if outcome in self.drop_outcomes:
                 reason = outcome
             elif frames < self.min_steps:
                 reason = "short"

@@ -1,0 +1,24 @@
+# DAgger (neural_rmp.training.dagger): from the second epoch, a growing share of DAgger samples.
+name: default
+enabled: true
+start_epoch: 1              # first epoch (0-based) trained with DAgger data (the paper: the 2nd)
+spaces: train               # where the learner drives
+episodes_per_space: 4       # per round
+cars: 16                    # driven side by side
+max_steps: 600              # steps of rollout.dt per DAgger episode
+min_steps: 10               # shorter episodes are dropped (collided ones are kept: DAgger wants them)
+seed: 1000
+beta:                       # probability that the expert's command is executed, per car and step
+  kind: exponential         # constant | linear | exponential | growing
+  start: 0.5
+  end: 0.0
+  rounds: 5
+  decay: 0.5
+share:                      # share of an epoch's samples drawn from DAgger rounds
+  kind: growing             # the paper's growing share: start + (end - start) (k + 1) / (k + 2)
+  start: 0.0
+  end: 0.6
+  rounds: 5
+  decay: 0.5
+cap_frames: 200000          # most DAgger frames trained on (newest rounds first); null: all
+takeover_distance: null     # m: the expert drives when an obstacle is closer (null: off)

@@ -1,0 +1,15 @@
+# @package _global_
+# Trains a working agent on 2 CPU cores: the small CNN at 64 x 64 on the cpu data (about 2,000
+# expert trajectories), 6 epochs of 60,000 samples, DAgger from the second epoch.
+defaults:
+  - override /data: cpu
+name: cpu_${model.name}
+data:
+  loader:
+    batch_size: 64
+    num_workers: 1
+    samples_per_epoch: 60000
+trainer:
+  max_epochs: 6
+dagger:
+  episodes_per_space: 4

@@ -1,0 +1,21 @@
+# The RMP head (the paper's): per control point 2 accelerations + 3 metric numbers.
+name: rmp
+net:
+  _target_: neural_rmp.models.network.NavigationNet
+  head: rmp
+  backbone: small_cnn       # small_cnn (the authors' 64 x 64 scale) | resnet18 | resnet50 (paper)
+  weights: null             # a local torchvision state-dict file for the backbone (no download)
+  widths: [32, 64, 128, 256, 512]   # small_cnn channel widths
+  metric: raw               # raw (the paper) | cholesky (always positive semi-definite)
+  inputs: [waypoint, local_velocity, yaw_rate]   # (+ steering) odometry encoders, 256 each
+  beams: ${laser.beams}
+  image_features: 512
+  encoder: 256
+  hidden: 640
+module:
+  _target_: neural_rmp.models.module.NavigationModule
+  lr: 3.0e-4                # Adam (the authors' conventions)
+  weight_decay: 0.0
+  step_size: 1              # StepLR: every epoch ...
+  gamma: 0.7                # ... times 0.7
+  log_images_every: 1       # epochs between TensorBoard prediction pictures

@@ -1,0 +1,113 @@
+"""Learned agents: a network's prediction turned into controls through the expert's own solver
+(the three heads share one solver and one rollout, DESIGN.md §1).
+
+- ``rmp``: predicted per-point RMPs → the expert's pull-back and resolve → [v̇, ψ̇];
+- ``depth``: the predicted scan → the expert (its obstacle points), waypoint from the planner;
+- ``controls``: the prediction is the command (ψ̇ clipped to the limit).
+
+``MixedAgent`` is DAgger's driver: per car and step the expert's command with probability β
+(or when an obstacle is closer than ``takeover_distance``), the learner's otherwise; it keeps
+the expert's inputs and command of every step for the labels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from neural_rmp.agents.expert_agent import ExpertAgent
+from neural_rmp.data.labels import unpack_rmp
+from neural_rmp.models.network import NavigationNet
+from neural_rmp.rmp.expert import Expert
+from neural_rmp.rollout import Observation
+from neural_rmp.sim.sensors import beam_end_points
+
+
+class LearnedAgent:
+    """A trained network driving; inference batched over the rollout's cars."""
+
+    needs_images = True
+
+    def __init__(self, net: NavigationNet, expert: Expert, laser_angles: np.ndarray,
+                 laser_mount, device: str | torch.device = "cpu") -> None:
+        self.net = net.eval()
+        self.expert = expert
+        self.device = torch.device(device)
+        angles = np.asarray(laser_angles, dtype=float)
+        self._cos, self._sin = np.cos(angles), np.sin(angles)
+        self.mount = np.asarray(laser_mount, dtype=float)
+
+    def reset(self, cars: int) -> None:
+        pass
+
+    def predict(self, obs: Observation) -> np.ndarray:
+        """The network's prediction in label units, (B, *label_shape)."""
+        s = obs.state
+        batch = {"image": torch.from_numpy(np.ascontiguousarray(
+                     obs.images.transpose(0, 3, 1, 2))),
+                 "waypoint": torch.from_numpy(obs.waypoint),
+                 "local_velocity": torch.from_numpy(s.local_velocity),
+                 "yaw_rate": torch.from_numpy(np.asarray(s.yaw_rate, float)),
+                 "steering": torch.from_numpy(np.asarray(s.steering, float))}
+        with torch.inference_mode():
+            batch = {k: v.to(self.device) for k, v in batch.items()}
+            out = self.net.physical(self.net(batch)).double().cpu().numpy()
+        if not np.all(np.isfinite(out)):
+            raise FloatingPointError("the network predicted NaN or infinite values")
+        return out
+
+    def controls_from_prediction(self, obs: Observation, predicted: np.ndarray) -> np.ndarray:
+        s = obs.state
+        head = self.net.head
+        if head == "rmp":
+            accel, metric = unpack_rmp(predicted)
+            return self.expert.controls_from_rmps(accel, metric, s.steering, s.yaw_rate,
+                                                  s.local_velocity)[0]
+        if head == "depth":
+            points = beam_end_points(np.clip(predicted, 0.0, None), self._cos, self._sin,
+                                     self.mount)
+            return self.expert.solve_state(s, points, obs.waypoint).controls
+        limit = self.expert.vehicle.steering_rate_limit
+        return np.stack((predicted[:, 0], np.clip(predicted[:, 1], -limit, limit)), -1)
+
+    def act(self, obs: Observation) -> np.ndarray:
+        return self.controls_from_prediction(obs, self.predict(obs))
+
+
+class MixedAgent:
+    """DAgger's per-step mixture of the expert (probability ``beta``) and the learner."""
+
+    needs_images = True
+
+    def __init__(self, learner: LearnedAgent, expert: ExpertAgent, beta: float,
+                 rng: np.random.Generator, takeover_distance: float | None = None) -> None:
+        self.learner, self.expert, self.beta = learner, expert, float(beta)
+        self.rng = rng
+        self.takeover_distance = takeover_distance
+        self.learner_steps = 0
+        self.expert_steps = 0
+
+    def reset(self, cars: int) -> None:
+        self.expert.reset(cars)
+        self.learner.reset(cars)
+
+    @property
+    def last(self):
+        return self.expert.last
+
+    @property
+    def last_controls(self) -> np.ndarray | None:
+        return self.expert.last_controls
+
+    def act(self, obs: Observation) -> np.ndarray:
+        expert_controls = self.expert.act(obs)
+        use_expert = self.rng.random(len(expert_controls)) < self.beta
+        if self.takeover_distance is not None:
+            use_expert |= obs.ranges.min(axis=1) < self.takeover_distance
+        if use_expert.all():
+            self.expert_steps += len(use_expert)
+            return expert_controls
+        learned = self.learner.act(obs)
+        self.expert_steps += int(use_expert.sum())
+        self.learner_steps += int((~use_expert).sum())
+        return np.where(use_expert[:, None], expert_controls, learned)

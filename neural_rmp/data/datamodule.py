@@ -1,0 +1,173 @@
+"""The Lightning DataModule: expert shards (+ DAgger shards), an episode-level validation split,
+and an epoch sampler that mixes DAgger samples in at the scheduled share.
+
+An epoch draws ``samples_per_epoch`` frames (null: as many as the expert training frames):
+a share ``dagger_share(epoch)`` from DAgger rounds (≥ 1), the rest from the expert's round 0,
+each without replacement while it lasts. The draw depends only on (seed, epoch), and each rank
+of a DDP run takes every world-size-th sample, so resumed and distributed runs see the same
+data. The shards are re-read every epoch (``reload_dataloaders_every_n_epochs=1``), which is
+how new DAgger shards join training.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Sampler
+
+from neural_rmp.data.dataset import ShardDataset, dataset_from_config
+from neural_rmp.data.shards import read_manifest
+from neural_rmp.sim.generator import stable_seed
+
+
+class EpochSampler(Sampler[int]):
+    """Indices of one epoch: ``n_dagger`` from ``dagger`` and the rest from ``expert``."""
+
+    def __init__(self, expert: np.ndarray, dagger: np.ndarray, total: int, share: float,
+                 seed: int, epoch: int, rank: int = 0, world: int = 1) -> None:
+        rng = np.random.default_rng([seed, epoch])
+        n_dagger = round(total * share) if len(dagger) else 0
+        picks = [_draw(rng, expert, total - n_dagger), _draw(rng, dagger, n_dagger)]
+        order = np.concatenate(picks)
+        order = order[rng.permutation(len(order))]
+        self.indices = order[rank::world]
+        self.dagger_fraction = n_dagger / max(total, 1)
+
+    def __iter__(self) -> Iterator[int]:
+        return iter(int(i) for i in self.indices)
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+
+def _draw(rng: np.random.Generator, pool: np.ndarray, count: int) -> np.ndarray:
+    """``count`` indices from ``pool``: whole permutations, then a partial one."""
+    if count <= 0 or len(pool) == 0:
+        return np.zeros(0, np.int64)
+    reps = [pool[rng.permutation(len(pool))] for _ in range(count // len(pool))]
+    reps.append(pool[rng.permutation(len(pool))[:count % len(pool)]])
+    return np.concatenate(reps)
+
+
+def validation_mask(dataset: ShardDataset, fraction: float, seed: int) -> np.ndarray:
+    """Frames whose episode (shard file, episode id) hashes below ``fraction``."""
+    import h5py
+
+    mask = np.zeros(len(dataset), bool)
+    for k, path in enumerate(dataset.files):
+        with h5py.File(path, "r") as f:
+            episode = f["episode"][()]
+        keys = np.array([stable_seed(f"{seed}/{path.name}/{e}") % 10_000 for e in
+                         range(int(episode.max(initial=-1)) + 1)])
+        if len(keys):
+            mask[dataset.offsets[k]:dataset.offsets[k + 1]] = keys[episode] < fraction * 10_000
+    return mask
+
+
+class ShardDataModule(L.LightningDataModule):
+    """cfg: a composed config with ``data`` (incl. ``data.loader``), ``vehicle``, ``expert``;
+    ``dagger``: DAgger parameters (None or disabled: expert data only). Before each epoch that
+    DAgger covers, the current network (the trainer's LightningModule ``net``) drives the
+    round's rollouts on rank 0."""
+
+    def __init__(self, cfg, dagger=None) -> None:
+        super().__init__()
+        self.cfg = cfg
+        self.dagger = dagger  # training.dagger.DaggerParams or None
+        loader = cfg.data.loader
+        self.batch_size = int(loader.batch_size)
+        self.num_workers = int(loader.num_workers)
+        self.val_fraction = float(loader.val_fraction)
+        self.samples_per_epoch = loader.samples_per_epoch
+        self.seed = int(cfg.data.seed)
+        self.train_set: ShardDataset | None = None
+        self.val_indices = np.zeros(0, np.int64)
+        self.last_sampler: EpochSampler | None = None
+
+    def setup(self, stage: str | None = None) -> None:
+        from neural_rmp.data.generate import ensure_shards
+
+        if self.trainer is None or self.trainer.is_global_zero:
+            ensure_shards(self.cfg)
+        if self.trainer is not None:
+            self.trainer.strategy.barrier("shards")
+        self._load(0)
+
+    def _dagger_on(self) -> bool:
+        return self.dagger is not None and self.dagger.enabled
+
+    def _load(self, epoch: int) -> None:
+        rounds = [0]
+        if self._dagger_on():
+            from neural_rmp.training.dagger import dagger_rounds
+
+            rounds += dagger_rounds(self.cfg.data.dir, self.dagger, epoch)
+        self.train_set = dataset_from_config(self.cfg, augment=True, rounds=rounds)
+        self.val_set = dataset_from_config(self.cfg, augment=False, rounds=rounds)  # same files
+        rounds = np.zeros(len(self.train_set), np.int64)  # per frame; validation: round 0 only
+        manifest = read_manifest(self.train_set.directory)
+        for k, path in enumerate(self.train_set.files):
+            rounds[self.train_set.offsets[k]:self.train_set.offsets[k + 1]] = \
+                manifest[path.name].round
+        val = validation_mask(self.train_set, self.val_fraction, self.seed) & (rounds == 0)
+        self.val_indices = np.flatnonzero(val)
+        self.expert_indices = np.flatnonzero(~val & (rounds == 0))
+        self.dagger_indices = np.flatnonzero(rounds > 0)
+
+    def _epoch(self) -> int:
+        return 0 if self.trainer is None else int(self.trainer.current_epoch)
+
+    def collect_dagger(self, epoch: int) -> None:
+        """Write the DAgger round of ``epoch`` (rank 0; complete shards are skipped)."""
+        from neural_rmp.training.dagger import collect_round
+
+        round_ = self.dagger.round_for_epoch(epoch)
+        if round_ == 0:
+            return
+        if self.trainer is None or self.trainer.is_global_zero:
+            net = self.trainer.lightning_module.net if self.trainer is not None else None
+            if net is None:
+                raise RuntimeError("DAgger needs the trainer's network")
+            collect_round(self.cfg, self.dagger, net, round_)
+        if self.trainer is not None:
+            self.trainer.strategy.barrier("dagger")
+
+    def train_dataloader(self) -> DataLoader:
+        epoch = self._epoch()
+        if self._dagger_on() and self.dagger.round_for_epoch(epoch) > 0:
+            self.collect_dagger(epoch)
+        if epoch > 0:
+            self._load(epoch)  # DAgger may have added shards
+        self.train_set.set_epoch(epoch)
+        rank, world = ((self.trainer.global_rank, self.trainer.world_size) if self.trainer
+                       else (0, 1))
+        total = int(self.samples_per_epoch or len(self.expert_indices))
+        self.last_sampler = EpochSampler(self.expert_indices, self.dagger_indices, total,
+                                         self.dagger_share(epoch), self.seed, epoch, rank, world)
+        self.log_info = {"epoch": epoch, "dagger_share": self.last_sampler.dagger_fraction,
+                         "dagger_frames": len(self.dagger_indices)}
+        return self._loader(self.train_set, self.last_sampler)
+
+    def dagger_share(self, epoch: int) -> float:
+        return self.dagger.share_for_epoch(epoch) if self._dagger_on() else 0.0
+
+    def val_dataloader(self) -> DataLoader:
+        rank, world = ((self.trainer.global_rank, self.trainer.world_size) if self.trainer
+                       else (0, 1))
+        return self._loader(self.val_set, self.val_indices[rank::world].tolist())
+
+    def _loader(self, dataset, sampler) -> DataLoader:
+        return DataLoader(dataset, batch_size=self.batch_size, sampler=sampler,
+                          num_workers=self.num_workers, persistent_workers=False,
+                          pin_memory=torch.cuda.is_available(), drop_last=False)
+
+    def statistics_batch(self, count: int = 4096) -> dict[str, torch.Tensor]:
+        """A seeded sample of augmented training frames for the normalisation statistics."""
+        rng = np.random.default_rng([self.seed, 99])
+        pool = self.expert_indices
+        picked = np.sort(rng.choice(pool, min(count, len(pool)), replace=False))
+        samples = self.train_set.__getitems__(picked.tolist())
+        return {key: torch.stack([s[key] for s in samples]) for key in samples[0]}

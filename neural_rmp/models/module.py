@@ -1,0 +1,90 @@
+"""The LightningModule: L2 loss on normalised labels, Adam + StepLR (the authors' conventions,
+REFERENCE.md §8), per-component losses and pictures in TensorBoard.
+
+The loss is the squared error summed over a sample's outputs and averaged over the batch, on
+labels normalised by the training statistics stored in the network's buffers. A non-finite
+loss stops the run with an error naming the epoch and step (the last good checkpoint stays).
+"""
+
+from __future__ import annotations
+
+import lightning as L
+import torch
+
+from neural_rmp.models.heads import component_names
+from neural_rmp.models.network import NavigationNet
+
+
+class NonFiniteLossError(FloatingPointError):
+    """The loss became NaN or infinite."""
+
+
+class NavigationModule(L.LightningModule):
+    def __init__(self, net: NavigationNet, lr: float = 3e-4, weight_decay: float = 0.0,
+                 step_size: int = 1, gamma: float = 0.7, log_images_every: int = 1,
+                 image_samples: int = 6) -> None:
+        super().__init__()
+        self.net = net
+        self.save_hyperparameters(ignore=["net"])
+
+    @property
+    def head(self) -> str:
+        return self.net.head
+
+    def setup(self, stage: str) -> None:
+        datamodule = getattr(self.trainer, "datamodule", None)
+        if stage == "fit" and not bool(self.net.stats_ready) and datamodule is not None:
+            batch = datamodule.statistics_batch()
+            self.net.set_statistics(batch, batch[self.head])
+
+    def forward(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        return self.net(batch)
+
+    def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        error = (self.net(batch) - self.net.normalise(batch[self.head].float())) ** 2
+        error = error.reshape(len(error), -1, error.shape[-1]) if error.ndim > 2 else \
+            error.reshape(len(error), 1, -1)
+        parts = {name: error[..., s].sum(dim=(1, 2)).mean()
+                 for name, s in component_names(self.head).items()}
+        parts["loss"] = error.sum(dim=(1, 2)).mean()
+        return parts
+
+    def training_step(self, batch, batch_idx: int) -> torch.Tensor:
+        parts = self.losses(batch)
+        if not torch.isfinite(parts["loss"]):
+            raise NonFiniteLossError(
+                f"non-finite training loss ({parts['loss'].item()}) at epoch "
+                f"{self.current_epoch}, step {self.global_step}: stopping; the last good "
+                "checkpoint is kept (lower model.lr or check the data)")
+        self.log_dict({f"train/{k}": v for k, v in parts.items()}, prog_bar=False,
+                      on_step=True, on_epoch=True, batch_size=len(batch["image"]))
+        return parts["loss"]
+
+    def validation_step(self, batch, batch_idx: int) -> None:
+        parts = self.losses(batch)
+        self.log_dict({f"val/{k}": v for k, v in parts.items()}, prog_bar=True,
+                      on_epoch=True, batch_size=len(batch["image"]), sync_dist=True)
+        if batch_idx == 0 and self.current_epoch % self.hparams.log_images_every == 0:
+            self._log_pictures(batch)
+
+    def _log_pictures(self, batch) -> None:
+        logger = self.logger
+        if logger is None or not hasattr(logger.experiment, "add_figure") or \
+                not self.trainer.is_global_zero:
+            return
+        from neural_rmp.viz.predictions import prediction_figure
+
+        k = min(self.hparams.image_samples, len(batch["image"]))
+        with torch.no_grad():
+            predicted = self.net.physical(self.net({n: v[:k] for n, v in batch.items()}))
+        figure = prediction_figure(self.head, batch, predicted.cpu().numpy(), k)
+        logger.experiment.add_figure(f"val/{self.head}_predictions", figure,
+                                     global_step=self.global_step)
+
+    def configure_optimizers(self):
+        optimizer = torch.optim.Adam(self.parameters(), lr=self.hparams.lr,
+                                     weight_decay=self.hparams.weight_decay)
+        scheduler = torch.optim.lr_scheduler.StepLR(optimizer, self.hparams.step_size,
+                                                    self.hparams.gamma)
+        return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler,
+                                                         "interval": "epoch"}}

@@ -1,0 +1,110 @@
+"""The navigation network (REFERENCE.md §8, the paper's section IV), readable top to bottom.
+
+image (B, 3, H, W) uint8 ─► /255, ImageNet normalisation ─► backbone ─► linear to 512
+waypoint (B, 2) m, local velocity (B, 2) m/s, yaw rate (B, 1) rad/s (+ optional steering) ─►
+    each normalised by its data statistics ─► its own 2-layer MLP to 256
+concatenate (512 + 256 k) ─► two branches Linear-ReLU-Linear-ReLU (640, 640) ─► head outputs
+
+Outputs are predicted in label units normalised by the training labels' mean and standard
+deviation (buffers saved in the checkpoint); :meth:`NavigationNet.physical` turns them back.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from neural_rmp.models.backbones import build_backbone
+from neural_rmp.models.heads import METRICS, cholesky_metric, head_sizes, label_shape
+
+IMAGENET_MEAN = (0.485, 0.456, 0.406)
+IMAGENET_STD = (0.229, 0.224, 0.225)
+ODOMETRY = {"waypoint": 2, "local_velocity": 2, "yaw_rate": 1, "steering": 1}
+
+
+def mlp(sizes: list[int], last_activation: bool = True) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for k in range(len(sizes) - 1):
+        layers.append(nn.Linear(sizes[k], sizes[k + 1]))
+        if k < len(sizes) - 2 or last_activation:
+            layers.append(nn.ReLU(inplace=True))
+    return nn.Sequential(*layers)
+
+
+class NavigationNet(nn.Module):
+    """One network of the paper's comparison. head: rmp | depth | controls; points: control
+    points P; beams of the scan; metric: raw | cholesky (rmp head)."""
+
+    def __init__(self, head: str = "rmp", backbone: str = "small_cnn", points: int = 12,
+                 beams: int = 50, metric: str = "raw", inputs: tuple[str, ...] = (
+                     "waypoint", "local_velocity", "yaw_rate"), image_features: int = 512,
+                 encoder: int = 256, hidden: int = 640, weights: str | None = None,
+                 widths: tuple[int, ...] = (32, 64, 128, 256, 512)) -> None:
+        super().__init__()
+        if metric not in METRICS:
+            raise ValueError(f"metric must be one of {', '.join(METRICS)}; got {metric!r}")
+        unknown = set(inputs) - set(ODOMETRY)
+        if unknown:
+            raise ValueError(f"unknown network inputs {sorted(unknown)}; choose from "
+                             f"{', '.join(ODOMETRY)}")
+        self.head, self.metric, self.inputs = head, metric, tuple(inputs)
+        self.points, self.beams = points, beams
+        self.label_shape = label_shape(head, points, beams)
+        self.backbone, features = build_backbone(backbone, weights, tuple(widths))
+        self.project = (nn.Identity() if features == image_features
+                        else nn.Linear(features, image_features))
+        self.encoders = nn.ModuleDict({name: mlp([ODOMETRY[name], encoder, encoder])
+                                       for name in self.inputs})
+        joint = image_features + encoder * len(self.inputs)
+        sizes = head_sizes(head, points, beams)
+        self.branches = nn.ModuleList(
+            [nn.Sequential(mlp([joint, hidden, hidden]), nn.Linear(hidden, n)) for n in sizes])
+        self.register_buffer("image_mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1))
+        self.register_buffer("image_std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1))
+        for name in self.inputs:
+            self.register_buffer(f"{name}_mean", torch.zeros(ODOMETRY[name]))
+            self.register_buffer(f"{name}_std", torch.ones(ODOMETRY[name]))
+        self.register_buffer("label_mean", torch.zeros(self.label_shape))
+        self.register_buffer("label_std", torch.ones(self.label_shape))
+        self.register_buffer("stats_ready", torch.tensor(False))
+
+    def set_statistics(self, inputs: dict[str, torch.Tensor], labels: torch.Tensor) -> None:
+        """Normalisation from a sample of training data: inputs (N, d) per name, labels (N, …)."""
+        for name in self.inputs:
+            x = inputs[name].reshape(len(labels), -1).double()
+            getattr(self, f"{name}_mean").copy_(x.mean(0))
+            getattr(self, f"{name}_std").copy_(x.std(0).clamp_min(1e-3))
+        self.label_mean.copy_(labels.double().mean(0))
+        self.label_std.copy_(labels.double().std(0).clamp_min(1e-6))
+        self.stats_ready.fill_(True)
+
+    def features(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        image = batch["image"].float().div_(255.0)
+        image = (image - self.image_mean) / self.image_std
+        parts = [self.project(self.backbone(image))]
+        for name in self.inputs:
+            x = batch[name].float().reshape(len(image), -1)
+            mean, std = getattr(self, f"{name}_mean"), getattr(self, f"{name}_std")
+            parts.append(self.encoders[name]((x - mean) / std))
+        return torch.cat(parts, dim=-1)
+
+    def forward(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        """Normalised predictions (B, *label_shape)."""
+        joint = self.features(batch)
+        a, b = (branch(joint) for branch in self.branches)
+        n = len(joint)
+        if self.head != "rmp":
+            return torch.cat((a, b), -1).reshape(n, *self.label_shape)
+        accel = a.reshape(n, self.points, 2)
+        metric = b.reshape(n, self.points, 3)
+        if self.metric == "cholesky":  # PSD in physical units, then normalised like the labels
+            physical = cholesky_metric(metric)
+            metric = (physical - self.label_mean[:, 2:]) / self.label_std[:, 2:]
+        return torch.cat((accel, metric), -1)
+
+    def normalise(self, labels: torch.Tensor) -> torch.Tensor:
+        return (labels - self.label_mean) / self.label_std
+
+    def physical(self, normalised: torch.Tensor) -> torch.Tensor:
+        """Predictions in label units (the rmp head: accelerations m/s², metric numbers)."""
+        return normalised * self.label_std + self.label_mean

@@ -1,0 +1,1 @@
+"""Training: the Hydra-composed run (``train(cfg)``), DAgger and the training callbacks."""

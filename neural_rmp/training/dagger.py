@@ -1,0 +1,161 @@
+"""DAgger (Ross et al. 2011; the paper: from the second epoch, a growing share of DAgger samples).
+
+Before epoch e ≥ ``start_epoch`` the current learner drives in the DAgger spaces, mixed per
+step with the expert (expert probability β of round k = e − start_epoch, by ``beta``'s
+schedule; optional expert takeover near obstacles); the expert labels every visited state;
+round k + 1's shards (one per space) are written atomically and join the manifest. Epoch e then
+draws ``share`` (by its schedule) of its samples from the DAgger rounds, newest first within
+``cap_frames``. Rounds are files named by their round, and collection skips complete shards,
+so a resumed run continues with exactly the same DAgger state.
+
+Schedules over k = 0, 1, 2, ... (``start``, ``end``, ``rounds``, ``decay``):
+constant: start; linear: start → end over ``rounds``; exponential: end + (start − end) decayᵏ;
+growing (the paper's growing share): start + (end − start) (k + 1) / (k + 2).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from neural_rmp.config import Checker, ConfigError, group_file
+from neural_rmp.data.shards import ShardRecord, read_manifest
+
+SCHEDULES = ("constant", "linear", "exponential", "growing")
+
+
+@dataclass(frozen=True)
+class Schedule:
+    kind: str = "constant"
+    start: float = 0.0
+    end: float = 0.0
+    rounds: int = 1
+    decay: float = 0.5
+
+    def __call__(self, k: int) -> float:
+        if self.kind == "constant":
+            return self.start
+        if self.kind == "linear":
+            return self.start + (self.end - self.start) * min(k / max(self.rounds - 1, 1), 1.0)
+        if self.kind == "exponential":
+            return self.end + (self.start - self.end) * self.decay ** k
+        return self.start + (self.end - self.start) * (k + 1) / (k + 2)
+
+    @classmethod
+    def from_config(cls, node: Mapping[str, Any], prefix: str, origin: str) -> Schedule:
+        check = Checker(node, prefix, origin)
+        value = cls(check.choice("kind", SCHEDULES), check.number("start", nonnegative=True),
+                    check.number("end", nonnegative=True),
+                    int(check.number("rounds", positive=True)),
+                    check.number("decay", nonnegative=True))
+        if max(value.start, value.end) > 1:
+            raise check.fail("start", "and end must be fractions in [0, 1]")
+        return value
+
+
+@dataclass(frozen=True)
+class DaggerParams:
+    enabled: bool
+    start_epoch: int
+    spaces: Any
+    episodes_per_space: int
+    cars: int
+    max_steps: int
+    min_steps: int
+    beta: Schedule
+    share: Schedule
+    cap_frames: int | None
+    takeover_distance: float | None
+    seed: int
+
+    @classmethod
+    def from_config(cls, node: Mapping[str, Any]) -> DaggerParams:
+        origin = group_file("dagger", str(node.get("name", "?")))
+        check = Checker(node, "dagger", origin)
+        cap = check.get("cap_frames")
+        spaces = check.get("spaces")
+        return cls(bool(check.get("enabled")), int(check.number("start_epoch", nonnegative=True)),
+                   OmegaConf.to_object(spaces) if not isinstance(spaces, str) else spaces,
+                   int(check.number("episodes_per_space", positive=True)),
+                   int(check.number("cars", positive=True)),
+                   int(check.number("max_steps", positive=True)),
+                   int(check.number("min_steps", nonnegative=True)),
+                   Schedule.from_config(check.get("beta"), "dagger.beta", origin),
+                   Schedule.from_config(check.get("share"), "dagger.share", origin),
+                   None if cap is None else int(check.number("cap_frames", positive=True)),
+                   check.optional_number("takeover_distance", positive=True),
+                   int(check.number("seed", nonnegative=True)))
+
+    def round_for_epoch(self, epoch: int) -> int:
+        """The DAgger round collected before ``epoch`` (0: none)."""
+        return 0 if not self.enabled or epoch < self.start_epoch else epoch - self.start_epoch + 1
+
+    def share_for_epoch(self, epoch: int) -> float:
+        r = self.round_for_epoch(epoch)
+        return 0.0 if r == 0 else self.share(r - 1)
+
+
+def rounds_within_cap(manifest: dict[str, ShardRecord], cap: int | None, upto: int) -> list[int]:
+    """DAgger rounds 1..upto to train on: the newest ones whose frames fit in ``cap``."""
+    frames: dict[int, int] = {}
+    for r in manifest.values():
+        if 1 <= r.round <= upto:
+            frames[r.round] = frames.get(r.round, 0) + r.frames
+    chosen, total = [], 0
+    for round_ in sorted(frames, reverse=True):
+        if cap is not None and chosen and total + frames[round_] > cap:
+            break
+        chosen.append(round_)
+        total += frames[round_]
+    return sorted(chosen)
+
+
+def collect_round(cfg: DictConfig, params: DaggerParams, net, round_: int,
+                  show_progress: bool = False) -> list[tuple[str, ShardRecord | None]]:
+    """Round ``round_``'s shards: the learner ``net`` mixed with the expert, expert labels."""
+    from neural_rmp.agents.expert_agent import ExpertAgent
+    from neural_rmp.agents.learned import LearnedAgent, MixedAgent
+    from neural_rmp.data.generate import generate_shard
+    from neural_rmp.sim.spaces import resolve_spaces
+
+    part = cfg.copy()
+    OmegaConf.set_struct(part, False)
+    part.data.update(round=round_, episodes_per_space=params.episodes_per_space, workers=1,
+                     worker=0, cars=params.cars, max_steps=params.max_steps,
+                     min_steps=params.min_steps, seed=params.seed,
+                     drop_outcomes=[])
+    beta = params.beta(round_ - 1)
+    device = next(net.parameters()).device
+    was_training = net.training
+
+    def driver(expert, world, laser, dt):
+        rng = np.random.default_rng([params.seed, round_, 17])
+        learner = LearnedAgent(net, expert, laser.angles, expert.vehicle.laser_mount, device)
+        mixed = ExpertAgent(expert, world, dt, laser.fov_min, laser.fov_step, laser.beams)
+        return MixedAgent(learner, mixed, beta, rng, params.takeover_distance)
+
+    try:
+        spaces = resolve_spaces(params.spaces)
+        results = [(s.name, generate_shard(s, part, show_progress, driver)) for s in spaces]
+    finally:
+        net.train(was_training)
+    return results
+
+
+def dagger_rounds(directory, params: DaggerParams, epoch: int) -> list[int]:
+    """Rounds an epoch trains on, per the cap."""
+    return rounds_within_cap(read_manifest(directory), params.cap_frames,
+                             params.round_for_epoch(epoch))
+
+
+def check_dagger(node) -> DaggerParams:
+    try:
+        return DaggerParams.from_config(node)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"config group dagger: {exc}") from None

@@ -1,0 +1,80 @@
+"""``train(cfg) -> (metrics, objects)``: one Hydra-composed training run, callable from tests.
+
+Instantiates the network, LightningModule, DataModule (with DAgger), callbacks, logger and
+Trainer from their config groups (``_target_``), resolves ``ckpt_path=last`` to the newest
+``runs/NAME/*/checkpoints/last.ckpt``, fits, and writes ``metrics.json`` into the run directory.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import lightning as L
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+from neural_rmp.config import ConfigError
+from neural_rmp.data.datamodule import ShardDataModule
+from neural_rmp.io import write_json
+from neural_rmp.rmp.vehicle import Vehicle
+from neural_rmp.training.dagger import check_dagger
+
+
+def resolve_checkpoint(cfg: DictConfig) -> str | None:
+    """``ckpt_path``: null, ``last`` (newest last.ckpt of runs/NAME) or a file that must exist."""
+    value = cfg.ckpt_path
+    if value is None:
+        return None
+    if str(value) == "last":
+        root = Path(str(cfg.paths.runs_dir)) / str(cfg.name)
+        here = Path(str(cfg.output_dir)).resolve()
+        found = [p for p in root.glob("*/checkpoints/last.ckpt")
+                 if p.parent.parent.resolve() != here]
+        if not found:
+            raise ConfigError(f"config key ckpt_path=last: no {root}/*/checkpoints/last.ckpt "
+                              "to resume (train once first, or give a path)")
+        return str(max(found, key=lambda p: p.stat().st_mtime))
+    path = Path(str(value))
+    if not path.is_file():
+        raise ConfigError(f"config key ckpt_path: checkpoint {path} does not exist")
+    return str(path)
+
+
+def build_net(cfg: DictConfig):
+    vehicle = Vehicle.from_config(cfg.vehicle)
+    try:
+        return instantiate(cfg.model.net, points=vehicle.num_points,
+                           inputs=tuple(cfg.model.net.inputs), widths=tuple(cfg.model.net.widths))
+    except Exception as exc:
+        cause = exc.__cause__ or exc
+        raise ConfigError(f"config group model ({cfg.model.name}): {cause}") from None
+
+
+def train(cfg: DictConfig, extra_callbacks: Sequence[L.Callback] = ()) -> tuple[dict, dict]:
+    """Fit one head; returns (final metrics, {trainer, module, datamodule, checkpoint dir})."""
+    L.seed_everything(int(cfg.seed), workers=True)
+    checkpoint = resolve_checkpoint(cfg)
+    dagger = check_dagger(cfg.dagger)
+    datamodule = ShardDataModule(cfg, dagger)
+    net = build_net(cfg)
+    module = instantiate(cfg.model.module, net=net)
+    callbacks = [instantiate(node) for node in (cfg.callbacks or {}).values()]
+    callbacks += list(extra_callbacks)
+    logger = instantiate(cfg.logger) if cfg.get("logger") else False
+    trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=logger,
+                                     reload_dataloaders_every_n_epochs=1,
+                                     use_distributed_sampler=False)
+    out = Path(str(cfg.output_dir))
+    if trainer.is_global_zero:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    trainer.fit(module, datamodule=datamodule, ckpt_path=checkpoint)
+    metrics = {k: float(v) for k, v in trainer.callback_metrics.items() if v.numel() == 1}
+    metrics.update(epoch=int(trainer.current_epoch), global_step=int(trainer.global_step),
+                   parameters=sum(p.numel() for p in net.parameters()))
+    if trainer.is_global_zero:
+        write_json(out / "metrics.json", {"name": str(cfg.name), "head": str(cfg.model.name),
+                                          "resumed_from": checkpoint, "metrics": metrics})
+    return metrics, {"trainer": trainer, "module": module, "datamodule": datamodule,
+                     "checkpoints": out / "checkpoints"}
