@@ -166,7 +166,9 @@ def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
             for reason, n in recorder.dropped.items():
                 dropped[reason] = dropped.get(reason, 0) + n
         bar.close()
-        attrs = {"config": OmegaConf.to_yaml(cfg, resolve=True), "seed": gen.seed,
+        used = OmegaConf.masked_copy(cfg, ["vehicle", "expert", "planner", "rollout", "laser",
+                                           "data"])
+        attrs = {"config": OmegaConf.to_yaml(used, resolve=True), "seed": gen.seed,
                  "round": gen.round, "worker": gen.worker, "workers": gen.workers,
                  "space": space.name, "code_version": code_version(), "dt": params.dt,
                  "outcomes": json.dumps(outcomes), "dropped": json.dumps(dropped),

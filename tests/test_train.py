@@ -1,0 +1,188 @@
+"""Training: config composition, smoke runs per head, exact resume, DAgger, DDP, NaN guard."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import lightning as L
+import numpy as np
+import pytest
+import torch
+from omegaconf import open_dict
+
+from neural_rmp.config import ConfigError, compose
+from neural_rmp.data.dataset import ShardDataset
+from neural_rmp.data.generate import generate
+from neural_rmp.data.shards import read_manifest
+from neural_rmp.models.module import NonFiniteLossError
+from neural_rmp.rmp import Expert
+from neural_rmp.training.dagger import Schedule, rounds_within_cap
+from neural_rmp.training.run import build_net, train
+
+ROOT = Path(__file__).resolve().parents[1]
+EXPERIMENTS = ("smoke", "cpu", "paper")
+HEADS = ("rmp", "depth", "controls")
+
+
+@pytest.fixture(scope="module")
+def base_data(tmp_path_factory) -> Path:
+    directory = tmp_path_factory.mktemp("train_data")
+    generate(compose("train", ["experiment=smoke", f"data.dir={directory}"]))
+    return directory
+
+
+def smoke_cfg(tmp_path: Path, base: Path, *overrides: str, name: str = "run"):
+    data = tmp_path / f"data_{name}"
+    if not data.exists():
+        shutil.copytree(base, data)
+    cfg = compose("train", ["experiment=smoke", f"data.dir={data}",
+                            f"paths.runs_dir={tmp_path / 'runs'}", *overrides])
+    with open_dict(cfg):
+        cfg.output_dir = str(tmp_path / "runs" / cfg.name / name)
+    return cfg
+
+
+@pytest.mark.parametrize("experiment", EXPERIMENTS)
+@pytest.mark.parametrize("head", HEADS)
+def test_every_experiment_composes_and_builds(experiment, head):
+    cfg = compose("train", [f"experiment={experiment}", f"model={head}"])
+    assert cfg.model.net.head == head and cfg.name == f"{experiment}_{head}"
+    net = build_net(cfg)
+    assert net.head == head
+    size = int(cfg.data.camera.height)
+    batch = {"image": torch.zeros(2, 3, size, size, dtype=torch.uint8),
+             "waypoint": torch.ones(2, 2), "local_velocity": torch.zeros(2, 2),
+             "yaw_rate": torch.zeros(2)}
+    with torch.no_grad():
+        assert net.eval()(batch).shape == (2, *net.label_shape)
+    if experiment == "paper":
+        assert cfg.model.net.backbone == "resnet50" and size == 224
+        assert cfg.trainer.precision == "16-mixed"
+
+
+def test_bad_model_and_checkpoint_configs_are_clear(tmp_path, base_data):
+    with pytest.raises(ConfigError, match="model"):
+        build_net(compose("train", ["model.net.backbone=vgg"]))
+    with pytest.raises(ConfigError, match="does not exist"):
+        train(smoke_cfg(tmp_path, base_data, f"ckpt_path={tmp_path / 'nope.ckpt'}"))
+    with pytest.raises(ConfigError, match="ckpt_path=last"):
+        train(smoke_cfg(tmp_path, base_data, "ckpt_path=last"))
+
+
+@pytest.mark.parametrize("head", HEADS)
+def test_smoke_training_per_head(tmp_path, base_data, head):
+    metrics, objects = train(smoke_cfg(tmp_path, base_data, f"model={head}"))
+    assert np.isfinite(metrics["val/loss"]) and metrics["epoch"] == 2
+    checkpoints = objects["checkpoints"]
+    assert (checkpoints / "last.ckpt").is_file() and (checkpoints / "best.ckpt").is_file()
+    events = list((checkpoints.parent / "tensorboard").glob("events.out.tfevents.*"))
+    assert events and events[0].stat().st_size > 1000  # scalars and a prediction figure
+    state = torch.load(checkpoints / "last.ckpt", map_location="cpu", weights_only=False)
+    assert bool(state["state_dict"]["net.stats_ready"])  # normalisation travels with it
+    assert (state["state_dict"]["net.label_std"] > 0).all()
+
+
+def test_resume_from_last_equals_an_uninterrupted_run(tmp_path, base_data):
+    _, whole = train(smoke_cfg(tmp_path, base_data, name="whole"))
+    train(smoke_cfg(tmp_path, base_data, "trainer.max_epochs=1", name="first"))
+    cfg = smoke_cfg(tmp_path, base_data, "ckpt_path=last", name="second")
+    with open_dict(cfg):
+        cfg.data.dir = str(tmp_path / "data_first")  # the interrupted run's data (and DAgger)
+    metrics, resumed = train(cfg)
+    assert metrics["epoch"] == 2
+    a = whole["module"].net.state_dict()
+    b = resumed["module"].net.state_dict()
+    for key in a:
+        assert torch.equal(a[key], b[key]), key
+    # the same DAgger round was collected in both
+    left = read_manifest(tmp_path / "data_whole")
+    right = read_manifest(tmp_path / "data_first")
+    assert sorted(left) == sorted(right) and any(r.round == 1 for r in left.values())
+    for name in left:
+        with h5py.File(tmp_path / "data_whole" / name) as f, \
+                h5py.File(tmp_path / "data_first" / name) as g:
+            for key in ("images", "pose", "controls", "scan"):
+                np.testing.assert_array_equal(f[key][()], g[key][()])
+
+
+def test_dagger_adds_expert_labelled_shards_at_the_scheduled_share(tmp_path, base_data):
+    cfg = smoke_cfg(tmp_path, base_data, "dagger.share.kind=constant", "dagger.share.start=0.5")
+    _, objects = train(cfg)
+    datamodule = objects["datamodule"]
+    manifest = read_manifest(Path(cfg.data.dir))
+    dagger = [r for r in manifest.values() if r.round == 1]
+    assert len(dagger) == 1 and dagger[0].frames > 0
+    sampler = datamodule.last_sampler  # epoch 1
+    assert sampler.dagger_fraction == pytest.approx(0.5, abs=0.01)
+    picked = np.asarray(sampler.indices)
+    assert np.isin(picked, datamodule.dagger_indices).mean() == pytest.approx(0.5, abs=0.01)
+    # the DAgger frames carry the expert's labels, whoever drove
+    expert = Expert.from_config(cfg)
+    dataset = ShardDataset(cfg.data.dir, expert, rounds=[1])
+    batch = dataset.batch(np.arange(len(dataset)), augment=False)
+    with h5py.File(dataset.files[0], "r") as f:
+        np.testing.assert_array_equal(batch["controls"], f["controls"][()])
+
+
+def test_schedules_and_cap():
+    assert Schedule("constant", 0.3)(5) == 0.3
+    linear = Schedule("linear", 0.0, 1.0, rounds=5)
+    assert [linear(k) for k in (0, 2, 4, 9)] == [0.0, 0.5, 1.0, 1.0]
+    assert Schedule("exponential", 1.0, 0.0, decay=0.5)(3) == 0.125
+    growing = [Schedule("growing", 0.0, 0.6)(k) for k in range(4)]
+    assert growing == sorted(growing) and growing[0] == pytest.approx(0.3)
+
+    class R:
+        def __init__(self, round_, frames):
+            self.round, self.frames = round_, frames
+
+    manifest = {f"{i}": R(i, 100) for i in (0, 1, 2, 3)}
+    assert rounds_within_cap(manifest, None, 3) == [1, 2, 3]
+    assert rounds_within_cap(manifest, 250, 3) == [2, 3]
+    assert rounds_within_cap(manifest, 250, 2) == [1, 2]
+
+
+class Poison(L.Callback):
+    """Sets a weight to NaN in the second epoch."""
+
+    def on_train_batch_start(self, trainer, module, batch, batch_idx):
+        if trainer.current_epoch == 1 and batch_idx == 1:
+            with torch.no_grad():
+                next(module.net.branches.parameters()).fill_(float("nan"))
+
+
+def test_nan_loss_stops_with_a_clear_message_and_keeps_the_last_checkpoint(tmp_path, base_data):
+    cfg = smoke_cfg(tmp_path, base_data, "dagger.enabled=false")
+    with pytest.raises(NonFiniteLossError, match="epoch 1"):
+        train(cfg, [Poison()])
+    last = Path(cfg.output_dir) / "checkpoints" / "last.ckpt"
+    state = torch.load(last, map_location="cpu", weights_only=False)
+    assert state["epoch"] == 0
+    assert all(torch.isfinite(v).all() for v in state["state_dict"].values()
+               if v.is_floating_point())
+
+
+def test_ddp_with_two_cpu_processes(tmp_path, base_data):
+    data = tmp_path / "ddp_data"
+    shutil.copytree(base_data, data)
+    result = subprocess.run(
+        [sys.executable, "train.py", "experiment=smoke", "trainer=ddp", f"data.dir={data}",
+         f"paths.runs_dir={tmp_path / 'runs'}"], cwd=ROOT, capture_output=True, text=True,
+        timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "trained smoke_rmp" in result.stdout
+    runs = list((tmp_path / "runs" / "smoke_rmp").glob("*/checkpoints/last.ckpt"))
+    assert len(runs) == 1
+    assert any(r.round == 1 for r in read_manifest(data).values())  # DAgger on rank 0
+
+
+def test_train_cli_reports_errors_in_one_line(tmp_path):
+    result = subprocess.run([sys.executable, "train.py", "experiment=smoke", "ckpt_path=last",
+                             f"paths.runs_dir={tmp_path}", f"data.dir={tmp_path / 'd'}"],
+                            cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines()[-1].startswith("error: config key ckpt_path=last")
