@@ -19,7 +19,7 @@ from torch.utils.data import DataLoader
 
 from neural_rmp.config import ConfigError, compose
 from neural_rmp.data.augment import AugmentParams, augment_batch, photometric
-from neural_rmp.data.dataset import ShardDataset, dataset_from_config
+from neural_rmp.data.dataset import ShardDataset, collate, dataset_from_config
 from neural_rmp.data.generate import ensure_shards, generate
 from neural_rmp.data.labels import pack_rmp, unpack_rmp
 from neural_rmp.data.shards import (
@@ -188,7 +188,7 @@ def test_photometric_augmentation(rng):
 def test_two_worker_loader_matches_single_process(shards, expert):
     dataset = ShardDataset(shards, expert, AugmentParams(), seed=2)
     single = list(DataLoader(dataset, batch_size=16, num_workers=0))
-    multi = list(DataLoader(dataset, batch_size=16, num_workers=2))
+    multi = list(DataLoader(dataset, batch_size=16, num_workers=2, collate_fn=collate))
     assert len(single) == len(multi) == int(np.ceil(len(dataset) / 16))
     for a, b in zip(single, multi, strict=True):
         assert a.keys() == b.keys()

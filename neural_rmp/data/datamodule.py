@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Sampler
 
-from neural_rmp.data.dataset import ShardDataset, dataset_from_config
+from neural_rmp.data.dataset import ShardDataset, collate, dataset_from_config
 from neural_rmp.data.shards import read_manifest
 from neural_rmp.sim.generator import stable_seed
 
@@ -160,7 +160,7 @@ class ShardDataModule(L.LightningDataModule):
         return self._loader(self.val_set, self.val_indices[rank::world].tolist())
 
     def _loader(self, dataset, sampler) -> DataLoader:
-        return DataLoader(dataset, batch_size=self.batch_size, sampler=sampler,
+        return DataLoader(dataset, batch_size=self.batch_size, sampler=sampler, collate_fn=collate,
                           num_workers=self.num_workers, persistent_workers=False,
                           pin_memory=torch.cuda.is_available(), drop_last=False)
 
@@ -169,5 +169,4 @@ class ShardDataModule(L.LightningDataModule):
         rng = np.random.default_rng([self.seed, 99])
         pool = self.expert_indices
         picked = np.sort(rng.choice(pool, min(count, len(pool)), replace=False))
-        samples = self.train_set.__getitems__(picked.tolist())
-        return {key: torch.stack([s[key] for s in samples]) for key in samples[0]}
+        return self.train_set.__getitems__(picked.tolist()).stacked

@@ -17,7 +17,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import torch
-from torch.utils.data import Dataset
+from torch.utils.data import Dataset, default_collate
 
 from neural_rmp.data.augment import AugmentParams, augment_batch
 from neural_rmp.data.labels import Labeller
@@ -30,15 +30,33 @@ READ = tuple(name for name in FRAME_DATASETS if name not in ("episode", "step", 
 CHUNK_CACHE = 8 << 20  # bytes of HDF5 chunk cache per dataset
 
 
+class SampleList(list):
+    """Per-sample dicts of one batch, plus the batch already stacked (``stacked``)."""
+
+    def __init__(self, stacked: dict[str, torch.Tensor], count: int) -> None:
+        super().__init__({name: t[k] for name, t in stacked.items()} for k in range(count))
+        self.stacked = stacked
+
+
+def collate(samples):
+    """DataLoader collate_fn: the stacked batch of a SampleList, else torch's default."""
+    if isinstance(samples, SampleList):
+        return samples.stacked
+    return default_collate(samples)
+
+
 class ShardDataset(Dataset):
     """All complete shards of a data directory (optionally only some DAgger ``rounds`` or
     ``files``). ``verify``: ``size`` or ``checksum`` against the manifest; ``on_corrupt``:
-    ``fail`` raises ShardError naming the file, ``skip`` warns and leaves the shard out."""
+    ``fail`` raises ShardError naming the file, ``skip`` warns and leaves the shard out.
+    When the small per-frame arrays (all but the images) of the selected shards fit in
+    ``cache_mb`` MB, each process keeps them in memory after first reading a shard (about
+    1 kB per frame); images are always read frame by frame."""
 
     def __init__(self, directory: str | Path, expert: Expert, augment: AugmentParams | None = None,
                  seed: int = 0, rounds: Sequence[int] | None = None,
                  files: Sequence[str] | None = None, verify: str = "size",
-                 on_corrupt: str = "fail") -> None:
+                 on_corrupt: str = "fail", cache_mb: float = 1024.0) -> None:
         self.directory = Path(directory)
         if on_corrupt not in ("fail", "skip") or verify not in ("size", "checksum"):
             raise ValueError(f"on_corrupt must be fail|skip and verify size|checksum, got "
@@ -75,6 +93,14 @@ class ShardDataset(Dataset):
         self._geometry()
         self._handles: list[dict] | None = None
         self._pid = -1
+        self.cache_small = self._small_bytes() <= cache_mb * 1e6
+
+    def _small_bytes(self) -> int:
+        """Bytes of all frames' small arrays (everything but the images)."""
+        with h5py.File(self.files[0], "r") as f:
+            per_frame = sum(f[name].dtype.itemsize * int(np.prod(f[name].shape[1:]))
+                            for name in READ if name != "images")
+        return per_frame * len(self)
 
     def _geometry(self) -> None:
         """Laser geometry and frame shapes, which every shard must share."""
@@ -114,7 +140,8 @@ class ShardDataset(Dataset):
                     f = h5py.File(path, "r", rdcc_nbytes=CHUNK_CACHE, rdcc_nslots=10007)
                 except OSError as exc:
                     raise ShardError(f"{path}: cannot be opened ({exc})") from None
-                self._handles.append({"file": f, **{name: f[name] for name in READ}})
+                self._handles.append({"file": f, "cached": False,
+                                      **{name: f[name] for name in READ}})
             self._pid = os.getpid()
         return self._handles
 
@@ -136,11 +163,20 @@ class ShardDataset(Dataset):
             rows = np.flatnonzero(shard == s)
             local = indices[rows] - self.offsets[s]
             unique, inverse = np.unique(local, return_inverse=True)
+            handle = handles[s]
+            if self.cache_small and not handle["cached"]:
+                try:
+                    for name in READ:
+                        if name != "images":
+                            handle[name] = handle[name][()]
+                except Exception as exc:
+                    raise ShardError(f"{self.files[s]}: cannot read {name!r} ({exc})") from None
+                handle["cached"] = True
             for name in READ:
                 try:
-                    ds = handles[s][name]
-                    if ds.ndim > 2:  # one frame per chunk: frame reads beat a point selection
-                        values = np.stack([ds[int(i)] for i in unique])
+                    ds = handle[name]
+                    if name == "images":  # one frame per chunk: frame reads beat a selection
+                        values = _read_frames(ds, unique)
                     else:
                         values = ds[unique]
                 except Exception as exc:
@@ -160,17 +196,31 @@ class ShardDataset(Dataset):
         raw["index"] = np.asarray(indices, dtype=np.int64)
         return raw
 
-    def __getitems__(self, indices: Sequence[int]) -> list[dict[str, torch.Tensor]]:
+    def __getitems__(self, indices: Sequence[int]) -> SampleList:
+        """The samples at ``indices`` (a list of per-sample dicts that also carries the stacked
+        batch, which :func:`collate` hands on without restacking)."""
         b = self.batch(indices)
-        images = torch.from_numpy(np.ascontiguousarray(b["images"].transpose(0, 3, 1, 2)))
-        tensors = {name: torch.from_numpy(b[name].astype(np.float32)) for name in
-                   (*INPUTS, *LABELS)}
-        index = torch.from_numpy(b["index"])
-        return [{"image": images[k], "index": index[k],
-                 **{name: t[k] for name, t in tensors.items()}} for k in range(len(indices))]
+        stacked = {"image": torch.from_numpy(np.ascontiguousarray(
+            b["images"].transpose(0, 3, 1, 2))), "index": torch.from_numpy(b["index"])}
+        stacked.update({name: torch.from_numpy(b[name].astype(np.float32)) for name in
+                        (*INPUTS, *LABELS)})
+        return SampleList(stacked, len(indices))
 
     def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
         return self.__getitems__([int(index)])[0]
+
+
+def _read_frames(ds: h5py.Dataset, frames: np.ndarray) -> np.ndarray:
+    """Frames of a one-frame-per-chunk dataset: raw chunk reads when it has no filters."""
+    shape = ds.shape[1:]
+    if ds.compression is None and not ds.shuffle and ds.chunks == (1, *shape):
+        out = np.empty((len(frames), *shape), ds.dtype)
+        zeros = (0,) * len(shape)
+        for k, i in enumerate(frames):
+            _, raw = ds.id.read_direct_chunk((int(i), *zeros))
+            out[k] = np.frombuffer(raw, ds.dtype).reshape(shape)
+        return out
+    return np.stack([ds[int(i)] for i in frames])
 
 
 def dataset_from_config(cfg, augment: bool = True,

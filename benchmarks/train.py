@@ -1,0 +1,124 @@
+"""Training speed: samples/s per backbone and image size, model-only (synthetic batches) and
+through the real loader (target: loader ≥ 95 % of model-only).
+
+    python benchmarks/train.py [--quick] [--json PATH]
+
+Both cores: torch uses 2 threads, the loader one worker process (the cpu profile's
+settings), batch 64 (16 for ResNet-50), the rmp head, Adam. "Real loader" reads shards of the
+matching image size with augmentation and expert labels: data/cpu for 64 x 64 when present,
+otherwise (and for other sizes) a few episodes generated into a temporary directory first.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import common
+import torch
+from omegaconf import open_dict
+
+from neural_rmp.config import compose
+from neural_rmp.models.network import NavigationNet
+
+ROOT = Path(__file__).resolve().parents[1]
+FULL = (("small_cnn", 64, 64), ("resnet18", 64, 64), ("small_cnn", 128, 64),
+        ("resnet50", 224, 16))
+QUICK = (("small_cnn", 64, 64), ("resnet18", 64, 64))
+
+
+def synthetic(size: int, b: int) -> dict[str, torch.Tensor]:
+    return {"image": torch.randint(0, 255, (b, 3, size, size), dtype=torch.uint8),
+            "waypoint": torch.randn(b, 2), "local_velocity": torch.randn(b, 2),
+            "yaw_rate": torch.randn(b), "rmp": torch.randn(b, 12, 5)}
+
+
+def make_step(net: NavigationNet):
+    optimiser = torch.optim.Adam(net.parameters(), 3e-4)
+
+    def step(batch):
+        loss = (net(batch) - batch["rmp"]).square().sum(dim=(1, 2)).mean()
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+
+    return step
+
+
+def timed(step, batches, count: int) -> float:
+    start = time.perf_counter()
+    n = 0
+    for _ in range(count):
+        batch = next(batches)
+        step(batch)
+        n += len(batch["image"])
+    return n / (time.perf_counter() - start)
+
+
+def data_for(size: int, scratch: Path) -> Path:
+    if size == 64 and (ROOT / "data" / "cpu" / "manifest.json").exists():
+        return ROOT / "data" / "cpu"
+    from neural_rmp.data.generate import generate
+
+    directory = scratch / f"data{size}"
+    generate(compose("generate", ["data=tiny", f"data.dir={directory}",
+                                  f"data.camera.width={size}", f"data.camera.height={size}"]))
+    return directory
+
+
+def loader(directory: Path, b: int):
+    from torch.utils.data import DataLoader, RandomSampler
+
+    from neural_rmp.data.dataset import collate, dataset_from_config
+
+    cfg = compose("train", [f"data.dir={directory}"])
+    with open_dict(cfg):
+        cfg.output_dir = "/tmp/unused"
+    dataset = dataset_from_config(cfg, augment=True)
+    sampler = RandomSampler(dataset, replacement=True, num_samples=10**9)
+    return iter(DataLoader(dataset, batch_size=b, sampler=sampler, num_workers=1,
+                           collate_fn=collate,
+                           persistent_workers=True, prefetch_factor=4))
+
+
+def main() -> None:
+    args = common.parser(__doc__.splitlines()[0]).parse_args()
+    torch.set_num_threads(2)
+    rows, measured = [], []
+    scratch = Path(tempfile.mkdtemp(prefix="neural_rmp_bench_train_"))
+    try:
+        for backbone, size, b in (QUICK if args.quick else FULL):
+            torch.manual_seed(0)
+            net = NavigationNet("rmp", backbone)
+            step = make_step(net)
+            fixed = synthetic(size, b)
+            count = (3 if backbone == "resnet50" else 10) if args.quick else \
+                (6 if backbone == "resnet50" else 40)
+
+            def repeat(batch=fixed):
+                while True:
+                    yield batch
+
+            timed(step, repeat(), 2)  # warm-up
+            model_only = timed(step, repeat(), count)
+            real = loader(data_for(size, scratch), b)
+            timed(step, real, 3)  # warm-up: workers started, caches
+            through = timed(step, real, count)
+            measured.append({"backbone": backbone, "image": size, "batch": b,
+                             "model_only_samples_per_s": model_only,
+                             "loader_samples_per_s": through, "ratio": through / model_only})
+            rows.append([backbone, f"{size}²", b, f"{model_only:,.1f}", f"{through:,.1f}",
+                         f"{through / model_only:.1%}", "≥ 95 %"])
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    print("training samples/s (rmp head, Adam, 2 threads, loader: 1 worker)")
+    common.print_table(["backbone", "image", "batch", "model-only", "real loader", "ratio",
+                        "target"], rows)
+    common.write_json(args.json, {"command": common.command_line(), "env": common.environment(),
+                                  "rows": measured})
+
+
+if __name__ == "__main__":
+    main()
