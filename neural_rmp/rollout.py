@@ -140,11 +140,12 @@ class Rollout:
                                           self.params.collision_margin, world.floorplan)
 
     def run(self, agent: Agent, episodes: list[EpisodeSpec], progress=None,
-            observer: RolloutObserver | None = None,
-            lights: list | None = None) -> list[EpisodeResult]:
-        """Drive all episodes at once; ``progress`` (a tqdm bar) counts finished episodes,
+            observer: RolloutObserver | None = None, lights: list | None = None,
+            max_active: int | None = None) -> list[EpisodeResult]:
+        """Drive the episodes side by side; ``progress`` (a tqdm bar) counts finished episodes,
         ``observer`` sees each step, ``lights`` (one sensors.Lighting per episode) light the
-        camera images."""
+        camera images. With ``max_active`` at most that many cars drive at once, the next
+        episode starting as soon as one ends (the results do not depend on it)."""
         p = self.params
         n = len(episodes)
         starts = np.array([e.start for e in episodes], dtype=float).reshape(n, 3)
@@ -161,11 +162,16 @@ class Rollout:
         wp_index = np.zeros(n, dtype=np.int64)
         prog = _Progress(np.hypot(*(starts[:, :2] - goals).T), np.zeros(n, dtype=np.int64),
                          np.zeros(n, dtype=int))
-        active = np.ones(n, dtype=bool)
+        limit = n if max_active is None else max(int(max_active), 1)
+        active = np.zeros(n, dtype=bool)
+        active[:limit] = True
+        waiting = limit  # the next episode to start
         tolerance = p.goal_tolerance * self.vehicle.radius
         stuck_steps = round(p.stuck_time / p.dt)
         agent.reset(n)
-        for step in range(p.max_steps):
+        step = -1
+        while True:
+            step += 1
             idx = np.flatnonzero(active)
             if idx.size == 0:
                 break
@@ -210,15 +216,17 @@ class Rollout:
                                               stuck_steps)
             outcome[idx[stuck]] = "stuck"
             done |= stuck
+            done |= steps[idx] >= p.max_steps  # outcome stays "timeout"
             active[idx[done]] = False
             if observer is not None and done.any():
                 observer.finish(idx[done], [str(outcome[i]) for i in idx[done]])
             if progress is not None and done.any():
                 progress.update(int(done.sum()))
-        if observer is not None and active.any():
-            observer.finish(np.flatnonzero(active), ["timeout"] * int(active.sum()))
-        if progress is not None and active.any():
-            progress.update(int(active.sum()))
+            start = np.arange(waiting, min(waiting + int(done.sum()), n))
+            if start.size:  # the next episodes take the free places
+                active[start] = True
+                prog.last_improved[start] = step + 1
+                waiting += start.size
         return [EpisodeResult(episodes[i], str(outcome[i]), int(steps[i]), float(travelled[i]),
                               np.array(poses[i]) if p.record else starts[i][None],
                               collision_at[i], float(min_speed[i])) for i in range(n)]

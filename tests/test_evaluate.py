@@ -131,3 +131,22 @@ def test_spaces_in_parallel_match_sequential(tmp_path):
     seq = json.loads((tmp_path / "seq" / "metrics.json").read_text())
     par = json.loads((tmp_path / "par" / "metrics.json").read_text())
     assert seq["spaces"] == par["spaces"]
+
+
+def test_refilling_cars_gives_the_same_episodes_as_all_at_once():
+    from neural_rmp.sim.episodes import sample_episodes
+    from neural_rmp.sim.spaces import registry
+
+    space = registry()["home_01"]
+    expert = make_expert("expert=default")
+    planner = Planner(space.floorplan)
+    episodes = sample_episodes(space.name, planner, 7, 3, expert.vehicle.radius + 0.05)
+    with World.from_space(space) as world:
+        rollout = Rollout(world, planner, expert.vehicle, Laser(world, expert.vehicle.laser_mount),
+                          RolloutParams(max_steps=150))
+        together = rollout.run(ExpertAgent(expert, world), episodes)
+        refilled = rollout.run(ExpertAgent(expert, world), episodes, max_active=2)
+    assert {r.outcome for r in together} >= {"timeout"}  # some hit the 150-step limit
+    for a, b in zip(together, refilled, strict=True):
+        assert (a.outcome, a.steps) == (b.outcome, b.steps)
+        np.testing.assert_array_equal(a.poses, b.poses)

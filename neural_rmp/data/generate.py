@@ -149,22 +149,16 @@ def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
         writer = ShardWriter(tmp, (cam.height, cam.width, 3), laser_params.beams,
                              labeller.extra_points(laser_params.beams), gen.compression)
         outcomes: dict[str, int] = {}
-        dropped: dict[str, int] = {}
         bar = tqdm(total=len(episodes), desc=name, unit="episode", disable=not show_progress)
-        for first in range(0, len(episodes), gen.cars):
-            batch = episodes[first:first + gen.cars]
 
-            def keep(k: int, frames: dict, outcome: str, batch=batch) -> None:
-                e = batch[k]
-                writer.append_episode(frames, e.start, e.goal, outcome)
+        def keep(k: int, frames: dict, outcome: str) -> None:
+            e = episodes[k]
+            writer.append_episode(frames, e.start, e.goal, outcome)
 
-            recorder = EpisodeRecorder(agent, batch, gen.min_steps, gen.drop_outcomes, keep)
-            results = rollout.run(agent, batch, bar, recorder,
-                                  None if lights is None else lights[first:first + gen.cars])
-            for r in results:
-                outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
-            for reason, n in recorder.dropped.items():
-                dropped[reason] = dropped.get(reason, 0) + n
+        recorder = EpisodeRecorder(agent, episodes, gen.min_steps, gen.drop_outcomes, keep)
+        for r in rollout.run(agent, episodes, bar, recorder, lights, max_active=gen.cars):
+            outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
+        dropped = dict(recorder.dropped)
         bar.close()
         used = OmegaConf.masked_copy(cfg, ["vehicle", "expert", "planner", "rollout", "laser",
                                            "data"])
