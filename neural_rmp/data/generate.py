@@ -185,8 +185,10 @@ def generate(cfg: DictConfig) -> list[tuple[str, ShardRecord | None]]:
     if gen.n_jobs == 1:
         records = [generate_shard(s, cfg) for s in spaces]
     else:
-        records = Parallel(n_jobs=gen.n_jobs)(delayed(generate_shard)(s, cfg, False)
-                                              for s in tqdm(spaces, desc="spaces", unit="space"))
+        # the bar counts finished shards (results arrive in order as they complete)
+        done = Parallel(n_jobs=gen.n_jobs, return_as="generator")(
+            delayed(generate_shard)(s, cfg, False) for s in spaces)
+        records = list(tqdm(done, total=len(spaces), desc="spaces", unit="space"))
     return [(s.name, r) for s, r in zip(spaces, records, strict=True)]
 
 
