@@ -180,7 +180,7 @@ def test_photometric_augmentation(rng):
     batch = {"images": image[None], "local_velocity": np.array([[0.5, 0.0]]),
              "speed": np.array([0.5]), "waypoint": np.array([[1.0, 0.0]])}
     off = AugmentParams(velocity_probability=0, waypoint_probability=0, image_probability=0)
-    same = augment_batch(batch, off, [np.random.default_rng(0)])
+    same = augment_batch(batch, off, np.full((1, 8), 0.5))
     for key, value in batch.items():
         np.testing.assert_array_equal(same[key], value)
 
@@ -298,3 +298,44 @@ def test_inspect_prints_statistics_and_writes_the_grid(shards, tmp_path, capsys)
     assert "home_01" in out and "rmp |accel|" in out and "total" in out
     assert png.stat().st_size > 10_000
     assert main([str(tmp_path / "nothing")]) == 2
+
+
+@pytest.mark.parametrize("compression", [None, "lzf"])
+def test_frame_reader_matches_h5py(tmp_path, rng, compression):
+    from neural_rmp.data.dataset import FrameReader
+
+    path = tmp_path / "frames.h5"
+    images = rng.integers(0, 256, (9, 8, 6, 3), dtype=np.uint8)
+    with h5py.File(path, "w") as f:
+        f.create_dataset("images", data=images, chunks=(1, 8, 6, 3), compression=compression)
+    with h5py.File(path, "r") as f:
+        reader = FrameReader(path, f["images"])
+        assert (reader.fd is not None) == (compression is None)  # raw reads only when unfiltered
+        frames = np.array([7, 0, 3, 3, 8])
+        np.testing.assert_array_equal(reader.read(frames), images[frames])
+        reader.close()
+
+
+def test_sample_uniforms_are_uniform_and_independent_of_the_batch():
+    from scipy import stats
+
+    from neural_rmp.data.augment import sample_uniforms
+
+    indices = np.arange(20000)
+    u = sample_uniforms(7, 0, indices, 8)
+    assert u.shape == (20000, 8) and u.min() >= 0 and u.max() < 1
+    for k in range(8):  # each column uniform, columns uncorrelated
+        assert stats.kstest(u[:, k], "uniform").pvalue > 1e-3
+    assert np.abs(np.corrcoef(u.T) - np.eye(8)).max() < 0.05
+    np.testing.assert_array_equal(sample_uniforms(7, 0, indices[[5, 3]], 8), u[[5, 3]])
+    assert not np.allclose(sample_uniforms(7, 1, indices[:50], 8), u[:50])  # new epoch
+    assert not np.allclose(sample_uniforms(8, 0, indices[:50], 8), u[:50])  # new seed
+
+
+def test_batched_photometric_equals_per_image(rng):
+    images = rng.integers(0, 256, (5, 8, 8, 3), dtype=np.uint8)
+    contrast, brightness = rng.uniform(0.5, 2, 5), rng.uniform(-0.2, 0.2, 5)
+    batched = photometric(images, contrast, brightness)
+    for k in range(5):
+        np.testing.assert_array_equal(batched[k], photometric(images[k], contrast[k],
+                                                              brightness[k]))

@@ -54,39 +54,75 @@ def _rotate(xy: np.ndarray, angle: np.ndarray) -> np.ndarray:
     return np.stack((c * xy[..., 0] - s * xy[..., 1], s * xy[..., 0] + c * xy[..., 1]), -1)
 
 
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+
+
+def _mix64(z: np.ndarray) -> np.ndarray:
+    """splitmix64's finaliser: a bijective 64-bit hash (uint64 arrays, wrapping arithmetic)."""
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+def sample_uniforms(seed: int, epoch: int, indices: np.ndarray, count: int) -> np.ndarray:
+    """(N, count) uniforms in [0, 1), a pure function of (seed, epoch, index, k): a sample's
+    augmentation does not depend on the batch or worker that reads it (counter-based, so a
+    whole batch is drawn in a few vectorised operations)."""
+    with np.errstate(over="ignore"):
+        key = _mix64(_mix64(np.uint64(seed & (2**64 - 1)) + _GOLDEN)
+                     + np.uint64(epoch & (2**64 - 1)) * _GOLDEN)
+        z = (np.asarray(indices, dtype=np.int64).astype(np.uint64)[:, None] * np.uint64(count)
+             + np.arange(count, dtype=np.uint64)[None]) * _GOLDEN + key
+        z = _mix64(_mix64(z))
+    return (z >> np.uint64(11)).astype(np.float64) * 2.0**-53
+
+
 def augment_batch(batch: dict[str, np.ndarray], params: AugmentParams,
-                  rngs: list[np.random.Generator]) -> dict[str, np.ndarray]:
-    """Augmented copy of a batch (one generator per sample, so a sample's augmentation does not
-    depend on the batch it is in)."""
+                  uniforms: np.ndarray) -> dict[str, np.ndarray]:
+    """Augmented copy of a batch; ``uniforms`` (N, 8) in [0, 1) per sample (see
+    :func:`sample_uniforms`): [velocity on, scale, rotation, waypoint on, rotation, image on,
+    contrast, brightness]."""
     out = dict(batch)
     if not params.enabled:
         return out
     p = params
-    draws = np.array([[g.random(), g.uniform(*p.velocity_scale), g.uniform(*p.velocity_rotation),
-                       g.random(), g.uniform(*p.waypoint_rotation),
-                       g.random(), g.uniform(*p.contrast), g.uniform(*p.brightness)]
-                      for g in rngs]).reshape(len(rngs), 8)
-    velocity_on = draws[:, 0] < p.velocity_probability
+    u = np.asarray(uniforms, dtype=np.float64).reshape(-1, 8)
+
+    def between(k: int, bounds: tuple[float, float]) -> np.ndarray:
+        return bounds[0] + (bounds[1] - bounds[0]) * u[:, k]
+
+    velocity_on = u[:, 0] < p.velocity_probability
     if velocity_on.any():
-        scaled = _rotate(batch["local_velocity"], draws[:, 2]) * draws[:, 1:2]
+        scaled = (_rotate(batch["local_velocity"], between(2, p.velocity_rotation))
+                  * between(1, p.velocity_scale)[:, None])
         out["local_velocity"] = np.where(velocity_on[:, None], scaled, batch["local_velocity"])
         out["speed"] = out["local_velocity"][:, 0].copy()
-    waypoint_on = draws[:, 3] < p.waypoint_probability
+    waypoint_on = u[:, 3] < p.waypoint_probability
     if waypoint_on.any():
-        out["waypoint"] = np.where(waypoint_on[:, None], _rotate(batch["waypoint"], draws[:, 4]),
-                                   batch["waypoint"])
-    image_on = draws[:, 5] < p.image_probability
-    if image_on.any():
+        rotated = _rotate(batch["waypoint"], between(4, p.waypoint_rotation))
+        out["waypoint"] = np.where(waypoint_on[:, None], rotated, batch["waypoint"])
+    image_on = np.flatnonzero(u[:, 5] < p.image_probability)
+    if image_on.size:
         images = batch["images"].copy()
-        for k in np.flatnonzero(image_on):
-            images[k] = photometric(images[k], draws[k, 6], draws[k, 7])
+        images[image_on] = photometric(images[image_on], between(6, p.contrast)[image_on],
+                                       between(7, p.brightness)[image_on])
         out["images"] = images
     return out
 
 
-def photometric(image: np.ndarray, contrast: float, brightness: float) -> np.ndarray:
-    """uint8 image with contrast about its mean and brightness (fraction of full scale)."""
-    x = image.astype(np.float32) / 255.0
-    mean = x.mean()
-    y = (x - mean) * contrast + mean + brightness
-    return np.clip(np.rint(y * 255.0), 0, 255).astype(np.uint8)
+def photometric(images: np.ndarray, contrast, brightness) -> np.ndarray:
+    """uint8 image(s) (..., H, W, C) with contrast about each image's mean and brightness
+    (fraction of full scale); ``contrast`` and ``brightness`` are scalars or one per image.
+    Computed in float32 on the 0-255 scale, in place on one buffer."""
+    lead = images.shape[:-3]
+    flat = images.reshape(int(np.prod(lead, dtype=np.int64)), -1)
+    c = np.broadcast_to(np.asarray(contrast, np.float32), lead).reshape(-1, 1)
+    b = np.broadcast_to(np.asarray(brightness, np.float32), lead).reshape(-1, 1)
+    mean = flat.mean(axis=1, dtype=np.float32, keepdims=True)
+    y = flat.astype(np.float32)
+    y -= mean
+    y *= c
+    y += mean + np.float32(255.0) * b
+    np.rint(y, out=y)
+    np.clip(y, 0, 255, out=y)
+    return y.astype(np.uint8).reshape(images.shape)

@@ -1,7 +1,7 @@
 """The torch Dataset over expert shards: raw frames → augmentation → expert labels.
 
 Shards are opened lazily in each process (a handle opened before a DataLoader forks its
-workers would corrupt reads). A sample's augmentation is drawn from a generator seeded by
+workers would corrupt reads). A sample's augmentation is drawn from counter-based uniforms of
 (seed, epoch, index), so it is the same whichever worker or batch reads it. A DataLoader with
 ``batch_size`` reads a whole batch through :meth:`ShardDataset.__getitems__`: one vectorised
 expert call labels it. Images leave as uint8 (3, H, W); normalise them on the device.
@@ -19,7 +19,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset, default_collate
 
-from neural_rmp.data.augment import AugmentParams, augment_batch
+from neural_rmp.data.augment import AugmentParams, augment_batch, sample_uniforms
 from neural_rmp.data.labels import Labeller
 from neural_rmp.data.shards import FRAME_DATASETS, ShardError, check_shard, read_manifest
 from neural_rmp.rmp.expert import Expert
@@ -30,12 +30,23 @@ READ = tuple(name for name in FRAME_DATASETS if name not in ("episode", "step", 
 CHUNK_CACHE = 8 << 20  # bytes of HDF5 chunk cache per dataset
 
 
-class SampleList(list):
-    """Per-sample dicts of one batch, plus the batch already stacked (``stacked``)."""
+class SampleList(Sequence):
+    """Per-sample dicts of one batch, made on demand, plus the batch already stacked
+    (``stacked``, which :func:`collate` hands on as it is)."""
 
     def __init__(self, stacked: dict[str, torch.Tensor], count: int) -> None:
-        super().__init__({name: t[k] for name, t in stacked.items()} for k in range(count))
         self.stacked = stacked
+        self.count = count
+
+    def __len__(self) -> int:
+        return self.count
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return [self[i] for i in range(*k.indices(self.count))]
+        if not -self.count <= k < self.count:
+            raise IndexError(k)
+        return {name: t[k] for name, t in self.stacked.items()}
 
 
 def collate(samples):
@@ -140,7 +151,7 @@ class ShardDataset(Dataset):
                     f = h5py.File(path, "r", rdcc_nbytes=CHUNK_CACHE, rdcc_nslots=10007)
                 except OSError as exc:
                     raise ShardError(f"{path}: cannot be opened ({exc})") from None
-                self._handles.append({"file": f, "cached": False,
+                self._handles.append({"file": f, "cached": False, "frames": None,
                                       **{name: f[name] for name in READ}})
             self._pid = os.getpid()
         return self._handles
@@ -148,6 +159,8 @@ class ShardDataset(Dataset):
     def close(self) -> None:
         if self._handles is not None and self._pid == os.getpid():
             for handle in self._handles:
+                if handle["frames"] is not None:
+                    handle["frames"].close()
                 handle["file"].close()
         self._handles = None
 
@@ -176,7 +189,9 @@ class ShardDataset(Dataset):
                 try:
                     ds = handle[name]
                     if name == "images":  # one frame per chunk: frame reads beat a selection
-                        values = _read_frames(ds, unique)
+                        if handle["frames"] is None:
+                            handle["frames"] = FrameReader(self.files[s], ds)
+                        values = handle["frames"].read(unique)
                     else:
                         values = ds[unique]
                 except Exception as exc:
@@ -190,8 +205,8 @@ class ShardDataset(Dataset):
         """Frames at ``indices``, augmented (when enabled) and labelled, as numpy arrays."""
         raw = self.read(indices)
         if augment and self.augment.enabled:
-            rngs = [np.random.default_rng([self.seed, self.epoch, int(i)]) for i in indices]
-            raw = augment_batch(raw, self.augment, rngs)
+            draws = sample_uniforms(self.seed, self.epoch, np.asarray(indices), 8)
+            raw = augment_batch(raw, self.augment, draws)
         raw.update(self.labeller(raw))
         raw["index"] = np.asarray(indices, dtype=np.int64)
         return raw
@@ -210,17 +225,47 @@ class ShardDataset(Dataset):
         return self.__getitems__([int(index)])[0]
 
 
-def _read_frames(ds: h5py.Dataset, frames: np.ndarray) -> np.ndarray:
-    """Frames of a one-frame-per-chunk dataset: raw chunk reads when it has no filters."""
-    shape = ds.shape[1:]
-    if ds.compression is None and not ds.shuffle and ds.chunks == (1, *shape):
-        out = np.empty((len(frames), *shape), ds.dtype)
-        zeros = (0,) * len(shape)
+class FrameReader:
+    """Frames of a one-frame-per-chunk image dataset. When the chunks are stored unfiltered
+    (the default), their byte offsets are listed once and frames are read with ``os.pread``,
+    bypassing HDF5's chunk lookup (several times faster); otherwise through h5py."""
+
+    def __init__(self, path: str | Path, ds: h5py.Dataset) -> None:
+        self.ds = ds
+        self.shape = ds.shape[1:]
+        self.nbytes = int(np.prod(self.shape)) * ds.dtype.itemsize
+        self.offsets: np.ndarray | None = None
+        self.fd: int | None = None
+        if (hasattr(os, "pread") and ds.compression is None and not ds.shuffle
+                and ds.chunks == (1, *self.shape)):
+            offsets = np.full(ds.shape[0], -1, dtype=np.int64)
+
+            def note(info) -> None:
+                if info.size == self.nbytes:
+                    offsets[info.chunk_offset[0]] = info.byte_offset
+
+            ds.id.chunk_iter(note)
+            if (offsets >= 0).all():  # every frame is one whole unfiltered chunk
+                self.offsets = offsets
+                self.fd = os.open(path, os.O_RDONLY)
+
+    def read(self, frames: np.ndarray) -> np.ndarray:
+        """uint8 frames at shard-local indices ``frames`` (N, H, W, 3)."""
+        if self.fd is None:
+            return np.stack([self.ds[int(i)] for i in frames])
+        out = np.empty((len(frames), *self.shape), self.ds.dtype)
+        flat = out.reshape(len(frames), -1).view(np.uint8)
         for k, i in enumerate(frames):
-            _, raw = ds.id.read_direct_chunk((int(i), *zeros))
-            out[k] = np.frombuffer(raw, ds.dtype).reshape(shape)
+            raw = os.pread(self.fd, self.nbytes, int(self.offsets[i]))
+            if len(raw) != self.nbytes:
+                raise OSError(f"frame {int(i)}: short read ({len(raw)} of {self.nbytes} bytes)")
+            flat[k] = np.frombuffer(raw, np.uint8)
         return out
-    return np.stack([ds[int(i)] for i in frames])
+
+    def close(self) -> None:
+        if self.fd is not None:
+            os.close(self.fd)
+            self.fd = None
 
 
 def dataset_from_config(cfg, augment: bool = True,
