@@ -9,7 +9,10 @@ defaults:
   - override hydra/job_logging: stdout
   - _self_
 
-agent: expert            # expert (learned heads: rmp | depth | controls come with issue 6)
+agent: expert            # expert | rmp | depth | controls (the learned heads need ckpt)
+ckpt: null               # learned agents: a train.py checkpoint, or a list (mean ± std over them)
+device: cpu              # torch device of the learned agents' network
+torch_threads: 1         # per evaluating process (spaces run in parallel with n_jobs)
 spaces: holdout          # holdout | train | all | a list of names or ROS map .yaml paths
 episodes: 200            # per space
 seed: 0

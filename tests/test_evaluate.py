@@ -60,7 +60,8 @@ def test_evaluate_writes_metrics_table_and_figures(tmp_path):
 @pytest.mark.parametrize("override,message", [
     ("spaces=[kitchen_9]", "unknown space 'kitchen_9'"),
     ("spaces=[/nowhere/map.yaml]", "does not exist"),
-    ("agent=rmp", "needs a trained checkpoint"),
+    ("agent=rmp", "needs ckpt=PATH"),
+    ("ckpt=/nowhere/x.ckpt", "ckpt is for the learned agents"),
     ("expert.rear_sensing=radar", "expert.rear_sensing"),
 ])
 def test_evaluate_bad_input_is_one_clear_error(tmp_path, override, message):

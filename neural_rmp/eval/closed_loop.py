@@ -4,33 +4,68 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+import torch
 from joblib import Parallel, delayed
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.config import ConfigError
-from neural_rmp.eval.metrics import mean_over_spaces, summarise, table1_markdown
+from neural_rmp.eval.metrics import aggregate_runs, mean_over_spaces, summarise, table1_markdown
 from neural_rmp.io import write_json, write_text
 from neural_rmp.rmp import Expert
 from neural_rmp.rollout import Rollout, RolloutParams
 from neural_rmp.sim.episodes import HEADINGS, sample_episodes
 from neural_rmp.sim.planner import Planner, PlannerParams
-from neural_rmp.sim.sensors import Laser, LaserParams
+from neural_rmp.sim.sensors import Camera, CameraParams, Laser, LaserParams
 from neural_rmp.sim.spaces import Space, resolve_spaces
 from neural_rmp.sim.world import World
 
-AGENTS = ("expert",)
+AGENTS = ("expert", "rmp", "depth", "controls")
+LEARNED = ("rmp", "depth", "controls")
 
 
-def make_agent(cfg: DictConfig, expert: Expert, world: World):
+def checkpoint_list(cfg: DictConfig) -> list[str]:
+    """``ckpt``: one path or a list (e.g. one per training seed); required for learned agents."""
+    value = cfg.get("ckpt")
+    if value is None:
+        return []
+    if isinstance(value, str):
+        return [value]
+    return [str(v) for v in value]
+
+
+def load_learned(cfg: DictConfig, ckpt: str):
+    """The checkpoint's network, checked against ``agent`` (its head) and the laser."""
+    from neural_rmp.models.checkpoint import CheckpointError, load_network
+
+    try:
+        loaded = load_network(ckpt, str(cfg.device))
+    except CheckpointError as exc:
+        raise ConfigError(f"config key ckpt: {exc}") from None
+    if loaded.net.head != cfg.agent:
+        raise ConfigError(f"config key agent={cfg.agent}, but checkpoint {ckpt} holds the "
+                          f"{loaded.net.head} head")
+    trained = LaserParams(**loaded.cfg.laser)
+    if loaded.net.head == "depth" and not np.allclose(trained.angles,
+                                                      LaserParams(**cfg.laser).angles):
+        raise ConfigError(f"config group laser: its beams differ from those checkpoint {ckpt} "
+                          "was trained on")
+    return loaded
+
+
+def make_agent(cfg: DictConfig, expert: Expert, world: World, loaded=None):
+    """The agent ``cfg.agent`` (learned ones from ``loaded``, see :func:`load_learned`)."""
+    laser = cfg.laser
     if cfg.agent == "expert":
-        laser = cfg.laser
         return ExpertAgent(expert, world, float(cfg.rollout.dt), float(laser.fov_min),
                            float(laser.fov_step), int(laser.beams))
-    if cfg.agent in ("rmp", "depth", "controls"):
-        raise ConfigError(f"config key agent={cfg.agent} needs a trained checkpoint; the learned "
-                          "agents are not built yet (issue 6)")
+    if cfg.agent in LEARNED:
+        from neural_rmp.agents.learned import LearnedAgent
+
+        return LearnedAgent(loaded.net, expert, LaserParams(**loaded.cfg.laser).angles,
+                            expert.vehicle.laser_mount, str(cfg.device))
     raise ConfigError(f"config key agent must be one of {', '.join(AGENTS)}; got {cfg.agent!r}")
 
 
@@ -43,9 +78,14 @@ def planner_params(node) -> PlannerParams:
         raise ConfigError(f"config group planner: {exc}") from None
 
 
-def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_progress: bool):
-    """Run cfg.episodes episodes of the agent in one space; returns (summary, results)."""
+def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_progress: bool,
+                   ckpt: str | None = None):
+    """Run cfg.episodes episodes of the agent (learned: from ``ckpt``) in one space; returns
+    its summary and writes its trajectory figure into ``out_dir``."""
     expert = Expert.from_config(cfg)
+    loaded = load_learned(cfg, ckpt) if cfg.agent in LEARNED else None
+    if loaded is not None:
+        torch.set_num_threads(int(cfg.torch_threads))
     planner = Planner(space.floorplan, planner_params(cfg.planner))
     clearance = cfg.start_clearance
     clearance = expert.vehicle.radius + 0.05 if clearance is None else float(clearance)
@@ -57,8 +97,10 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
     params = RolloutParams(**cfg.rollout)
     with World.from_space(space) as world:
         laser = Laser(world, expert.vehicle.laser_mount, LaserParams(**cfg.laser))
-        rollout = Rollout(world, planner, expert.vehicle, laser, params)
-        agent = make_agent(cfg, expert, world)
+        camera = None if loaded is None else Camera(world, CameraParams(
+            **loaded.cfg.data.camera))  # the camera the network was trained with
+        rollout = Rollout(world, planner, expert.vehicle, laser, params, camera)
+        agent = make_agent(cfg, expert, world, loaded)
         bar = tqdm(total=len(episodes), desc=space.name, unit="episode", disable=not show_progress)
         results = rollout.run(agent, episodes, progress=bar)
         bar.close()
@@ -66,33 +108,62 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
     if out_dir is not None and cfg.plot_episodes > 0:
         from neural_rmp.viz.trajectories import episodes_figure, save_figure
 
-        title = f"{cfg.agent} ({expert.params.name} expert) in {space.name}"
+        title = (f"{cfg.agent} ({expert.params.name} expert) in {space.name}" if loaded is None
+                 else f"{cfg.agent} agent in {space.name}")
         figure = episodes_figure(space.floorplan, results, expert.vehicle.points, title,
                                  int(cfg.plot_episodes))
         save_figure(figure, out_dir / f"trajectories_{space.name}.png")
     return summary
 
 
-def evaluate(cfg: DictConfig) -> dict:
-    """Evaluate; writes metrics.json, table.md and one trajectory figure per space."""
-    out_dir = Path(cfg.output_dir)
-    spaces = resolve_spaces(OmegaConf.to_object(cfg.spaces) if not isinstance(cfg.spaces, str)
-                            else cfg.spaces)
-    Expert.from_config(cfg)  # fail on a bad config before any work
-    if cfg.agent != "expert":
-        make_agent(cfg, None, None)
+def evaluate_one(cfg: DictConfig, spaces: list[Space], out_dir: Path,
+                 ckpt: str | None = None) -> dict:
+    """One agent (one checkpoint) on all spaces: metrics.json, table.md, figures in out_dir."""
     jobs = int(cfg.n_jobs)
     if jobs == 1:
-        summaries = [evaluate_space(s, cfg, out_dir, True) for s in spaces]
+        summaries = [evaluate_space(s, cfg, out_dir, True, ckpt) for s in spaces]
     else:
-        summaries = Parallel(n_jobs=jobs)(delayed(evaluate_space)(s, cfg, out_dir, False)
-                                          for s in tqdm(spaces, desc="spaces", unit="space"))
+        done = Parallel(n_jobs=jobs, return_as="generator")(
+            delayed(evaluate_space)(s, cfg, out_dir, False, ckpt) for s in spaces)
+        summaries = list(tqdm(done, total=len(spaces), desc="spaces", unit="space"))
     per_space = {s.name: m for s, m in zip(spaces, summaries, strict=True)}
     metrics = {"agent": cfg.agent, "expert": cfg.expert.name, "planner": cfg.planner.name,
                "jacobian": cfg.expert.jacobian, "vehicle": cfg.vehicle.name,
                "seed": int(cfg.seed), "spaces": per_space, "mean": mean_over_spaces(per_space)}
+    if ckpt is not None:
+        metrics["ckpt"] = str(Path(ckpt).resolve())
     write_json(out_dir / "metrics.json", metrics)
     label = (f"{cfg.agent} ({cfg.expert.name}, planner {cfg.planner.name})"
              if cfg.agent == "expert" else str(cfg.agent))
     write_text(out_dir / "table.md", table1_markdown({label: metrics}))
+    return metrics
+
+
+def evaluate(cfg: DictConfig) -> dict:
+    """Evaluate; writes metrics.json, table.md and one trajectory figure per space. With
+    several checkpoints each gets its own ``ckpt_K/`` directory and the top-level metrics.json
+    holds their mean ± std (see :func:`neural_rmp.eval.metrics.aggregate_runs`)."""
+    out_dir = Path(cfg.output_dir)
+    spaces = resolve_spaces(OmegaConf.to_object(cfg.spaces) if not isinstance(cfg.spaces, str)
+                            else cfg.spaces)
+    Expert.from_config(cfg)  # fail on a bad config before any work
+    if cfg.agent not in AGENTS:
+        make_agent(cfg, None, None)
+    ckpts = checkpoint_list(cfg)
+    if cfg.agent == "expert":
+        if ckpts:
+            raise ConfigError("config key ckpt is for the learned agents (agent=rmp|depth|"
+                              "controls), not agent=expert")
+        return evaluate_one(cfg, spaces, out_dir)
+    if not ckpts:
+        raise ConfigError(f"config key agent={cfg.agent} needs ckpt=PATH (a checkpoint of "
+                          "train.py, e.g. runs/cpu_rmp/TIME/checkpoints/last.ckpt) or a list")
+    for ckpt in ckpts:  # every checkpoint is checked before any episode runs
+        load_learned(cfg, ckpt)
+    if len(ckpts) == 1:
+        return evaluate_one(cfg, spaces, out_dir, ckpts[0])
+    runs = [evaluate_one(cfg, spaces, out_dir / f"ckpt_{k}", c) for k, c in enumerate(ckpts)]
+    metrics = aggregate_runs(runs)
+    write_json(out_dir / "metrics.json", metrics)
+    write_text(out_dir / "table.md", table1_markdown({str(cfg.agent): metrics}))
     return metrics

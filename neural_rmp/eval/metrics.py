@@ -48,16 +48,47 @@ def mean_over_spaces(spaces: dict[str, dict]) -> dict:
     return mean
 
 
+def aggregate_runs(runs: Sequence[dict]) -> dict:
+    """Mean and sample standard deviation over runs (e.g. one checkpoint per training seed) of
+    each space's and the mean's outcome fractions and SPL; the runs' own means are kept."""
+    names = list(runs[0]["spaces"])
+    for r in runs[1:]:
+        if list(r["spaces"]) != names:
+            raise ValueError(f"runs cover different spaces: {names} and {list(r['spaces'])}")
+
+    def combine(items: list[dict]) -> dict:
+        out: dict = {"runs": len(items), "episodes": sum(int(i["episodes"]) for i in items)}
+        for key in (*OUTCOMES, "spl"):
+            values = np.array([float(i[key]) for i in items])
+            out[key] = float(values.mean())
+            out[f"{key}_std"] = float(values.std(ddof=1)) if len(values) > 1 else 0.0
+        return out
+
+    first = runs[0]
+    return {**{k: first[k] for k in ("agent", "expert", "planner", "jacobian", "vehicle", "seed")
+               if k in first},
+            "checkpoints": [r.get("ckpt") for r in runs],
+            "spaces": {n: combine([r["spaces"][n] for r in runs]) for n in names},
+            "mean": combine([r["mean"] for r in runs]),
+            "per_run_mean": [{k: r["mean"][k] for k in (*OUTCOMES, "spl")} for r in runs]}
+
+
+def _cell(s: dict) -> str:
+    if "reached_std" in s and s.get("runs", 1) > 1:
+        return (f"{100 * s['reached']:.1f} ± {100 * s['reached_std']:.1f} / "
+                f"{100 * s['collision']:.1f} ± {100 * s['collision_std']:.1f}")
+    return f"{100 * s['reached']:.1f} / {100 * s['collision']:.1f}"
+
+
 def table1_markdown(agents: dict[str, dict]) -> str:
     """The paper's Table 1: reached % / collision % per space and the mean, one row per agent."""
     names = list(next(iter(agents.values()))["spaces"])
     lines = ["| agent | " + " | ".join(names) + " | mean |",
              "|---|" + "---|" * (len(names) + 1)]
     for agent, metrics in agents.items():
-        cells = [f"{100 * s['reached']:.1f} / {100 * s['collision']:.1f}"
-                 for s in (metrics["spaces"][n] for n in names)]
-        m = metrics["mean"]
-        cells.append(f"{100 * m['reached']:.1f} / {100 * m['collision']:.1f}")
+        cells = [_cell(metrics["spaces"][n]) for n in names]
+        cells.append(_cell(metrics["mean"]))
         lines.append(f"| {agent} | " + " | ".join(cells) + " |")
-    lines += ["", "Cells: reached % / collision %; stuck and timeout make up the rest."]
+    lines += ["", "Cells: reached % / collision % (± the standard deviation over checkpoints "
+              "where there are several); stuck and timeout make up the rest."]
     return "\n".join(lines) + "\n"

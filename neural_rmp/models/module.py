@@ -26,6 +26,14 @@ class NavigationModule(L.LightningModule):
         super().__init__()
         self.net = net
         self.save_hyperparameters(ignore=["net"])
+        self.run_config: dict | None = None  # train() sets the resolved run config
+
+    def on_save_checkpoint(self, checkpoint: dict) -> None:
+        """The run's config goes into the checkpoint, so it alone rebuilds the network."""
+        if self.run_config is not None:
+            from neural_rmp.models.checkpoint import CONFIG_KEY
+
+            checkpoint[CONFIG_KEY] = self.run_config
 
     @property
     def head(self) -> str:

@@ -59,6 +59,7 @@ def train(cfg: DictConfig, extra_callbacks: Sequence[L.Callback] = ()) -> tuple[
     datamodule = ShardDataModule(cfg, dagger)
     net = build_net(cfg)
     module = instantiate(cfg.model.module, net=net)
+    module.run_config = OmegaConf.to_container(cfg, resolve=True)
     callbacks = [instantiate(node) for node in (cfg.callbacks or {}).values()]
     callbacks += list(extra_callbacks)
     logger = instantiate(cfg.logger) if cfg.get("logger") else False

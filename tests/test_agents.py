@@ -1,0 +1,168 @@
+"""Learned agents: checkpoint loading, each head driving a smoke checkpoint, the rmp agent fed
+the expert's labels, evaluate.py with one or several checkpoints."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from omegaconf import open_dict
+
+from neural_rmp.agents.expert_agent import ExpertAgent
+from neural_rmp.agents.learned import LearnedAgent
+from neural_rmp.config import ConfigError, compose
+from neural_rmp.data.generate import generate
+from neural_rmp.data.labels import pack_rmp
+from neural_rmp.eval.closed_loop import evaluate
+from neural_rmp.models.checkpoint import CheckpointError, load_network
+from neural_rmp.rmp import Expert
+from neural_rmp.rollout import Rollout, RolloutParams
+from neural_rmp.sim.episodes import sample_episodes
+from neural_rmp.sim.planner import Planner
+from neural_rmp.sim.sensors import Camera, CameraParams, Laser, LaserParams
+from neural_rmp.sim.spaces import registry
+from neural_rmp.sim.world import World
+from neural_rmp.training.run import train
+
+ROOT = Path(__file__).resolve().parents[1]
+HEADS = ("rmp", "depth", "controls")
+
+
+@pytest.fixture(scope="module")
+def checkpoints(tmp_path_factory) -> dict[str, Path]:
+    """One smoke training run per head (tiny data, 1 epoch, no DAgger): its last.ckpt."""
+    root = tmp_path_factory.mktemp("agents")
+    generate(compose("train", ["experiment=smoke", f"data.dir={root / 'data'}"]))
+    out = {}
+    for head in HEADS:
+        cfg = compose("train", ["experiment=smoke", f"model={head}", f"data.dir={root / 'data'}",
+                                f"paths.runs_dir={root / 'runs'}", "trainer.max_epochs=1",
+                                "dagger=off"])
+        with open_dict(cfg):
+            cfg.output_dir = str(root / "runs" / head)
+        _, objects = train(cfg)
+        out[head] = objects["checkpoints"] / "last.ckpt"
+        out[f"{head}_module"] = objects["module"]
+    return out
+
+
+def test_loaded_network_equals_the_trained_one(checkpoints):
+    loaded = load_network(checkpoints["rmp"])
+    trained = checkpoints["rmp_module"].net.eval()
+    assert loaded.cfg.model.name == "rmp" and loaded.epoch == 0
+    batch = {"image": torch.randint(0, 255, (3, 3, 64, 64), dtype=torch.uint8),
+             "waypoint": torch.randn(3, 2), "local_velocity": torch.randn(3, 2),
+             "yaw_rate": torch.randn(3)}
+    with torch.no_grad():
+        torch.testing.assert_close(loaded.net(batch), trained(batch), rtol=0, atol=0)
+
+
+def test_bad_checkpoints_are_one_clear_error(checkpoints, tmp_path):
+    with pytest.raises(CheckpointError, match="does not exist"):
+        load_network(tmp_path / "none.ckpt")
+    truncated = tmp_path / "run" / "checkpoints" / "cut.ckpt"
+    truncated.parent.mkdir(parents=True)
+    truncated.write_bytes(checkpoints["rmp"].read_bytes()[:5000])
+    with pytest.raises(CheckpointError, match=r"cut\.ckpt: not a readable checkpoint"):
+        load_network(truncated)
+    state = torch.load(checkpoints["rmp"], map_location="cpu", weights_only=False)
+    state["state_dict"]["net.label_mean"][0, 0] = float("nan")
+    poisoned = tmp_path / "nan.ckpt"
+    torch.save(state, poisoned)
+    with pytest.raises(CheckpointError, match=r"nan\.ckpt: non-finite values in label_mean"):
+        load_network(poisoned)
+    cfg = compose("evaluate", ["agent=depth", f"ckpt={checkpoints['rmp']}", "spaces=[home_h1]",
+                               "episodes=1"])
+    with open_dict(cfg):
+        cfg.output_dir = str(tmp_path / "eval")
+    with pytest.raises(ConfigError, match="holds the rmp head"):
+        evaluate(cfg)
+
+
+def drive(head_or_agent, checkpoint: Path | None, steps: int = 40):
+    """Three short episodes in home_h1; returns (results, agent)."""
+    expert = Expert.from_config(compose("evaluate", []))
+    space = registry()["home_h1"]
+    planner = Planner(space.floorplan)
+    episodes = sample_episodes(space.name, planner, 3, 0, expert.vehicle.radius + 0.05)
+    with World.from_space(space) as world:
+        laser = Laser(world, expert.vehicle.laser_mount, LaserParams())
+        rollout = Rollout(world, planner, expert.vehicle, laser, RolloutParams(max_steps=steps),
+                          Camera(world, CameraParams(64, 64)))
+        if checkpoint is None:
+            agent = head_or_agent(expert, world)
+        else:
+            agent = LearnedAgent(load_network(checkpoint).net, expert, laser.params.angles,
+                                 expert.vehicle.laser_mount)
+        return rollout.run(agent, episodes), agent
+
+
+@pytest.mark.parametrize("head", HEADS)
+def test_each_agent_drives_a_smoke_checkpoint(checkpoints, head):
+    results, _ = drive(head, checkpoints[head])
+    assert len(results) == 3
+    for r in results:
+        assert r.outcome in ("reached", "collision", "stuck", "timeout")
+        assert 1 <= r.steps <= 40 and np.isfinite(r.poses).all()
+    assert any(r.travelled > 0.0 for r in results)  # the predicted commands moved the cars
+
+
+class ExpertLabelsAgent(LearnedAgent):
+    """The rmp agent with the network replaced by the expert's own RMP labels."""
+
+    def __init__(self, expert: Expert, world: World) -> None:
+        params = LaserParams()
+        self.teacher = ExpertAgent(expert, world, RolloutParams().dt, params.fov_min,
+                                   params.fov_step, params.beams)
+        self.net = type("Head", (), {"head": "rmp"})()
+        self.expert = expert
+        self.expert_controls: list[np.ndarray] = []
+        self.own_controls: list[np.ndarray] = []
+
+    def reset(self, cars: int) -> None:
+        self.teacher.reset(cars)
+
+    def act(self, obs) -> np.ndarray:
+        controls = self.teacher.act(obs)
+        inputs = self.teacher.last  # what the expert saw: its RMPs are the rmp head's labels
+        decision = self.expert.solve_state(obs.state, inputs.obstacles, inputs.waypoint,
+                                           inputs.mask)
+        predicted = pack_rmp(decision.accel, decision.metric)
+        own = self.controls_from_prediction(obs, predicted)
+        self.expert_controls.append(controls)
+        self.own_controls.append(own)
+        return own
+
+
+def test_rmp_agent_fed_the_experts_labels_reproduces_its_controls():
+    results, agent = drive(ExpertLabelsAgent, None, steps=120)
+    assert sum(len(c) for c in agent.own_controls) > 100
+    for mine, theirs in zip(agent.own_controls, agent.expert_controls, strict=True):
+        np.testing.assert_allclose(mine, theirs, rtol=1e-12, atol=1e-12)
+    assert any(r.travelled > 0.3 for r in results)
+
+
+def test_evaluate_learned_agent_with_several_checkpoints(checkpoints, tmp_path):
+    ckpt = checkpoints["controls"]
+    result = subprocess.run(
+        [sys.executable, "evaluate.py", "agent=controls", f"ckpt=[{ckpt},{ckpt}]",
+         "spaces=[home_h1]", "episodes=3", "rollout.max_steps=40", "plot_episodes=2",
+         f"hydra.run.dir={tmp_path / 'eval'}"],
+        cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    out = tmp_path / "eval"
+    single = json.loads((out / "ckpt_0" / "metrics.json").read_text())
+    assert single["ckpt"] == str(ckpt.resolve()) and single["agent"] == "controls"
+    combined = json.loads((out / "metrics.json").read_text())
+    space = combined["spaces"]["home_h1"]
+    assert space["runs"] == 2 and space["episodes"] == 6
+    # the same checkpoint twice: equal runs, zero spread
+    assert space["reached"] == single["spaces"]["home_h1"]["reached"]
+    assert space["collision_std"] == 0.0
+    assert "±" in (out / "table.md").read_text()
+    assert (out / "ckpt_1" / "trajectories_home_h1.png").read_bytes()[:4] == b"\x89PNG"
