@@ -13,6 +13,7 @@ from tqdm import tqdm
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.config import ConfigError
 from neural_rmp.eval.metrics import aggregate_runs, mean_over_spaces, summarise, table1_markdown
+from neural_rmp.eval.trajectories import save_results
 from neural_rmp.io import write_json, write_text
 from neural_rmp.rmp import Expert
 from neural_rmp.rollout import Rollout, RolloutParams
@@ -113,6 +114,8 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
         figure = episodes_figure(space.floorplan, results, expert.vehicle.points, title,
                                  int(cfg.plot_episodes))
         save_figure(figure, out_dir / f"trajectories_{space.name}.png")
+        save_results(out_dir / f"trajectories_{space.name}.npz",
+                     results[:int(cfg.plot_episodes)])
     return summary
 
 

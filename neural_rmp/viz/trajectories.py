@@ -95,13 +95,12 @@ def scenario_figure(runs: Sequence, outline: np.ndarray, title: str) -> plt.Figu
     return fig
 
 
-def episodes_figure(floorplan, results: Sequence, outline: np.ndarray, title: str,
-                    max_episodes: int = 12) -> plt.Figure:
-    """The paper's Fig. 8: sampled trajectories on the floorplan, start arrows, collision
-    crosses, goals as stars; colour by outcome."""
+def draw_episodes(ax: plt.Axes, floorplan, results: Sequence, outline: np.ndarray, title: str,
+                  max_episodes: int = 12) -> None:
+    """Sampled trajectories on the floorplan (one panel of Fig. 8): planned path dotted, start
+    arrow, collision cross, goal star; colour by outcome; outcome counts in the title."""
     from neural_rmp.viz.atlas import draw_floorplan
 
-    fig, ax = plt.subplots(figsize=(8, 7))
     draw_floorplan(ax, floorplan)
     for r in list(results)[:max_episodes]:
         ax.plot(r.spec.path[:, 0], r.spec.path[:, 1], ":", color="0.55", lw=0.8)
@@ -111,5 +110,23 @@ def episodes_figure(floorplan, results: Sequence, outline: np.ndarray, title: st
     ax.set_title(f"{title}\n" + ", ".join(f"{k} {v}" for k, v in counts.items() if v), fontsize=9)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
+
+
+def episodes_figure(floorplan, results: Sequence, outline: np.ndarray, title: str,
+                    max_episodes: int = 12) -> plt.Figure:
+    """The paper's Fig. 8 for one agent in one space."""
+    fig, ax = plt.subplots(figsize=(8, 7))
+    draw_episodes(ax, floorplan, results, outline, title, max_episodes)
+    fig.tight_layout()
+    return fig
+
+
+def comparison_figure(floorplan, agents: dict[str, Sequence], outline: np.ndarray, space: str,
+                      max_episodes: int = 12) -> plt.Figure:
+    """Fig. 8 side by side: one panel per agent, the same episodes (same seed) in each."""
+    n = len(agents)
+    fig, axes = plt.subplots(1, n, figsize=(5.2 * n, 5.0), squeeze=False)
+    for ax, (label, results) in zip(axes[0], agents.items(), strict=True):
+        draw_episodes(ax, floorplan, results, outline, f"{label} in {space}", max_episodes)
     fig.tight_layout()
     return fig

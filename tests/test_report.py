@@ -1,0 +1,61 @@
+"""The Table-1 report builds from stored evaluation runs (metrics.json + trajectories)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from omegaconf import open_dict
+
+from neural_rmp.config import compose
+from neural_rmp.eval.closed_loop import evaluate
+from neural_rmp.eval.report import ReportError, build_report, main
+from neural_rmp.eval.trajectories import load_results, save_results
+from neural_rmp.rollout import EpisodeResult, EpisodeSpec
+
+
+def run(tmp_path, name: str, *overrides: str):
+    cfg = compose("evaluate", ["spaces=[home_h1]", "episodes=4", "rollout.max_steps=200",
+                               "plot_episodes=3", *overrides])
+    with open_dict(cfg):
+        cfg.output_dir = str(tmp_path / name)
+    evaluate(cfg)
+    return tmp_path / name
+
+
+def test_report_from_stored_runs(tmp_path, capsys):
+    default = run(tmp_path, "default")
+    reference = run(tmp_path, "reference", "expert=reference")
+    assert main([f"expert={default}", f"reference expert={reference}", "--out",
+                 str(tmp_path / "report")]) == 0
+    table = (tmp_path / "report" / "table.md").read_text()
+    stored = json.loads((default / "metrics.json").read_text())
+    cell = (f"{100 * stored['spaces']['home_h1']['reached']:.1f} / "
+            f"{100 * stored['spaces']['home_h1']['collision']:.1f}")
+    assert f"| expert | {cell} |" in table and "| reference expert |" in table
+    assert "[" in table  # the Wilson intervals table
+    assert (tmp_path / "report" / "compare_home_h1.png").read_bytes()[:4] == b"\x89PNG"
+    report = json.loads((tmp_path / "report" / "report.json").read_text())
+    assert set(report["mean"]) == {"expert", "reference expert"}
+    assert "report:" in capsys.readouterr().out
+    # runs of different episodes do not go in one table
+    other = run(tmp_path, "other_seed", "seed=9")
+    with pytest.raises(ReportError, match="other_seed"):
+        build_report({"a": default, "b": other}, tmp_path / "bad")
+    assert main([f"a={tmp_path / 'missing'}", "--out", str(tmp_path / "x")]) == 2
+
+
+def test_trajectories_round_trip(tmp_path, rng):
+    results = []
+    for k, outcome in enumerate(("reached", "collision")):
+        spec = EpisodeSpec((1.0, 2.0, 0.3), (4.0, 5.0), rng.normal(size=(5 + k, 2)))
+        results.append(EpisodeResult(spec, outcome, 10 + k, 2.5, rng.normal(size=(11 + k, 3)),
+                                     None if outcome == "reached" else (3.0, 4.0)))
+    back = load_results(save_results(tmp_path / "t.npz", results))
+    for a, b in zip(results, back, strict=True):
+        assert (a.outcome, a.steps, a.collision_at, a.spec.start) == \
+            (b.outcome, b.steps, b.collision_at, b.spec.start)
+        assert (a.poses == b.poses).all() and (a.spec.path == b.spec.path).all()
+    (tmp_path / "bad.npz").write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match=r"bad\.npz"):
+        load_results(tmp_path / "bad.npz")
