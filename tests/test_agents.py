@@ -166,3 +166,22 @@ def test_evaluate_learned_agent_with_several_checkpoints(checkpoints, tmp_path):
     assert space["collision_std"] == 0.0
     assert "±" in (out / "table.md").read_text()
     assert (out / "ckpt_1" / "trajectories_home_h1.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_rmp_agent_film_and_fig10_pictures(checkpoints, tmp_path):
+    import cv2
+
+    cfg = compose("evaluate", ["agent=rmp", f"ckpt={checkpoints['rmp']}", "spaces=[home_h1]",
+                               "episodes=2", "rollout.max_steps=25", "video_episodes=1"])
+    with open_dict(cfg):
+        cfg.output_dir = str(tmp_path / "film")
+    metrics = evaluate(cfg)
+    film = tmp_path / "film" / "film_home_h1_0.mp4"
+    video = cv2.VideoCapture(str(film))
+    frames = int(video.get(cv2.CAP_PROP_FRAME_COUNT))
+    ok, first = video.read()
+    video.release()
+    steps = round(metrics["spaces"]["home_h1"]["rows"][0]["time_s"] / 0.1)
+    assert ok and first.shape[0] > 200 and frames == steps
+    assert (tmp_path / "film" / "rmps_home_h1.png").read_bytes()[:4] == b"\x89PNG"
+    assert not list((tmp_path / "film").glob(".*.mp4"))  # no temporary left behind

@@ -182,3 +182,31 @@ def test_collision_prefilter_on_the_grid_changes_no_answer(rng):
         fast = FootprintChecker(world.shapes, MINI_OUTLINE, 0.02, space.floorplan)
         np.testing.assert_array_equal(fast.collides(state), exact)
         assert 0.05 < exact.mean() < 0.95  # both outcomes occur
+
+
+def test_camera_projection_matches_the_rendered_image():
+    """A red pillar rendered ahead-left lands in the column the pinhole projection gives."""
+    from neural_rmp.sim.sensors import Camera, CameraParams
+
+    grid = np.full((80, 80), FREE, dtype=np.int8)
+    grid[0, :] = grid[-1, :] = grid[:, 0] = grid[:, -1] = OCCUPIED
+    params = CameraParams(96, 96)
+    with World(Floorplan(grid, 0.1, (0.0, 0.0, 0.0))) as world:
+        target = np.array([2.0, 0.5])  # robot frame, the car at (1, 4) facing +x
+        body = pb.createMultiBody(0, pb.createCollisionShape(pb.GEOM_CYLINDER, radius=0.05,
+                                                             height=0.4,
+                                                             physicsClientId=world.client),
+                                  pb.createVisualShape(pb.GEOM_CYLINDER, radius=0.05, length=0.4,
+                                                       rgbaColor=[1, 0, 0, 1],
+                                                       physicsClientId=world.client),
+                                  [1.0 + target[0], 4.0 + target[1], 0.2],
+                                  physicsClientId=world.client)
+        assert body >= 0
+        image = Camera(world, params).render(1.0, 4.0, 0.0).astype(int)
+    red = (image[..., 0] > 150) & (image[..., 1] < 80) & (image[..., 2] < 80)
+    columns = np.flatnonzero(red.any(axis=0))
+    assert columns.size
+    (column, _), ahead = params.project(target, z=params.mount_z)
+    assert ahead and abs(columns.mean() - column) < 2.0  # pixels
+    foot, _ = params.project(target, z=0.0)  # the pillar's foot: the lowest red row
+    assert abs(np.flatnonzero(red.any(axis=1)).max() - foot[1]) < 2.5

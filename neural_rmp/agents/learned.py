@@ -36,9 +36,10 @@ class LearnedAgent:
         angles = np.asarray(laser_angles, dtype=float)
         self._cos, self._sin = np.cos(angles), np.sin(angles)
         self.mount = np.asarray(laser_mount, dtype=float)
+        self.last_prediction: np.ndarray | None = None
 
     def reset(self, cars: int) -> None:
-        pass
+        self.last_prediction = None
 
     def predict(self, obs: Observation) -> np.ndarray:
         """The network's prediction in label units, (B, *label_shape)."""
@@ -71,7 +72,8 @@ class LearnedAgent:
         return np.stack((predicted[:, 0], np.clip(predicted[:, 1], -limit, limit)), -1)
 
     def act(self, obs: Observation) -> np.ndarray:
-        return self.controls_from_prediction(obs, self.predict(obs))
+        self.last_prediction = self.predict(obs)  # label units, for pictures and films
+        return self.controls_from_prediction(obs, self.last_prediction)
 
 
 class MixedAgent:

@@ -98,13 +98,24 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
     params = RolloutParams(**cfg.rollout)
     with World.from_space(space) as world:
         laser = Laser(world, expert.vehicle.laser_mount, LaserParams(**cfg.laser))
-        camera = None if loaded is None else Camera(world, CameraParams(
-            **loaded.cfg.data.camera))  # the camera the network was trained with
+        filmed = min(int(cfg.video_episodes), len(episodes)) if out_dir is not None else 0
+        camera_params = (CameraParams(**loaded.cfg.data.camera) if loaded is not None
+                         else CameraParams())  # the camera the network was trained with
+        camera = Camera(world, camera_params) if loaded is not None or filmed else None
         rollout = Rollout(world, planner, expert.vehicle, laser, params, camera)
         agent = make_agent(cfg, expert, world, loaded)
+        film = None
+        if filmed:
+            from neural_rmp.viz.film import EpisodeFilm
+
+            film = EpisodeFilm(agent, range(filmed), make_agent(
+                OmegaConf.merge(cfg, {"agent": "expert"}), expert, world))
         bar = tqdm(total=len(episodes), desc=space.name, unit="episode", disable=not show_progress)
-        results = rollout.run(agent, episodes, progress=bar)
+        results = rollout.run(agent, episodes, progress=bar, observer=film)
         bar.close()
+    if film is not None:
+        write_films(film, space, results, expert, camera_params, params.dt, out_dir,
+                    str(cfg.agent))
     summary = summarise(results, params.dt)
     if out_dir is not None and cfg.plot_episodes > 0:
         from neural_rmp.viz.trajectories import episodes_figure, save_figure
@@ -117,6 +128,24 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
         save_results(out_dir / f"trajectories_{space.name}.npz",
                      results[:int(cfg.plot_episodes)])
     return summary
+
+
+def write_films(film, space: Space, results, expert: Expert, camera: CameraParams, dt: float,
+                out_dir: Path, agent: str) -> None:
+    """film_SPACE_K.mp4 per filmed episode and rmps_SPACE.png (Fig. 10) of the first."""
+    from neural_rmp.viz.film import rmp_figure, write_film
+    from neural_rmp.viz.trajectories import save_figure
+
+    points = expert.vehicle.points
+    for k, frames in film.frames.items():
+        if not frames:
+            continue
+        title = f"{agent} in {space.name}, episode {k} ({results[k].outcome})"
+        write_film(out_dir / f"film_{space.name}_{k}.mp4", frames, space.floorplan,
+                   results[k].spec.goal, points, camera, title, dt)
+        if k == min(film.frames):
+            save_figure(rmp_figure(frames, points, camera, title, dt=dt),
+                        out_dir / f"rmps_{space.name}.png")
 
 
 def evaluate_one(cfg: DictConfig, spaces: list[Space], out_dir: Path,

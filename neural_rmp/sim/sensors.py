@@ -126,6 +126,22 @@ class CameraParams:
         if not (16 <= self.width <= 1024 and 16 <= self.height <= 1024):
             raise ValueError(f"camera size must be 16..1024 px, got {self.width}x{self.height}")
 
+    def project(self, points: np.ndarray, z: float | np.ndarray = 0.0) -> tuple[np.ndarray,
+                                                                                np.ndarray]:
+        """Pixel coordinates (..., 2) = (column, row) of robot-frame points (..., 2) m at height
+        ``z`` m, and whether each lies in front of the camera (beyond ``near``). The pinhole
+        of :class:`Camera`: at (mount_x, 0, mount_z) looking along x, the fields of view
+        spanning the image width and height."""
+        points = np.asarray(points, dtype=float)
+        depth = points[..., 0] - self.mount_x
+        ahead = depth > self.near
+        d = np.where(ahead, depth, np.nan)
+        tan_h = np.tan(np.deg2rad(self.fov_horizontal) / 2)
+        tan_v = np.tan(np.deg2rad(self.fov_vertical) / 2)
+        column = 0.5 * self.width * (1.0 - points[..., 1] / (d * tan_h))
+        row = 0.5 * self.height * (1.0 + (self.mount_z - np.asarray(z, float)) / (d * tan_v))
+        return np.stack((column, row), -1), ahead
+
 
 class Camera:
     """Pinhole camera looking along the car's x axis; uint8 RGB images (H, W, 3)."""
