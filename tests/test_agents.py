@@ -185,3 +185,28 @@ def test_rmp_agent_film_and_fig10_pictures(checkpoints, tmp_path):
     assert ok and first.shape[0] > 200 and frames == steps
     assert (tmp_path / "film" / "rmps_home_h1.png").read_bytes()[:4] == b"\x89PNG"
     assert not list((tmp_path / "film").glob(".*.mp4"))  # no temporary left behind
+
+
+def test_extra_rmps_added_to_predicted_rmps_equal_the_expert_with_them(rng):
+    """The paper's 'adjust behaviour without retraining': RMPs labelled by the plain expert,
+    combined at run time with a config leaf, give the controls of the expert that has it."""
+    slow = ("+expert.extra_rmps.slow={_target_:neural_rmp.rmp.leaves.SpeedLimitRMP,"
+            "points:[0,1,11],max_speed:0.3}")
+    plain = Expert.from_config(compose("evaluate", []))
+    with_leaf = Expert.from_config(compose("evaluate", [slow]))
+    n = 64
+    steering = rng.uniform(-0.3, 0.3, n)
+    yaw_rate = rng.uniform(-1, 1, n)
+    velocity = np.stack((rng.uniform(-0.6, 0.9, n), rng.uniform(-0.1, 0.1, n)), -1)
+    obstacles = rng.uniform(-3, 3, (n, 50, 2))
+    waypoint = rng.uniform(-4, 4, (n, 2))
+    labels = plain.solve(steering, yaw_rate, velocity, obstacles, waypoint)
+    accel, metric = with_leaf.add_extra_rmps(labels.accel, labels.metric, yaw_rate, velocity,
+                                             waypoint)
+    controls, _ = with_leaf.controls_from_rmps(accel, metric, steering, yaw_rate, velocity)
+    expected = with_leaf.solve(steering, yaw_rate, velocity, obstacles, waypoint).controls
+    np.testing.assert_allclose(controls, expected, rtol=1e-9, atol=1e-9)
+    fast = np.abs(velocity[:, 0]) > 0.5  # the limit changed something where it applies
+    assert not np.allclose(controls[fast], labels.controls[fast])
+    same, _ = plain.add_extra_rmps(labels.accel, labels.metric, yaw_rate, velocity, waypoint)
+    assert same is labels.accel  # no extra RMPs: untouched

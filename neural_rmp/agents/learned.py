@@ -1,7 +1,8 @@
 """Learned agents: a network's prediction turned into controls through the expert's own solver
 (the three heads share one solver and one rollout, DESIGN.md §1).
 
-- ``rmp``: predicted per-point RMPs → the expert's pull-back and resolve → [v̇, ψ̇];
+- ``rmp``: predicted per-point RMPs (+ the expert config's extra RMPs, if any, added at run
+  time) → the expert's pull-back and resolve → [v̇, ψ̇];
 - ``depth``: the predicted scan → the expert (its obstacle points), waypoint from the planner;
 - ``controls``: the prediction is the command (ψ̇ clipped to the limit).
 
@@ -62,6 +63,8 @@ class LearnedAgent:
         head = self.net.head
         if head == "rmp":
             accel, metric = unpack_rmp(predicted)
+            accel, metric = self.expert.add_extra_rmps(accel, metric, s.yaw_rate,
+                                                       s.local_velocity, obs.waypoint)
             return self.expert.controls_from_rmps(accel, metric, s.steering, s.yaw_rate,
                                                   s.local_velocity)[0]
         if head == "depth":

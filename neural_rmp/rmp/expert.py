@@ -240,6 +240,34 @@ class Expert:
         accel = algebra.solve_sym2(metric, force, p.rcond) * v.accel_gain[:, None]
         return accel, metric
 
+    def add_extra_rmps(
+        self,
+        accel: np.ndarray,
+        metric: np.ndarray,
+        yaw_rate: np.ndarray,
+        local_velocity: np.ndarray,
+        waypoint: np.ndarray | None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Per-point RMPs (accel (..., P, 2), metric (..., P, 2, 2), e.g. a network's) with this
+        expert's extra leaf RMPs (``expert.extra_rmps``) combined in: each point's natural form
+        M a / gain plus the leaves' forces and metrics, resolved again (the paper's "adjust the
+        behaviour without retraining"). Unchanged when there are no extra RMPs."""
+        p, v = self.params, self.vehicle
+        if not p.extra_rmps:
+            return accel, metric
+        points = v.points
+        yaw_rate = np.asarray(yaw_rate, dtype=float)
+        velocities = point_velocities(points, local_velocity, yaw_rate)
+        goal, goal_on = _goal(waypoint, None, yaw_rate.shape)
+        force = np.einsum("...ij,...j->...i", metric, accel / v.accel_gain[:, None])
+        metric = metric.copy()
+        inputs = LeafInputs(points, velocities, goal, goal_on, yaw_rate, local_velocity)
+        for _, leaf in p.extra_rmps:
+            f_x, m_x = leaf(inputs)
+            force[..., leaf.points, :] += f_x
+            metric[..., leaf.points, :, :] += m_x
+        return algebra.solve_sym2(metric, force, p.rcond) * v.accel_gain[:, None], metric
+
     def controls_from_rmps(
         self,
         accel: np.ndarray,
