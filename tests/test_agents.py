@@ -121,6 +121,7 @@ class ExpertLabelsAgent(LearnedAgent):
                                    params.fov_step, params.beams)
         self.net = type("Head", (), {"head": "rmp"})()
         self.expert = expert
+        self._cos = self._sin = self.mount = None  # no scan: the rmp head
         self.expert_controls: list[np.ndarray] = []
         self.own_controls: list[np.ndarray] = []
 

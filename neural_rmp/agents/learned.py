@@ -24,6 +24,25 @@ from neural_rmp.rollout import Observation
 from neural_rmp.sim.sensors import beam_end_points
 
 
+def controls_from_prediction(head: str, expert: Expert, predicted: np.ndarray,
+                             steering: np.ndarray, yaw_rate: np.ndarray,
+                             local_velocity: np.ndarray, waypoint: np.ndarray,
+                             laser: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
+    """[v̇ m/s², ψ̇ rad/s] (B, 2) from a head's prediction in label units (B, ...); robot frame
+    odometry; ``laser`` = (cos, sin of the beam angles, mount (x, y) m) for the depth head.
+    The one place where each head's output becomes a command (agents, export parity)."""
+    if head == "rmp":
+        accel, metric = unpack_rmp(predicted)
+        accel, metric = expert.add_extra_rmps(accel, metric, yaw_rate, local_velocity, waypoint)
+        return expert.controls_from_rmps(accel, metric, steering, yaw_rate, local_velocity)[0]
+    if head == "depth":
+        cos, sin, mount = laser
+        points = beam_end_points(np.clip(predicted, 0.0, None), cos, sin, mount)
+        return expert.solve(steering, yaw_rate, local_velocity, points, waypoint).controls
+    limit = expert.vehicle.steering_rate_limit
+    return np.stack((predicted[:, 0], np.clip(predicted[:, 1], -limit, limit)), -1)
+
+
 class LearnedAgent:
     """A trained network driving; inference batched over the rollout's cars."""
 
@@ -60,19 +79,9 @@ class LearnedAgent:
 
     def controls_from_prediction(self, obs: Observation, predicted: np.ndarray) -> np.ndarray:
         s = obs.state
-        head = self.net.head
-        if head == "rmp":
-            accel, metric = unpack_rmp(predicted)
-            accel, metric = self.expert.add_extra_rmps(accel, metric, s.yaw_rate,
-                                                       s.local_velocity, obs.waypoint)
-            return self.expert.controls_from_rmps(accel, metric, s.steering, s.yaw_rate,
-                                                  s.local_velocity)[0]
-        if head == "depth":
-            points = beam_end_points(np.clip(predicted, 0.0, None), self._cos, self._sin,
-                                     self.mount)
-            return self.expert.solve_state(s, points, obs.waypoint).controls
-        limit = self.expert.vehicle.steering_rate_limit
-        return np.stack((predicted[:, 0], np.clip(predicted[:, 1], -limit, limit)), -1)
+        return controls_from_prediction(self.net.head, self.expert, predicted, s.steering,
+                                        s.yaw_rate, s.local_velocity, obs.waypoint,
+                                        (self._cos, self._sin, self.mount))
 
     def act(self, obs: Observation) -> np.ndarray:
         self.last_prediction = self.predict(obs)  # label units, for pictures and films

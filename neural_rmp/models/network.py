@@ -83,7 +83,7 @@ class NavigationNet(nn.Module):
         image = (image - self.image_mean) / self.image_std
         parts = [self.project(self.backbone(image))]
         for name in self.inputs:
-            x = batch[name].float().reshape(len(image), -1)
+            x = batch[name].float().reshape(image.shape[0], -1)  # shape[0]: batch stays dynamic
             mean, std = getattr(self, f"{name}_mean"), getattr(self, f"{name}_std")
             parts.append(self.encoders[name]((x - mean) / std))
         return torch.cat(parts, dim=-1)
@@ -92,7 +92,7 @@ class NavigationNet(nn.Module):
         """Normalised predictions (B, *label_shape)."""
         joint = self.features(batch)
         a, b = (branch(joint) for branch in self.branches)
-        n = len(joint)
+        n = joint.shape[0]
         if self.head != "rmp":
             return torch.cat((a, b), -1).reshape(n, *self.label_shape)
         accel = a.reshape(n, self.points, 2)
