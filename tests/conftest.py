@@ -8,6 +8,8 @@ import pytest
 from neural_rmp.config import compose
 from neural_rmp.rmp import Expert
 
+HEADS = ("rmp", "depth", "controls")
+
 
 def make_expert(*overrides: str) -> Expert:
     """An expert from the project's own config with Hydra overrides."""
@@ -27,3 +29,27 @@ def exact_expert() -> Expert:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session")
+def checkpoints(tmp_path_factory) -> dict:
+    """One smoke training run per head (tiny data, 1 epoch, no DAgger): {head: last.ckpt,
+    head_module: the trained LightningModule, "data": the shards}."""
+    from omegaconf import open_dict
+
+    from neural_rmp.data.generate import generate
+    from neural_rmp.training.run import train
+
+    root = tmp_path_factory.mktemp("agents")
+    generate(compose("train", ["experiment=smoke", f"data.dir={root / 'data'}"]))
+    out = {"data": root / "data"}
+    for head in HEADS:
+        cfg = compose("train", ["experiment=smoke", f"model={head}", f"data.dir={root / 'data'}",
+                                f"paths.runs_dir={root / 'runs'}", "trainer.max_epochs=1",
+                                "dagger=off"])
+        with open_dict(cfg):
+            cfg.output_dir = str(root / "runs" / head)
+        _, objects = train(cfg)
+        out[head] = objects["checkpoints"] / "last.ckpt"
+        out[f"{head}_module"] = objects["module"]
+    return out

@@ -16,7 +16,6 @@ from omegaconf import open_dict
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.agents.learned import LearnedAgent
 from neural_rmp.config import ConfigError, compose
-from neural_rmp.data.generate import generate
 from neural_rmp.data.labels import pack_rmp
 from neural_rmp.eval.closed_loop import evaluate
 from neural_rmp.models.checkpoint import CheckpointError, load_network
@@ -27,28 +26,9 @@ from neural_rmp.sim.planner import Planner
 from neural_rmp.sim.sensors import Camera, CameraParams, Laser, LaserParams
 from neural_rmp.sim.spaces import registry
 from neural_rmp.sim.world import World
-from neural_rmp.training.run import train
 
 ROOT = Path(__file__).resolve().parents[1]
 HEADS = ("rmp", "depth", "controls")
-
-
-@pytest.fixture(scope="module")
-def checkpoints(tmp_path_factory) -> dict[str, Path]:
-    """One smoke training run per head (tiny data, 1 epoch, no DAgger): its last.ckpt."""
-    root = tmp_path_factory.mktemp("agents")
-    generate(compose("train", ["experiment=smoke", f"data.dir={root / 'data'}"]))
-    out = {}
-    for head in HEADS:
-        cfg = compose("train", ["experiment=smoke", f"model={head}", f"data.dir={root / 'data'}",
-                                f"paths.runs_dir={root / 'runs'}", "trainer.max_epochs=1",
-                                "dagger=off"])
-        with open_dict(cfg):
-            cfg.output_dir = str(root / "runs" / head)
-        _, objects = train(cfg)
-        out[head] = objects["checkpoints"] / "last.ckpt"
-        out[f"{head}_module"] = objects["module"]
-    return out
 
 
 def test_loaded_network_equals_the_trained_one(checkpoints):

@@ -1,0 +1,1 @@
+"""Deployment: ONNX export, TensorRT engines and the runtime controller (issue 7)."""

@@ -1,0 +1,224 @@
+"""A trained network as an ONNX graph: export, check, parity against torch, model metadata.
+
+The graph takes the camera image as uint8 (B, 3, H, W) and the odometry inputs the network was
+trained with (float32: ``waypoint`` (B, 2) m, ``local_velocity`` (B, 2) m/s, ``yaw_rate`` (B,)
+rad/s, optionally ``steering`` (B,) rad; robot frame) and returns ``prediction`` in label
+units (input and label normalisation are inside the graph). The batch is dynamic. The
+pull-back solve stays outside the graph
+(:func:`neural_rmp.agents.learned.controls_from_prediction`).
+The legacy TorchScript exporter is used so that older TensorRT versions (Jetson) parse it.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import OmegaConf
+from torch import nn
+
+from neural_rmp.io import atomic_path
+from neural_rmp.models.checkpoint import LoadedNetwork
+from neural_rmp.models.network import NavigationNet
+
+OUTPUT = "prediction"
+META_PREFIX = "neural_rmp."
+
+
+class ExportError(ValueError):
+    """An ONNX file or engine that cannot be used; the message names the file."""
+
+
+class ExportedNetwork(nn.Module):
+    """NavigationNet with positional inputs and physical (label-unit) outputs."""
+
+    def __init__(self, net: NavigationNet) -> None:
+        super().__init__()
+        self.net = net
+        self.input_names = ("image", *net.inputs)
+
+    def forward(self, image: torch.Tensor, *odometry: torch.Tensor) -> torch.Tensor:
+        batch = {"image": image, **dict(zip(self.net.inputs, odometry, strict=True))}
+        return self.net.physical(self.net(batch))
+
+
+IMAGE_DTYPES = {"uint8": torch.uint8, "float32": torch.float32}
+
+
+def example_inputs(net: NavigationNet, image_size: tuple[int, int], batch: int = 2,
+                   image_dtype: str = "uint8") -> tuple[torch.Tensor, ...]:
+    """Zero inputs of the exported graph; ``image_dtype`` float32 takes 0–255 floats (for
+    TensorRT versions without uint8 inputs)."""
+    h, w = image_size
+    sizes = {"waypoint": (batch, 2), "local_velocity": (batch, 2), "yaw_rate": (batch,),
+             "steering": (batch,)}
+    return (torch.zeros(batch, 3, h, w, dtype=IMAGE_DTYPES[image_dtype]),
+            *(torch.zeros(sizes[name]) for name in net.inputs))
+
+
+def metadata(loaded: LoadedNetwork) -> dict[str, str]:
+    """What a runtime needs besides the graph: head, shapes, camera, laser, vehicle, config."""
+    from neural_rmp.data.shards import code_version
+    from neural_rmp.sim.sensors import LaserParams
+
+    cfg = loaded.cfg
+    net = loaded.net
+    stats = {name: value.tolist() for name, value in net.named_buffers()
+             if "." not in name and name.endswith(("_mean", "_std"))}
+    return {
+        "head": net.head,
+        "label_shape": json.dumps(list(net.label_shape)),
+        "inputs": json.dumps(["image", *net.inputs]),
+        "output": OUTPUT,
+        "metric": net.metric,
+        "camera": json.dumps(OmegaConf.to_container(cfg.data.camera, resolve=True)),
+        "laser_angles": json.dumps(LaserParams(**cfg.laser).angles.tolist()),
+        "vehicle": str(cfg.vehicle.name),
+        "normalisation": json.dumps(stats),
+        "checkpoint": str(loaded.path.resolve()),
+        "epoch": str(loaded.epoch),
+        "code_version": code_version(),
+        "config": OmegaConf.to_yaml(cfg, resolve=True),
+    }
+
+
+def export_onnx(loaded: LoadedNetwork, path: str | Path, opset: int = 17,
+                image_dtype: str = "uint8") -> Path:
+    """Write the network of ``loaded`` as ONNX (atomically) and check the graph."""
+    import onnx
+
+    if image_dtype not in IMAGE_DTYPES:
+        raise ExportError(f"image input dtype must be one of {', '.join(IMAGE_DTYPES)}; got "
+                          f"{image_dtype!r}")
+    path = Path(path)
+    wrapper = ExportedNetwork(loaded.net.cpu().eval())
+    camera = loaded.cfg.data.camera
+    inputs = example_inputs(loaded.net, (int(camera.height), int(camera.width)),
+                            image_dtype=image_dtype)
+    names = list(wrapper.input_names)
+    dynamic = {name: {0: "batch"} for name in [*names, OUTPUT]}
+    with atomic_path(path) as tmp, warnings.catch_warnings():
+        warnings.simplefilter("ignore", category=DeprecationWarning)  # the legacy exporter
+        warnings.simplefilter("ignore", category=torch.jit.TracerWarning)
+        torch.onnx.export(wrapper, inputs, str(tmp), input_names=names, output_names=[OUTPUT],
+                          dynamic_axes=dynamic, opset_version=int(opset), dynamo=False,
+                          do_constant_folding=True)
+        model = onnx.load(str(tmp))
+        for key, value in metadata(loaded).items():
+            entry = model.metadata_props.add()
+            entry.key, entry.value = META_PREFIX + key, value
+        model.producer_name = "neural_rmp"
+        onnx.checker.check_model(model)
+        onnx.save(model, str(tmp))
+    return path
+
+
+def read_metadata(path: str | Path) -> dict[str, str]:
+    """The ``neural_rmp.*`` metadata of an exported file (prefix removed)."""
+    model = load_onnx(path)
+    return {p.key[len(META_PREFIX):]: p.value for p in model.metadata_props
+            if p.key.startswith(META_PREFIX)}
+
+
+def load_onnx(path: str | Path):
+    """The checked ONNX model at ``path``; a missing, damaged or foreign file is one
+    ExportError naming it."""
+    import onnx
+
+    path = Path(path)
+    if not path.is_file():
+        raise ExportError(f"{path}: ONNX file does not exist")
+    try:
+        model = onnx.load(str(path))
+        onnx.checker.check_model(model)
+    except Exception as exc:
+        raise ExportError(f"{path}: not a valid ONNX model ({type(exc).__name__}: "
+                          f"{str(exc).strip().splitlines()[0] if str(exc).strip() else ''})"
+                          ) from None
+    if not any(p.key == META_PREFIX + "head" for p in model.metadata_props):
+        raise ExportError(f"{path}: an ONNX model without neural_rmp metadata (not exported by "
+                          "export_tensorrt.py)")
+    return model
+
+
+def onnx_session(path: str | Path, threads: int = 1):
+    """An onnxruntime CPU session for an exported file (checked first)."""
+    import onnxruntime as ort
+
+    load_onnx(path)
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = int(threads)
+    options.inter_op_num_threads = 1
+    return ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+
+
+@dataclass
+class Parity:
+    """Largest differences between onnxruntime and torch on the same frames; ``within``:
+    every prediction satisfies |onnx − torch| ≤ abs + rel · |torch| (numpy.allclose's rule)."""
+
+    frames: int
+    prediction_max_abs: float
+    prediction_max_rel: float
+    within: bool
+    controls_max_abs: float
+    tolerance_abs: float
+    tolerance_rel: float
+    controls_tolerance: float
+
+    @property
+    def ok(self) -> bool:
+        return self.within and self.controls_max_abs <= self.controls_tolerance
+
+
+def feeds(batch: dict[str, np.ndarray], session) -> dict[str, np.ndarray]:
+    """onnxruntime inputs from a batch (images uint8 (B, H, W, 3) or (B, 3, H, W)), in the
+    dtypes the session's inputs declare."""
+    out = {}
+    for spec in session.get_inputs():
+        name = spec.name
+        if name == "image":
+            image = batch["images"] if "images" in batch else batch["image"]
+            if image.shape[-1] == 3:
+                image = image.transpose(0, 3, 1, 2)
+            dtype = np.uint8 if spec.type == "tensor(uint8)" else np.float32
+            out[name] = np.ascontiguousarray(image).astype(dtype)
+        else:
+            out[name] = np.ascontiguousarray(batch[name], dtype=np.float32)
+    return out
+
+
+def parity(path: str | Path, loaded: LoadedNetwork, batch: dict[str, np.ndarray],
+           tolerance_abs: float, tolerance_rel: float, controls_tolerance: float) -> Parity:
+    """Run the ONNX file and the torch network on ``batch`` (dataset frames) and compare the
+    predictions (label units) and the controls after the solve (m/s², rad/s)."""
+    from neural_rmp.agents.learned import controls_from_prediction
+    from neural_rmp.rmp.expert import Expert
+    from neural_rmp.sim.sensors import LaserParams
+
+    session = onnx_session(path)
+    names = [i.name for i in session.get_inputs()]
+    inputs = feeds(batch, session)
+    from_onnx = session.run([OUTPUT], inputs)[0].astype(np.float64)
+    wrapper = ExportedNetwork(loaded.net.cpu().eval())
+    with torch.inference_mode():
+        from_torch = wrapper(*(torch.from_numpy(inputs[n]) for n in names)).double().numpy()
+    diff = np.abs(from_onnx - from_torch)
+    rel = diff / np.maximum(np.abs(from_torch), 1e-6)
+    within = bool((diff <= tolerance_abs + tolerance_rel * np.abs(from_torch)).all())
+    expert = Expert.from_config(loaded.cfg)
+    angles = LaserParams(**loaded.cfg.laser).angles
+    laser = (np.cos(angles), np.sin(angles), np.asarray(expert.vehicle.laser_mount, float))
+    odometry = {k: np.asarray(batch[k], float) for k in ("steering", "yaw_rate",
+                                                         "local_velocity", "waypoint")}
+    controls = [controls_from_prediction(loaded.net.head, expert, p, odometry["steering"],
+                                         odometry["yaw_rate"], odometry["local_velocity"],
+                                         odometry["waypoint"], laser)
+                for p in (from_onnx, from_torch)]
+    return Parity(len(from_torch), float(diff.max()), float(rel.max()), within,
+                  float(np.abs(controls[0] - controls[1]).max()), tolerance_abs, tolerance_rel,
+                  controls_tolerance)

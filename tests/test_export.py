@@ -1,0 +1,83 @@
+"""ONNX export: parity with torch for every head, metadata, the trtexec fallback, bad files."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import open_dict
+
+from neural_rmp.config import compose
+from neural_rmp.deploy.export import export
+from neural_rmp.deploy.onnx_export import ExportError, load_onnx, onnx_session, read_metadata
+
+ROOT = Path(__file__).resolve().parents[1]
+HEADS = ("rmp", "depth", "controls")
+
+
+def export_cfg(tmp_path: Path, ckpt: Path, *overrides: str):
+    cfg = compose("export", [f"ckpt={ckpt}", f"out={tmp_path / 'model.onnx'}", *overrides])
+    with open_dict(cfg):
+        cfg.output_dir = str(tmp_path)
+    return cfg
+
+
+@pytest.mark.parametrize("head", HEADS)
+def test_onnx_parity_for_every_head(checkpoints, tmp_path, head):
+    summary = export(export_cfg(tmp_path, checkpoints[head], "tensorrt.build=off"))
+    p = summary["parity"]
+    assert summary["parity_ok"] and p["frames"] > 10
+    assert p["prediction_max_abs"] <= 1e-4 and p["controls_max_abs"] <= 1e-4
+    meta = read_metadata(tmp_path / "model.onnx")
+    assert meta["head"] == head and json.loads(meta["inputs"])[0] == "image"
+    assert json.loads(meta["camera"])["width"] == 64 and "label_mean" in meta["normalisation"]
+    session = onnx_session(tmp_path / "model.onnx")
+    names = [i.name for i in session.get_inputs()]
+    assert names == ["image", "waypoint", "local_velocity", "yaw_rate"]
+    for batch in (1, 5):  # the batch is dynamic
+        feeds = {"image": np.zeros((batch, 3, 64, 64), np.uint8),
+                 "waypoint": np.ones((batch, 2), np.float32),
+                 "local_velocity": np.zeros((batch, 2), np.float32),
+                 "yaw_rate": np.zeros(batch, np.float32)}
+        out = session.run(["prediction"], feeds)[0]
+        assert out.shape[0] == batch and np.isfinite(out).all()
+    # no TensorRT on this machine: the trtexec command, as a script next to the ONNX file
+    script = (tmp_path / "build_engine.sh").read_text()
+    assert "trtexec --onnx=model.onnx --saveEngine=model.engine" in script and "--fp16" in script
+    assert "--minShapes=image:1x3x64x64,waypoint:1x2" in script
+    assert "maxShapes=image:32x3x64x64" in summary["trtexec"]
+
+
+def test_float_image_input_for_older_tensorrt(checkpoints, tmp_path):
+    summary = export(export_cfg(tmp_path, checkpoints["rmp"], "image_input=float32",
+                                "tensorrt.build=off", "parity.frames=8"))
+    assert summary["parity_ok"]
+    session = onnx_session(tmp_path / "model.onnx")
+    assert session.get_inputs()[0].type == "tensor(float)"
+
+
+def test_export_command_and_bad_files(checkpoints, tmp_path):
+    result = subprocess.run([sys.executable, "export_tensorrt.py", f"ckpt={checkpoints['depth']}",
+                             f"out={tmp_path / 'd.onnx'}", "parity.frames=16",
+                             f"hydra.run.dir={tmp_path / 'run'}"],
+                            cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "within the tolerances" in result.stdout
+    assert "tensorrt: not available here; on the target run" in result.stdout
+    assert json.loads((tmp_path / "d.export.json").read_text())["head"] == "depth"
+    with pytest.raises(ExportError, match="does not exist"):
+        load_onnx(tmp_path / "none.onnx")
+    broken = tmp_path / "broken.onnx"
+    broken.write_bytes((tmp_path / "d.onnx").read_bytes()[:3000])
+    with pytest.raises(ExportError, match=r"broken\.onnx: not a valid ONNX model"):
+        load_onnx(broken)
+    missing = subprocess.run([sys.executable, "export_tensorrt.py",
+                              f"ckpt={tmp_path / 'nope.ckpt'}",
+                              f"hydra.run.dir={tmp_path / 'run2'}"],
+                             cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert missing.returncode == 2 and "nope.ckpt: checkpoint does not exist" in missing.stderr
+    assert "Traceback" not in missing.stderr
