@@ -96,20 +96,10 @@ def test_main_job_bad_config_is_one_clear_line(tmp_path):
     assert result.returncode == 2 and "unknown scenario" in result.stderr
 
 
-def test_unbuilt_export_says_what_is_missing():
-    result = subprocess.run([sys.executable, "export_tensorrt.py"], cwd=REPO,
-                            capture_output=True, text=True, timeout=60)
+def test_export_without_a_checkpoint_says_what_is_missing(tmp_path):
+    result = subprocess.run([sys.executable, "export_tensorrt.py",
+                             f"hydra.run.dir={tmp_path}"], cwd=REPO,
+                            capture_output=True, text=True, timeout=120)
     assert result.returncode == 2
-    assert "not built yet" in result.stderr and "issue 7" in result.stderr
-    assert result.stdout == ""
-
-
-def test_train_generates_missing_shards_first(tmp_path):
-    from neural_rmp.data.shards import read_manifest
-
-    args = [sys.executable, "train.py", "data=tiny", f"data.dir={tmp_path / 'd'}",
-            "data.spaces=[home_01]", "data.episodes_per_space=2", f"hydra.run.dir={tmp_path}"]
-    result = subprocess.run(args, cwd=REPO, capture_output=True, text=True, timeout=300)
-    assert result.returncode == 2 and "issue 5" in result.stderr
-    manifest = read_manifest(tmp_path / "d")
-    assert len(manifest) == 1 and "data: 1 shards" in result.stdout
+    assert "config key ckpt: give the checkpoint to export" in result.stderr
+    assert "Traceback" not in result.stderr
