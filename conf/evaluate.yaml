@@ -10,7 +10,7 @@ defaults:
   - _self_
 
 agent: expert            # expert | rmp | depth | controls (the learned heads need ckpt)
-ckpt: null               # learned agents: a train.py checkpoint, or a list (mean ± std over them)
+ckpt: null               # learned agents: a train.py checkpoint or an exported .onnx, or a list (mean ± std)
 device: cpu              # torch device of the learned agents' network
 torch_threads: 1         # per evaluating process (spaces run in parallel with n_jobs)
 spaces: holdout          # holdout | train | all | a list of names or ROS map .yaml paths

@@ -81,3 +81,78 @@ def test_export_command_and_bad_files(checkpoints, tmp_path):
                              cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert missing.returncode == 2 and "nope.ckpt: checkpoint does not exist" in missing.stderr
     assert "Traceback" not in missing.stderr
+
+
+def test_exported_model_closed_loop_equals_torch(checkpoints, tmp_path):
+    from neural_rmp.eval.closed_loop import evaluate
+
+    export(export_cfg(tmp_path, checkpoints["rmp"], "tensorrt.build=off", "parity.frames=0"))
+    rows = {}
+    for name, source in (("torch", checkpoints["rmp"]), ("onnx", tmp_path / "model.onnx")):
+        cfg = compose("evaluate", ["agent=rmp", f"ckpt={source}", "spaces=[home_h1]",
+                                   "episodes=4", "rollout.max_steps=60", "plot_episodes=0"])
+        with open_dict(cfg):
+            cfg.output_dir = str(tmp_path / name)
+        rows[name] = evaluate(cfg)["spaces"]["home_h1"]["rows"]
+    assert [r["outcome"] for r in rows["onnx"]] == [r["outcome"] for r in rows["torch"]]
+    for a, b in zip(rows["onnx"], rows["torch"], strict=True):
+        assert a["time_s"] == b["time_s"]
+        assert abs(a["travelled_m"] - b["travelled_m"]) < 1e-3
+
+
+def test_runtime_controller_drives_a_smoke_episode(checkpoints, tmp_path):
+    """The controller alone closes the loop: camera → ONNX → solve → speed/steering commands,
+    which the car tracks (speed and steering set to the commands each period)."""
+    from neural_rmp.deploy.controller import Controller
+    from neural_rmp.rmp import CarState
+    from neural_rmp.sim.sensors import Camera, CameraParams
+    from neural_rmp.sim.spaces import registry
+    from neural_rmp.sim.world import World
+
+    export(export_cfg(tmp_path, checkpoints["controls"], "tensorrt.build=off",
+                      "parity.frames=0"))
+    ctl = Controller.from_file(tmp_path / "model.onnx", rate_hz=10.0)
+    space = registry()["home_h1"]
+    free = space.floorplan.cell_to_world(np.argwhere(space.floorplan.grid == 0))
+    start = free[len(free) // 2]
+    goal = start + np.array([1.5, 0.0])
+    state = CarState.at_rest(start[0], start[1], 0.0)
+    speeds, steerings = [], []
+    with World.from_space(space) as world:
+        camera = Camera(world, CameraParams(**ctl.camera))
+        for _ in range(20):
+            image = camera.render(float(state.x), float(state.y), float(state.theta))
+            dx, dy = goal[0] - float(state.x), goal[1] - float(state.y)
+            c, s = np.cos(float(state.theta)), np.sin(float(state.theta))
+            waypoint = np.array([c * dx + s * dy, -s * dx + c * dy])  # robot frame
+            speed, steering = ctl.step(image, float(state.speed), float(state.steering),
+                                       float(state.yaw_rate), waypoint)
+            assert abs(steering) <= ctl.vehicle.steering_limit + 1e-12
+            assert abs(speed - float(state.speed)) <= 0.1 * 10 + 1e-9  # one period's change
+            speeds.append(speed)
+            steerings.append(steering)
+            state = CarState(state.x + speed * np.cos(state.theta) * 0.1,
+                             state.y + speed * np.sin(state.theta) * 0.1, state.theta,
+                             np.asarray(speed), np.asarray(steering), state.yaw_rate)
+    timing = ctl.timing.summary()
+    assert ctl.timing.steps == 20 and timing["step"]["mean_ms"] > 0
+    assert timing["network"]["mean_ms"] < 100  # a 64² smoke network on one CPU thread
+    assert np.isfinite(speeds).all() and np.isfinite(steerings).all()
+
+
+def test_controller_bad_files(tmp_path):
+    from neural_rmp.deploy.controller import Controller
+
+    with pytest.raises(ExportError, match="does not exist"):
+        Controller.from_file(tmp_path / "none.onnx")
+    with pytest.raises(ExportError, match="engine does not exist"):
+        Controller.from_file(tmp_path / "none.engine")
+    import onnx
+    from onnx import TensorProto, helper
+
+    graph = helper.make_graph([helper.make_node("Identity", ["x"], ["y"])], "g",
+                              [helper.make_tensor_value_info("x", TensorProto.FLOAT, [1])],
+                              [helper.make_tensor_value_info("y", TensorProto.FLOAT, [1])])
+    onnx.save(helper.make_model(graph), tmp_path / "foreign.onnx")
+    with pytest.raises(ExportError, match="without neural_rmp metadata"):
+        Controller.from_file(tmp_path / "foreign.onnx")

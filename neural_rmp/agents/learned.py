@@ -48,9 +48,16 @@ class LearnedAgent:
 
     needs_images = True
 
-    def __init__(self, net: NavigationNet, expert: Expert, laser_angles: np.ndarray,
-                 laser_mount, device: str | torch.device = "cpu") -> None:
-        self.net = net.eval()
+    def __init__(self, net: NavigationNet | None, expert: Expert, laser_angles: np.ndarray,
+                 laser_mount, device: str | torch.device = "cpu", predictor=None,
+                 head: str | None = None) -> None:
+        """``net`` (torch), or ``predictor`` (a callable: numpy batch → predictions in label
+        units, e.g. an exported ONNX model) with its ``head``."""
+        if (net is None) == (predictor is None):
+            raise ValueError("give either net or predictor")
+        self.net = None if net is None else net.eval()
+        self.predictor = predictor
+        self.head = net.head if net is not None else str(head)
         self.expert = expert
         self.device = torch.device(device)
         angles = np.asarray(laser_angles, dtype=float)
@@ -64,22 +71,28 @@ class LearnedAgent:
     def predict(self, obs: Observation) -> np.ndarray:
         """The network's prediction in label units, (B, *label_shape)."""
         s = obs.state
-        batch = {"image": torch.from_numpy(np.ascontiguousarray(
-                     obs.images.transpose(0, 3, 1, 2))),
-                 "waypoint": torch.from_numpy(obs.waypoint),
-                 "local_velocity": torch.from_numpy(s.local_velocity),
-                 "yaw_rate": torch.from_numpy(np.asarray(s.yaw_rate, float)),
-                 "steering": torch.from_numpy(np.asarray(s.steering, float))}
-        with torch.inference_mode():
-            batch = {k: v.to(self.device) for k, v in batch.items()}
-            out = self.net.physical(self.net(batch)).double().cpu().numpy()
+        if self.predictor is not None:
+            out = np.asarray(self.predictor({
+                "image": obs.images, "waypoint": obs.waypoint,
+                "local_velocity": s.local_velocity, "yaw_rate": np.asarray(s.yaw_rate, float),
+                "steering": np.asarray(s.steering, float)}), dtype=np.float64)
+        else:
+            batch = {"image": torch.from_numpy(np.ascontiguousarray(
+                         obs.images.transpose(0, 3, 1, 2))),
+                     "waypoint": torch.from_numpy(obs.waypoint),
+                     "local_velocity": torch.from_numpy(s.local_velocity),
+                     "yaw_rate": torch.from_numpy(np.asarray(s.yaw_rate, float)),
+                     "steering": torch.from_numpy(np.asarray(s.steering, float))}
+            with torch.inference_mode():
+                batch = {k: v.to(self.device) for k, v in batch.items()}
+                out = self.net.physical(self.net(batch)).double().cpu().numpy()
         if not np.all(np.isfinite(out)):
             raise FloatingPointError("the network predicted NaN or infinite values")
         return out
 
     def controls_from_prediction(self, obs: Observation, predicted: np.ndarray) -> np.ndarray:
         s = obs.state
-        return controls_from_prediction(self.net.head, self.expert, predicted, s.steering,
+        return controls_from_prediction(self.head, self.expert, predicted, s.steering,
                                         s.yaw_rate, s.local_velocity, obs.waypoint,
                                         (self._cos, self._sin, self.mount))
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -37,22 +38,42 @@ def checkpoint_list(cfg: DictConfig) -> list[str]:
     return [str(v) for v in value]
 
 
-def load_learned(cfg: DictConfig, ckpt: str):
-    """The checkpoint's network, checked against ``agent`` (its head) and the laser."""
+@dataclass
+class LoadedOnnx:
+    """An exported network for closed-loop evaluation (onnxruntime on the CPU)."""
+
+    head: str
+    cfg: DictConfig          # the training config from the file's metadata
+    predictor: object
+    path: Path
+
+
+def load_learned(cfg: DictConfig, source: str):
+    """The network of a checkpoint or an exported ``.onnx`` file, checked against ``agent``
+    (its head) and the laser."""
+    from neural_rmp.deploy.onnx_export import ExportError, read_metadata
     from neural_rmp.models.checkpoint import CheckpointError, load_network
 
     try:
-        loaded = load_network(ckpt, str(cfg.device))
-    except CheckpointError as exc:
+        if source.endswith(".onnx"):
+            from neural_rmp.deploy.controller import OnnxPredictor
+
+            meta = read_metadata(source)
+            loaded = LoadedOnnx(meta["head"], OmegaConf.create(meta["config"]),
+                                OnnxPredictor(Path(source), int(cfg.torch_threads)),
+                                Path(source))
+            head = loaded.head
+        else:
+            loaded = load_network(source, str(cfg.device))
+            head = loaded.net.head
+    except (CheckpointError, ExportError) as exc:
         raise ConfigError(f"config key ckpt: {exc}") from None
-    if loaded.net.head != cfg.agent:
-        raise ConfigError(f"config key agent={cfg.agent}, but checkpoint {ckpt} holds the "
-                          f"{loaded.net.head} head")
+    if head != cfg.agent:
+        raise ConfigError(f"config key agent={cfg.agent}, but {source} holds the {head} head")
     trained = LaserParams(**loaded.cfg.laser)
-    if loaded.net.head == "depth" and not np.allclose(trained.angles,
-                                                      LaserParams(**cfg.laser).angles):
-        raise ConfigError(f"config group laser: its beams differ from those checkpoint {ckpt} "
-                          "was trained on")
+    if head == "depth" and not np.allclose(trained.angles, LaserParams(**cfg.laser).angles):
+        raise ConfigError(f"config group laser: its beams differ from those {source} was "
+                          "trained on")
     return loaded
 
 
@@ -65,8 +86,12 @@ def make_agent(cfg: DictConfig, expert: Expert, world: World, loaded=None):
     if cfg.agent in LEARNED:
         from neural_rmp.agents.learned import LearnedAgent
 
-        return LearnedAgent(loaded.net, expert, LaserParams(**loaded.cfg.laser).angles,
-                            expert.vehicle.laser_mount, str(cfg.device))
+        angles = LaserParams(**loaded.cfg.laser).angles
+        if isinstance(loaded, LoadedOnnx):
+            return LearnedAgent(None, expert, angles, expert.vehicle.laser_mount,
+                                predictor=loaded.predictor, head=loaded.head)
+        return LearnedAgent(loaded.net, expert, angles, expert.vehicle.laser_mount,
+                            str(cfg.device))
     raise ConfigError(f"config key agent must be one of {', '.join(AGENTS)}; got {cfg.agent!r}")
 
 
@@ -86,7 +111,7 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
     expert = Expert.from_config(cfg)
     loaded = load_learned(cfg, ckpt) if cfg.agent in LEARNED else None
     if loaded is not None:
-        torch.set_num_threads(int(cfg.torch_threads))
+        torch.set_num_threads(int(cfg.torch_threads))  # also onnxruntime's (load_learned)
     planner = Planner(space.floorplan, planner_params(cfg.planner))
     clearance = cfg.start_clearance
     clearance = expert.vehicle.radius + 0.05 if clearance is None else float(clearance)

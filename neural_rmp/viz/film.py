@@ -69,7 +69,7 @@ class EpisodeFilm:
         if rows.size == 0 or obs.images is None:
             return
         predicted = getattr(self.agent, "last_prediction", None)
-        rmp_head = getattr(getattr(self.agent, "net", None), "head", None) == "rmp"
+        rmp_head = getattr(self.agent, "head", None) == "rmp"
         expert = None
         if self.expert_agent is not None:
             sub = _subset(obs, rows)
