@@ -25,6 +25,8 @@ defaults:
 name: ${model.name}         # run name: runs/NAME/TIME
 seed: 0
 ckpt_path: null             # null | last (newest runs/NAME/*/checkpoints/last.ckpt) | a path
+init_from: null            # fine-tuning: start from this checkpoint's network (weights and
+                            # normalisation; its model config replaces model.net), new optimiser
 output_dir: ${hydra:runtime.output_dir}
 
 hydra:

@@ -2,6 +2,7 @@
 # (REFERENCE.md §8 at a 30th of the paper's size). Shared by generation and the training loader.
 name: cpu
 dir: data/${data.name}      # shards + manifest.json (relative paths: the working directory)
+source: expert              # expert (generated when missing) | logs (imported recorded logs)
 spaces: train               # train | holdout | all | a list of names or ROS map .yaml paths
 episodes_per_space: 134     # sampled start/goal pairs per space and round (all workers)
 workers: 1                  # shards per space and round; run worker=0..workers-1 (Hydra -m)

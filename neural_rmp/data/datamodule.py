@@ -89,9 +89,13 @@ class ShardDataModule(L.LightningDataModule):
 
     def setup(self, stage: str | None = None) -> None:
         from neural_rmp.data.generate import ensure_shards
+        from neural_rmp.data.logs import check_imported
 
         if self.trainer is None or self.trainer.is_global_zero:
-            ensure_shards(self.cfg)
+            if str(self.cfg.data.get("source", "expert")) == "logs":
+                check_imported(self.cfg)
+            else:
+                ensure_shards(self.cfg)
         if self.trainer is not None:
             self.trainer.strategy.barrier("shards")
         self._load(0)

@@ -107,10 +107,14 @@ class World:
     """pybullet scene of one space; ``shapes`` is its 2-D collision geometry."""
 
     def __init__(self, floorplan: Floorplan, boxes: list[Box] | None = None,
-                 cylinders: list[Cylinder] | None = None, name: str | None = None) -> None:
+                 cylinders: list[Cylinder] | None = None, name: str | None = None,
+                 style: str | None = None) -> None:
+        """``style`` names another visual style (colours, textures, light) of the same
+        geometry; None is the space's own look."""
         self.floorplan = floorplan
         self.name = name or floorplan.name
-        self.look = Look.for_space(self.name)
+        self.style = style
+        self.look = Look.for_space(self.name if style is None else f"{self.name}/style/{style}")
         if boxes is None:
             boxes = self._boxes_from_grid(floorplan)
             cylinders = []
@@ -137,12 +141,13 @@ class World:
         return self._raycaster
 
     @classmethod
-    def from_space(cls, space) -> World:
-        """Build from a :class:`neural_rmp.sim.spaces.Space`."""
+    def from_space(cls, space, style: str | None = None) -> World:
+        """Build from a :class:`neural_rmp.sim.spaces.Space` (``style``: see :class:`World`)."""
         layout = space.layout
         if layout is None:
-            return cls(space.floorplan, name=space.name)
-        return cls(space.floorplan, layout.boxes, layout.cylinders, name=space.name)
+            return cls(space.floorplan, name=space.name, style=style)
+        return cls(space.floorplan, layout.boxes, layout.cylinders, name=space.name,
+                   style=style)
 
     @staticmethod
     def _boxes_from_grid(plan: Floorplan) -> list[Box]:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import lightning as L
 from hydra.utils import instantiate
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 from neural_rmp.config import ConfigError
 from neural_rmp.data.datamodule import ShardDataModule
@@ -51,13 +51,31 @@ def build_net(cfg: DictConfig):
         raise ConfigError(f"config group model ({cfg.model.name}): {cause}") from None
 
 
+def initial_network(cfg: DictConfig):
+    """Fine-tuning: the network of checkpoint ``init_from`` (weights and normalisation kept);
+    its model config replaces ``cfg.model.net`` (and ``model.name``) so the run records it."""
+    from neural_rmp.models.checkpoint import CheckpointError, load_network
+
+    try:
+        loaded = load_network(str(cfg.init_from))
+    except CheckpointError as exc:
+        raise ConfigError(f"config key init_from: {exc}") from None
+    with open_dict(cfg):
+        cfg.model.net = loaded.cfg.model.net
+        cfg.model.name = loaded.cfg.model.name
+    return loaded.net.train()
+
+
 def train(cfg: DictConfig, extra_callbacks: Sequence[L.Callback] = ()) -> tuple[dict, dict]:
     """Fit one head; returns (final metrics, {trainer, module, datamodule, checkpoint dir})."""
     L.seed_everything(int(cfg.seed), workers=True)
     checkpoint = resolve_checkpoint(cfg)
     dagger = check_dagger(cfg.dagger)
     datamodule = ShardDataModule(cfg, dagger)
-    net = build_net(cfg)
+    if cfg.get("init_from"):
+        net = initial_network(cfg)
+    else:
+        net = build_net(cfg)
     module = instantiate(cfg.model.module, net=net)
     module.run_config = OmegaConf.to_container(cfg, resolve=True)
     callbacks = [instantiate(node) for node in (cfg.callbacks or {}).values()]
