@@ -12,6 +12,7 @@ defaults:
 agent: expert            # expert | rmp | depth | controls (the learned heads need ckpt)
 ckpt: null               # learned agents: a train.py checkpoint or an exported .onnx, or a list (mean ± std)
 device: cpu              # torch device of the learned agents' network
+learned_escape: false    # learned agents get the expert's deadlock escape waypoint (expert.escape_after)
 torch_threads: 1         # per evaluating process (spaces run in parallel with n_jobs)
 spaces: holdout          # holdout | train | all | a list of names or ROS map .yaml paths
 episodes: 200            # per space

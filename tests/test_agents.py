@@ -191,3 +191,31 @@ def test_extra_rmps_added_to_predicted_rmps_equal_the_expert_with_them(rng):
     assert not np.allclose(controls[fast], labels.controls[fast])
     same, _ = plain.add_extra_rmps(labels.accel, labels.metric, yaw_rate, velocity, waypoint)
     assert same is labels.accel  # no extra RMPs: untouched
+
+
+def test_learned_agent_escape_hands_the_network_the_escape_waypoint():
+    """Standing still facing its waypoint for escape_after s, the agent is given a waypoint
+    behind it (the expert's deadlock escape), then the path's waypoint again."""
+    from neural_rmp.rmp import CarState
+    from neural_rmp.rollout import Observation
+
+    expert = Expert.from_config(compose("evaluate", ["expert.rear_sensing=none"]))
+    seen = []
+
+    def predictor(batch):
+        seen.append(batch["waypoint"].copy())
+        return np.zeros((len(batch["waypoint"]), 2))  # a controls head that never moves
+
+    params = LaserParams()
+    agent = LearnedAgent(None, expert, params.angles, expert.vehicle.laser_mount,
+                         predictor=predictor, head="controls")
+    agent.use_escape(ExpertAgent(expert, None, 0.1, params.fov_min, params.fov_step,
+                                 params.beams))
+    agent.reset(1)
+    state = CarState.at_rest(np.zeros(1), np.zeros(1), np.zeros(1))
+    ahead = np.array([[3.0, 0.5]])
+    for _ in range(int(expert.params.escape_after / 0.1) + 5):
+        agent.act(Observation(state, np.full((1, 50), 5.0), np.zeros((1, 50, 2)), ahead,
+                              np.zeros((1, 64, 64, 3), np.uint8), np.array([0])))
+    assert np.allclose(seen[0], ahead)  # first the path's waypoint
+    assert seen[-1][0, 0] < 0  # then the escape target behind the car

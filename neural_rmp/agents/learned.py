@@ -13,6 +13,8 @@ the expert's inputs and command of every step for the labels.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import torch
 
@@ -67,6 +69,8 @@ class LearnedAgent:
 
     def reset(self, cars: int) -> None:
         self.last_prediction = None
+        if getattr(self, "escape", None) is not None:
+            self.escape.reset(cars)
 
     def predict(self, obs: Observation) -> np.ndarray:
         """The network's prediction in label units, (B, *label_shape)."""
@@ -96,7 +100,18 @@ class LearnedAgent:
                                         s.yaw_rate, s.local_velocity, obs.waypoint,
                                         (self._cos, self._sin, self.mount))
 
+    def use_escape(self, expert_agent: ExpertAgent) -> LearnedAgent:
+        """Give the network the expert's deadlock escape: after standing still
+        ``expert.escape_after`` s it is handed the escape waypoint (behind it, away from the
+        waypoint) for ``escape_time`` s, as the expert was while its labels were recorded. The
+        direction comes from the waypoint only (no laser)."""
+        self.escape = expert_agent
+        return self
+
     def act(self, obs: Observation) -> np.ndarray:
+        escape = getattr(self, "escape", None)
+        if escape is not None:
+            obs = replace(obs, waypoint=escape.waypoints(obs, None))
         self.last_prediction = self.predict(obs)  # label units, for pictures and films
         return self.controls_from_prediction(obs, self.last_prediction)
 

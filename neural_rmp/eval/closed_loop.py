@@ -88,10 +88,16 @@ def make_agent(cfg: DictConfig, expert: Expert, world: World, loaded=None):
 
         angles = LaserParams(**loaded.cfg.laser).angles
         if isinstance(loaded, LoadedOnnx):
-            return LearnedAgent(None, expert, angles, expert.vehicle.laser_mount,
-                                predictor=loaded.predictor, head=loaded.head)
-        return LearnedAgent(loaded.net, expert, angles, expert.vehicle.laser_mount,
-                            str(cfg.device))
+            agent = LearnedAgent(None, expert, angles, expert.vehicle.laser_mount,
+                                 predictor=loaded.predictor, head=loaded.head)
+        else:
+            agent = LearnedAgent(loaded.net, expert, angles, expert.vehicle.laser_mount,
+                                 str(cfg.device))
+        if bool(cfg.learned_escape):
+            agent.use_escape(ExpertAgent(expert, world, float(cfg.rollout.dt),
+                                         float(laser.fov_min), float(laser.fov_step),
+                                         int(laser.beams)))
+        return agent
     raise ConfigError(f"config key agent must be one of {', '.join(AGENTS)}; got {cfg.agent!r}")
 
 
