@@ -126,6 +126,15 @@ def test_dagger_adds_expert_labelled_shards_at_the_scheduled_share(tmp_path, bas
     batch = dataset.batch(np.arange(len(dataset)), augment=False)
     with h5py.File(dataset.files[0], "r") as f:
         np.testing.assert_array_equal(batch["controls"], f["controls"][()])
+    # each run aggregates its own learner's data: another run on the same shards collects
+    # (and trains on) its own rounds, not these
+    assert dagger[0].run == "smoke_rmp_s0" and dagger[0].file.startswith("dagger-smoke_rmp_s0-")
+    other = smoke_cfg(tmp_path, base_data, "model=controls", name="run")
+    _, again = train(other)
+    runs = {r.run for r in read_manifest(Path(cfg.data.dir)).values() if r.round == 1}
+    assert runs == {"smoke_rmp_s0", "smoke_controls_s0"}
+    mine = again["datamodule"].train_set
+    assert all("dagger-smoke_rmp" not in p.name for p in mine.files)
 
 
 def test_schedules_and_cap():
@@ -137,11 +146,13 @@ def test_schedules_and_cap():
     assert growing == sorted(growing) and growing[0] == pytest.approx(0.3)
 
     class R:
-        def __init__(self, round_, frames):
-            self.round, self.frames = round_, frames
+        def __init__(self, round_, frames, run=""):
+            self.round, self.frames, self.run = round_, frames, run
 
     manifest = {f"{i}": R(i, 100) for i in (0, 1, 2, 3)}
+    manifest["other"] = R(3, 100, "another_run")
     assert rounds_within_cap(manifest, None, 3) == [1, 2, 3]
+    assert rounds_within_cap(manifest, None, 3, "another_run") == [3]
     assert rounds_within_cap(manifest, 250, 3) == [2, 3]
     assert rounds_within_cap(manifest, 250, 2) == [1, 2]
 

@@ -109,8 +109,9 @@ class ShardDataModule(L.LightningDataModule):
             from neural_rmp.training.dagger import dagger_rounds
 
             rounds += dagger_rounds(self.cfg.data.dir, self.dagger, epoch)
-        self.train_set = dataset_from_config(self.cfg, augment=True, rounds=rounds)
-        self.val_set = dataset_from_config(self.cfg, augment=False, rounds=rounds)  # same files
+        run = self.dagger.run if self._dagger_on() else None
+        self.train_set = dataset_from_config(self.cfg, augment=True, rounds=rounds, run=run)
+        self.val_set = dataset_from_config(self.cfg, augment=False, rounds=rounds, run=run)
         rounds = np.zeros(len(self.train_set), np.int64)  # per frame; validation: round 0 only
         manifest = read_manifest(self.train_set.directory)
         for k, path in enumerate(self.train_set.files):

@@ -67,7 +67,8 @@ class ShardDataset(Dataset):
     def __init__(self, directory: str | Path, expert: Expert, augment: AugmentParams | None = None,
                  seed: int = 0, rounds: Sequence[int] | None = None,
                  files: Sequence[str] | None = None, verify: str = "size",
-                 on_corrupt: str = "fail", cache_mb: float = 1024.0) -> None:
+                 on_corrupt: str = "fail", cache_mb: float = 1024.0,
+                 run: str | None = None) -> None:
         self.directory = Path(directory)
         if on_corrupt not in ("fail", "skip") or verify not in ("size", "checksum"):
             raise ValueError(f"on_corrupt must be fail|skip and verify size|checksum, got "
@@ -77,7 +78,8 @@ class ShardDataset(Dataset):
             raise ShardError(f"{self.directory / 'manifest.json'}: no complete shards (generate "
                              "them with python -m neural_rmp.data.generate)")
         records = [r for name, r in manifest.items()
-                   if (rounds is None or r.round in rounds) and (files is None or name in files)]
+                   if (rounds is None or r.round in rounds) and (files is None or name in files)
+                   and (run is None or r.round == 0 or r.run == run)]
         self.files: list[Path] = []
         counts = []
         self.skipped: list[tuple[Path, str]] = []
@@ -268,10 +270,10 @@ class FrameReader:
             self.fd = None
 
 
-def dataset_from_config(cfg, augment: bool = True,
-                        rounds: Sequence[int] | None = None) -> ShardDataset:
+def dataset_from_config(cfg, augment: bool = True, rounds: Sequence[int] | None = None,
+                        run: str | None = None) -> ShardDataset:
     """The ShardDataset of a composed config (``data``, ``vehicle``, ``expert`` nodes);
-    ``rounds`` overrides ``data.rounds``."""
+    ``rounds`` overrides ``data.rounds``; ``run``: only that DAgger run's rounds ≥ 1."""
     from neural_rmp.config import group_file
 
     data = cfg.data
@@ -280,4 +282,4 @@ def dataset_from_config(cfg, augment: bool = True,
     if rounds is None and data.rounds is not None:
         rounds = [int(r) for r in data.rounds]
     return ShardDataset(str(data.dir), Expert.from_config(cfg), params, int(data.seed), rounds,
-                        verify=str(data.verify), on_corrupt=str(data.on_corrupt))
+                        verify=str(data.verify), on_corrupt=str(data.on_corrupt), run=run)

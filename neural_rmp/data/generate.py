@@ -76,6 +76,7 @@ class GenerationParams:
     ambient: tuple[float, float]
     diffuse: tuple[float, float]
     tint: float
+    run: str = ""  # DAgger: the run whose learner drove (its shards are its own)
 
     @classmethod
     def from_config(cls, node) -> GenerationParams:
@@ -107,7 +108,7 @@ class GenerationParams:
                    check.number("min_path_length", nonnegative=True), heading, count("n_jobs"),
                    compression, camera_params, bool(light.get("randomise")),
                    light.vector("ambient", 2), light.vector("diffuse", 2),
-                   light.number("tint", nonnegative=True))
+                   light.number("tint", nonnegative=True), str(node.get("run", "") or ""))
 
 
 def expert_driver(expert: Expert, world: World, laser: LaserParams, dt: float) -> ExpertAgent:
@@ -123,7 +124,7 @@ def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
     of learner and expert); the labels are always the expert's.
     """
     gen = GenerationParams.from_config(cfg.data)
-    name = shard_name(space.name, gen.round, gen.worker, gen.workers)
+    name = shard_name(space.name, gen.round, gen.worker, gen.workers, gen.run)
     if is_complete(gen.directory, name):
         return None
     remove_stale_temporaries(gen.directory, name)
@@ -171,7 +172,7 @@ def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
         writer.close(attrs, laser_params.angles, expert.vehicle.laser_mount)
         size, digest = tmp.stat().st_size, sha256(tmp)
     record = ShardRecord(name, space.name, gen.round, gen.worker, gen.workers, frames, kept,
-                         sum(dropped.values()), size, digest)
+                         sum(dropped.values()), size, digest, gen.run)
     add_to_manifest(gen.directory, record)
     return record
 

@@ -74,12 +74,17 @@ class ShardRecord:
     dropped_episodes: int
     bytes: int
     sha256: str
+    run: str = ""  # the DAgger run that wrote it ("" for expert data and imported logs)
 
 
-def shard_name(space: str, round_: int, worker: int, workers: int) -> str:
-    """File name of one shard: ``SPACE_rRR_wWWofNN.h5``."""
-    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in space)
-    return f"{safe}_r{round_:02d}_w{worker:02d}of{workers:02d}.h5"
+def shard_name(space: str, round_: int, worker: int, workers: int, run: str = "") -> str:
+    """File name of one shard: ``SPACE_rRR_wWWofNN.h5``; a DAgger run's own rounds are
+    ``dagger-RUN-SPACE_rRR_wWWofNN.h5`` (each learner aggregates its own data)."""
+    def safe(text: str) -> str:
+        return "".join(c if c.isalnum() or c in "-_." else "_" for c in text)
+
+    prefix = f"dagger-{safe(run)}-" if run else ""
+    return f"{prefix}{safe(space)}_r{round_:02d}_w{worker:02d}of{workers:02d}.h5"
 
 
 def sha256(path: Path) -> str:

@@ -71,6 +71,7 @@ class DaggerParams:
     cap_frames: int | None
     takeover_distance: float | None
     seed: int
+    run: str = ""
 
     @classmethod
     def from_config(cls, node: Mapping[str, Any]) -> DaggerParams:
@@ -88,7 +89,7 @@ class DaggerParams:
                    Schedule.from_config(check.get("share"), "dagger.share", origin),
                    None if cap is None else int(check.number("cap_frames", positive=True)),
                    check.optional_number("takeover_distance", positive=True),
-                   int(check.number("seed", nonnegative=True)))
+                   int(check.number("seed", nonnegative=True)), str(node.get("run", "") or ""))
 
     def round_for_epoch(self, epoch: int) -> int:
         """The DAgger round collected before ``epoch`` (0: none)."""
@@ -99,11 +100,12 @@ class DaggerParams:
         return 0.0 if r == 0 else self.share(r - 1)
 
 
-def rounds_within_cap(manifest: dict[str, ShardRecord], cap: int | None, upto: int) -> list[int]:
-    """DAgger rounds 1..upto to train on: the newest ones whose frames fit in ``cap``."""
+def rounds_within_cap(manifest: dict[str, ShardRecord], cap: int | None, upto: int,
+                      run: str = "") -> list[int]:
+    """DAgger rounds 1..upto of ``run`` to train on: the newest whose frames fit in ``cap``."""
     frames: dict[int, int] = {}
     for r in manifest.values():
-        if 1 <= r.round <= upto:
+        if 1 <= r.round <= upto and getattr(r, "run", "") == run:
             frames[r.round] = frames.get(r.round, 0) + r.frames
     chosen, total = [], 0
     for round_ in sorted(frames, reverse=True):
@@ -126,7 +128,7 @@ def collect_round(cfg: DictConfig, params: DaggerParams, net, round_: int,
     OmegaConf.set_struct(part, False)
     part.data.update(round=round_, episodes_per_space=params.episodes_per_space, workers=1,
                      worker=0, cars=params.cars, max_steps=params.max_steps,
-                     min_steps=params.min_steps, seed=params.seed,
+                     min_steps=params.min_steps, seed=params.seed, run=params.run,
                      drop_outcomes=[])
     beta = params.beta(round_ - 1)
     device = next(net.parameters()).device
@@ -149,7 +151,7 @@ def collect_round(cfg: DictConfig, params: DaggerParams, net, round_: int,
 def dagger_rounds(directory, params: DaggerParams, epoch: int) -> list[int]:
     """Rounds an epoch trains on, per the cap."""
     return rounds_within_cap(read_manifest(directory), params.cap_frames,
-                             params.round_for_epoch(epoch))
+                             params.round_for_epoch(epoch), params.run)
 
 
 def check_dagger(node) -> DaggerParams:
