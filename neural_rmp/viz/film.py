@@ -11,8 +11,6 @@ far, and the RMPs top-down in the robot frame (lines: accelerations; ellipses: m
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +22,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from neural_rmp.data.labels import unpack_rmp
+from neural_rmp.io import atomic_path
 from neural_rmp.rollout import Observation
 from neural_rmp.sim.sensors import CameraParams
 
@@ -157,41 +156,35 @@ def write_film(path: str | Path, frames: Sequence[FilmFrame], floorplan, goal,
     path = Path(path)
     if not frames:
         raise ValueError(f"{path}: no frames to film")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".mp4", dir=path.parent)
-    os.close(fd)
     writer = None
     fig, axes = plt.subplots(1, 3, figsize=(12, 4.2), dpi=80)
     try:
-        for k in tqdm(range(len(frames)), desc=path.name, unit="frame",
-                      disable=not show_progress):
-            for ax in axes:
-                ax.clear()
-            frame = frames[k]
-            _draw_camera(axes[0], frame, points, camera, horizon)
-            _draw_map(axes[1], floorplan, frames, k, goal, points)
-            _draw_rmps(axes[2], frame, points)
-            fig.suptitle(f"{title} — t {k * dt:4.1f} s, speed {frame.speed:+.2f} m/s, "
-                         f"v̇ {frame.controls[0]:+.2f}, ψ̇ {frame.controls[1]:+.2f}", fontsize=9)
-            rgb = _canvas(fig)
-            if writer is None:
-                size = (rgb.shape[1] // 2 * 2, rgb.shape[0] // 2 * 2)
-                writer = cv2.VideoWriter(tmp, cv2.VideoWriter_fourcc(*"mp4v"), 1.0 / dt, size)
-                if not writer.isOpened():
-                    raise OSError(f"{path}: OpenCV cannot write MP4 (mp4v) here")
-            writer.write(cv2.cvtColor(rgb[:size[1], :size[0]], cv2.COLOR_RGB2BGR))
-        writer.release()
-        writer = None
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes 0600; give the usual mode
-        os.replace(tmp, path)
+        with atomic_path(path, suffix=".mp4") as tmp:  # OpenCV picks the container by suffix
+            for k in tqdm(range(len(frames)), desc=path.name, unit="frame",
+                          disable=not show_progress):
+                for ax in axes:
+                    ax.clear()
+                frame = frames[k]
+                _draw_camera(axes[0], frame, points, camera, horizon)
+                _draw_map(axes[1], floorplan, frames, k, goal, points)
+                _draw_rmps(axes[2], frame, points)
+                fig.suptitle(f"{title} — t {k * dt:4.1f} s, speed {frame.speed:+.2f} m/s, "
+                             f"v̇ {frame.controls[0]:+.2f}, ψ̇ {frame.controls[1]:+.2f}",
+                             fontsize=9)
+                rgb = _canvas(fig)
+                if writer is None:
+                    size = (rgb.shape[1] // 2 * 2, rgb.shape[0] // 2 * 2)
+                    writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"),
+                                             1.0 / dt, size)
+                    if not writer.isOpened():
+                        raise OSError(f"{path}: OpenCV cannot write MP4 (mp4v) here")
+                writer.write(cv2.cvtColor(rgb[:size[1], :size[0]], cv2.COLOR_RGB2BGR))
+            writer.release()
+            writer = None
     finally:
         plt.close(fig)
         if writer is not None:
             writer.release()
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return path
 
 
