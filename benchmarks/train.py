@@ -12,6 +12,7 @@ otherwise (and for other sizes) a few episodes generated into a temporary direct
 from __future__ import annotations
 
 import shutil
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -27,6 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 FULL = (("small_cnn", 64, 64), ("resnet18", 64, 64), ("small_cnn", 128, 64),
         ("resnet50", 224, 16))
 QUICK = (("small_cnn", 64, 64), ("resnet18", 64, 64))
+ROUNDS = 5  # alternating model-only / real-loader measurements per row
 
 
 def synthetic(size: int, b: int) -> dict[str, torch.Tensor]:
@@ -94,18 +96,22 @@ def main() -> None:
             net = NavigationNet("rmp", backbone)
             step = make_step(net)
             fixed = synthetic(size, b)
-            count = (3 if backbone == "resnet50" else 10) if args.quick else \
-                (6 if backbone == "resnet50" else 40)
+            count = (5 if backbone == "resnet50" else 10) if args.quick else \
+                (10 if backbone == "resnet50" else 60)
 
             def repeat(batch=fixed):
                 while True:
                     yield batch
 
             timed(step, repeat(), 2)  # warm-up
-            model_only = timed(step, repeat(), count)
             real = loader(data_for(size, scratch), b)
             timed(step, real, 3)  # warm-up: workers started, caches
-            through = timed(step, real, count)
+            # alternate the two measurements (rates on this VM drift by tens of per cent
+            # over a minute) and compare medians
+            pairs = [(timed(step, repeat(), count // ROUNDS), timed(step, real, count // ROUNDS))
+                     for _ in range(ROUNDS)]
+            model_only = statistics.median(p[0] for p in pairs)
+            through = statistics.median(p[1] for p in pairs)
             measured.append({"backbone": backbone, "image": size, "batch": b,
                              "model_only_samples_per_s": model_only,
                              "loader_samples_per_s": through, "ratio": through / model_only})
