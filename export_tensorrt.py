@@ -7,7 +7,8 @@ Writes the ONNX file (dynamic batch; named inputs image, waypoint, local_velocit
 [, steering] and output prediction; normalisation inside the graph; model metadata), checks the
 graph, compares onnxruntime against torch on real shard frames (predictions and the controls
 after the solve), then builds a TensorRT engine or prints the trtexec command for the target
-and writes it as build_engine.sh next to the ONNX file. export.json holds what was measured.
+and writes it as NAME.build_engine.sh next to the ONNX file. NAME.export.json holds what was
+measured.
 """
 
 from __future__ import annotations

@@ -1,19 +1,30 @@
-# The main job (python -m neural_rmp): the expert on scripted scenarios, then in closed loop on
-# holdout spaces in pybullet (a short evaluate.py run).
+# The main job (python -m neural_rmp): the whole pipeline on the embedded default, about 15 min
+# on 2 CPU cores. The expert drives the scripted scenarios; a small expert dataset is generated
+# (data/demo, kept for re-runs); the three heads are trained (train.py experiment=demo); the
+# expert and the heads drive the same closed-loop episodes on holdout spaces (Table 1 and
+# comparison figures); each head is exported to ONNX with the parity check against torch.
+#   python -m neural_rmp stages=[scenarios]                  # the expert alone, seconds
+#   python -m neural_rmp heads=[rmp] evaluation.episodes=50
 defaults:
   - vehicle: minirccar
   - expert: default
   - override hydra/job_logging: stdout
   - _self_
 
-dt: 0.1                # control period, s (the authors' 10 Hz)
+stages: [scenarios, data, train, evaluate, export]
+heads: [rmp, depth, controls]
+dt: 0.1                # control period of the scripted scenarios, s (the authors' 10 Hz)
 scenarios: [goal_ahead, goal_behind, goal_side, facing_wall, corridor]
 max_steps: 600         # per scenario, steps of dt
-# A short closed-loop evaluation (conf/evaluate.yaml with these overrides; [] skips it).
+train_overrides: [experiment=demo]   # train.py overrides for every head (the data included);
+                                     # on the command line quote each: "train_overrides=['experiment=smoke']"
+# Closed loop (conf/evaluate.yaml with these settings): the expert and every trained head.
 evaluation:
   spaces: [home_h1, office_h1]
-  episodes: 20
+  episodes: 25         # per space
+  n_jobs: 2            # spaces evaluated in parallel processes
   overrides: []        # more evaluate.py overrides, e.g. [planner=reference]
+export_overrides: [parity.frames=32]   # export_tensorrt.py overrides
 output_dir: ${hydra:runtime.output_dir}
 
 hydra:

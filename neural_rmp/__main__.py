@@ -1,10 +1,12 @@
-"""The main job on the embedded default: ``python -m neural_rmp``.
+"""The main job on the embedded default: ``python -m neural_rmp``, the whole pipeline.
 
-Today it drives the expert through the scripted scenarios (no simulator) and writes, into the
-Hydra run directory, ``scenarios.png`` (trajectories, speed and steering) and ``summary.json``;
-then it evaluates the expert in closed loop on a few holdout spaces in pybullet (the
-``evaluate.py`` protocol, a short run) into ``evaluation/``. Later issues grow it into the
-whole pipeline (data, training, evaluation of the learned agents, export).
+Into the Hydra run directory (``outputs/DATE/TIME``): the expert drives the scripted scenarios
+(``scenarios.png``); a small expert dataset is generated (``data/demo``, kept for re-runs); the
+configured heads are trained (``train/HEAD``); the expert and the heads drive the same
+closed-loop episodes on holdout spaces (``evaluation/AGENT``, Table 1 and comparison figures in
+``report/``); each head is exported to ONNX with its parity check (``export/``).
+``summary.json`` collects the numbers, paths and stage times. ``stages=[...]`` picks stages
+(see :mod:`neural_rmp.pipeline`); a bad config or input exits 2 with one line.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import time
 from pathlib import Path
 
 import hydra
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from neural_rmp.config import ConfigError, config_dir
@@ -24,7 +26,31 @@ from neural_rmp.scripted import builtin_scenarios, run_scenario
 
 
 def run(cfg: DictConfig) -> dict:
-    """Drive the configured scenarios; returns the summary that is also written to disk."""
+    """The configured stages; returns the summary that is also written to disk."""
+    from neural_rmp.pipeline import PipelineState, check_stages, run_stages, where_lines
+
+    OmegaConf.resolve(cfg)  # the run directory is fixed before the stages compose their configs
+    stages = check_stages(cfg)
+    out_dir = Path(cfg.output_dir)
+    state = PipelineState(out_dir)
+    summary = state.summary
+
+    def write(s: dict) -> None:
+        write_json(out_dir / "summary.json", s)
+
+    if "scenarios" in stages:
+        started = time.perf_counter()
+        summary.update(scenarios(cfg, out_dir))
+        state.seconds["scenarios"] = round(time.perf_counter() - started, 1)
+        summary["seconds"] = dict(state.seconds)
+        write(summary)
+    run_stages(cfg, stages, state, write)
+    print("\n".join(where_lines(state)))
+    return summary
+
+
+def scenarios(cfg: DictConfig, out_dir: Path) -> dict:
+    """Drive the configured scripted scenarios; scenarios.png and their outcomes."""
     from neural_rmp.viz.trajectories import save_figure, scenario_figure
 
     expert = Expert.from_config(cfg)
@@ -33,7 +59,6 @@ def run(cfg: DictConfig) -> dict:
     if unknown:
         raise ConfigError(f"config key scenarios names unknown scenario(s) {unknown}; "
                           f"known: {sorted(known)}")
-    out_dir = Path(cfg.output_dir)
     runs = []
     for name in tqdm(list(cfg.scenarios), desc="scripted scenarios", unit="scenario"):
         runs.append(run_scenario(expert, known[name], dt=float(cfg.dt),
@@ -54,41 +79,22 @@ def run(cfg: DictConfig) -> dict:
         },
         "figure": figure.name,
     }
-    write_json(out_dir / "summary.json", summary)
     print(f"{'scenario':<14}{'outcome':<11}{'time (s)':>9}{'min v':>8}{'max v':>8}")
     for name, row in summary["scenarios"].items():
         print(f"{name:<14}{row['outcome']:<11}{row['time_s']:>9.1f}"
               f"{row['min_speed']:>8.2f}{row['max_speed']:>8.2f}")
-    print(f"figure: {figure}\nsummary: {out_dir / 'summary.json'}")
-    if cfg.evaluation.spaces:
-        summary["evaluation"] = closed_loop(cfg, out_dir / "evaluation")
-        write_json(out_dir / "summary.json", summary)
+    print(f"figure: {figure}")
     return summary
-
-
-def closed_loop(cfg: DictConfig, out_dir: Path) -> dict:
-    """A short evaluate.py run of the same expert and vehicle; returns its mean metrics."""
-    from neural_rmp.config import compose
-    from neural_rmp.eval.closed_loop import evaluate
-
-    spaces = ",".join(str(s) for s in cfg.evaluation.spaces)
-    overrides = [f"vehicle={cfg.vehicle.name}", f"expert={cfg.expert.name}",
-                 f"episodes={int(cfg.evaluation.episodes)}", f"spaces=[{spaces}]",
-                 f"output_dir={out_dir}", *cfg.evaluation.overrides]
-    metrics = evaluate(compose("evaluate", overrides))
-    for name, s in metrics["spaces"].items():
-        print(f"closed loop {name:<10} reached {100 * s['reached']:5.1f} %  collision "
-              f"{100 * s['collision']:5.1f} %  ({s['episodes']} episodes)")
-    print(f"evaluation: {out_dir} (metrics.json, table.md, trajectories_*.png)")
-    return {k: metrics["mean"][k] for k in ("reached", "collision", "stuck", "spl")}
 
 
 @hydra.main(config_path=str(config_dir()), config_name="main", version_base="1.3")
 def _hydra_main(cfg: DictConfig) -> None:
+    from neural_rmp.pipeline import pipeline_errors
+
     started = time.perf_counter()
     try:
         run(cfg)
-    except ConfigError as exc:  # one clear line, no traceback
+    except pipeline_errors() as exc:  # one clear line, no traceback
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
     print(f"done in {time.perf_counter() - started:.1f} s")

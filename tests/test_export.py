@@ -46,7 +46,7 @@ def test_onnx_parity_for_every_head(checkpoints, tmp_path, head):
         out = session.run(["prediction"], feeds)[0]
         assert out.shape[0] == batch and np.isfinite(out).all()
     # no TensorRT on this machine: the trtexec command, as a script next to the ONNX file
-    script = (tmp_path / "build_engine.sh").read_text()
+    script = (tmp_path / "model.build_engine.sh").read_text()
     assert "trtexec --onnx=model.onnx --saveEngine=model.engine" in script and "--fp16" in script
     assert "--minShapes=image:1x3x64x64,waypoint:1x2" in script
     assert "maxShapes=image:32x3x64x64" in summary["trtexec"]

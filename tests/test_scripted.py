@@ -68,7 +68,7 @@ def test_main_job_writes_plot_and_summary(tmp_path):
     result = subprocess.run(
         [sys.executable, "-m", "neural_rmp", f"hydra.run.dir={out}",
          "scenarios=[goal_ahead,facing_wall]", "max_steps=300", "evaluation.episodes=4",
-         "evaluation.spaces=[home_h1]"],
+         "evaluation.spaces=[home_h1]", "stages=[scenarios,evaluate]"],
         cwd=REPO, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     summary = json.loads((out / "summary.json").read_text())
@@ -77,8 +77,9 @@ def test_main_job_writes_plot_and_summary(tmp_path):
     png = (out / "scenarios.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     assert not list(out.glob(".*.tmp"))  # atomic writes leave no temporary files
-    assert 0.0 <= summary["evaluation"]["reached"] <= 1.0
-    metrics = json.loads((out / "evaluation" / "metrics.json").read_text())
+    assert 0.0 <= summary["evaluation"]["expert"]["reached"] <= 1.0
+    assert set(summary["seconds"]) == {"scenarios", "evaluate"}  # only the stages asked for
+    metrics = json.loads((out / "evaluation" / "expert" / "metrics.json").read_text())
     assert metrics["spaces"]["home_h1"]["episodes"] == 4
 
 

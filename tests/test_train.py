@@ -24,7 +24,7 @@ from neural_rmp.training.dagger import Schedule, rounds_within_cap
 from neural_rmp.training.run import build_net, train
 
 ROOT = Path(__file__).resolve().parents[1]
-EXPERIMENTS = ("smoke", "cpu", "paper")
+EXPERIMENTS = ("smoke", "demo", "cpu", "paper")
 HEADS = ("rmp", "depth", "controls")
 
 

@@ -45,8 +45,9 @@ def trtexec_command(onnx: Path, engine: Path, spec: EngineSpec) -> str:
 
 
 def write_build_script(onnx: Path, engine: Path, spec: EngineSpec) -> Path:
-    """``build_engine.sh`` next to the ONNX file: the trtexec command, run from its folder."""
-    script = onnx.parent / "build_engine.sh"
+    """``NAME.build_engine.sh`` next to ``NAME.onnx``: the trtexec command, run from its folder
+    (one script per ONNX file, so several exports can share a folder)."""
+    script = onnx.with_name(onnx.stem + ".build_engine.sh")
     command = trtexec_command(Path(onnx.name), Path(engine.name), spec)
     write_text(script, "#!/usr/bin/env bash\n# Build the TensorRT engine on the target "
                "(e.g. the Jetson): engines are specific to a GPU and TensorRT version.\n"

@@ -1,0 +1,9 @@
+# The main job's data (python -m neural_rmp): a small expert dataset from all 15 train spaces at
+# 64 x 64 (about 240 trajectories, 45,000 frames; about a minute on 2 cores). Re-runs reuse it.
+defaults:
+  - cpu
+  - _self_
+
+name: demo
+episodes_per_space: 16
+n_jobs: 2                   # spaces generated in 2 processes (the 2 cores)
