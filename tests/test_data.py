@@ -185,6 +185,23 @@ def test_photometric_augmentation(rng):
         np.testing.assert_array_equal(same[key], value)
 
 
+def test_cached_and_uncached_reads_are_the_same_frames(shards, expert, rng):
+    cached = ShardDataset(shards, expert)
+    uncached = ShardDataset(shards, expert, cache_mb=0)
+    assert cached.cache_small and not uncached.cache_small
+    indices = rng.integers(0, len(cached), 200)  # repeats, all shards, any order
+    a, b = cached.read(indices), uncached.read(indices)
+    assert a.keys() == b.keys()
+    for name in a:
+        np.testing.assert_array_equal(a[name], b[name], err_msg=name)
+    with h5py.File(cached.files[-1], "r") as f:  # and they are the stored frames
+        last = len(cached) - 1
+        local = last - int(cached.offsets[-2])
+        one = cached.read([last])
+        for name in a:
+            np.testing.assert_array_equal(one[name][0], f[name][local], err_msg=name)
+
+
 def test_two_worker_loader_matches_single_process(shards, expert):
     dataset = ShardDataset(shards, expert, AugmentParams(), seed=2)
     single = list(DataLoader(dataset, batch_size=16, num_workers=0))

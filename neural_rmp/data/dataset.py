@@ -106,6 +106,8 @@ class ShardDataset(Dataset):
         self._geometry()
         self._handles: list[dict] | None = None
         self._pid = -1
+        self._small: dict[str, np.ndarray] | None = None
+        self._small_pid = -1
         self.cache_small = self._small_bytes() <= cache_mb * 1e6
 
     def _small_bytes(self) -> int:
@@ -135,6 +137,7 @@ class ShardDataset(Dataset):
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
         state["_handles"], state["_pid"] = None, -1
+        state["_small"], state["_small_pid"] = None, -1
         return state
 
     def __len__(self) -> int:
@@ -153,7 +156,7 @@ class ShardDataset(Dataset):
                     f = h5py.File(path, "r", rdcc_nbytes=CHUNK_CACHE, rdcc_nslots=10007)
                 except OSError as exc:
                     raise ShardError(f"{path}: cannot be opened ({exc})") from None
-                self._handles.append({"file": f, "cached": False, "frames": None,
+                self._handles.append({"file": f, "frames": None,
                                       **{name: f[name] for name in READ}})
             self._pid = os.getpid()
         return self._handles
@@ -173,35 +176,58 @@ class ShardDataset(Dataset):
             raise IndexError(f"index out of range [0, {len(self)})")
         handles = self._open()
         shard = np.searchsorted(self.offsets, indices, side="right") - 1
+        local = indices - self.offsets[shard]
+        if self.cache_small:  # one gather per array over all shards
+            out = {name: values[indices] for name, values in self._small_arrays(handles).items()}
+            out["images"] = self._read_images(handles, shard, local)
+            return out
         out: dict[str, np.ndarray] = {}
         for s in np.unique(shard):
             rows = np.flatnonzero(shard == s)
-            local = indices[rows] - self.offsets[s]
-            unique, inverse = np.unique(local, return_inverse=True)
-            handle = handles[s]
-            if self.cache_small and not handle["cached"]:
-                try:
-                    for name in READ:
-                        if name != "images":
-                            handle[name] = handle[name][()]
-                except Exception as exc:
-                    raise ShardError(f"{self.files[s]}: cannot read {name!r} ({exc})") from None
-                handle["cached"] = True
+            unique, inverse = np.unique(local[rows], return_inverse=True)
             for name in READ:
+                if name == "images":
+                    continue
                 try:
-                    ds = handle[name]
-                    if name == "images":  # one frame per chunk: frame reads beat a selection
-                        if handle["frames"] is None:
-                            handle["frames"] = FrameReader(self.files[s], ds)
-                        values = handle["frames"].read(unique)
-                    else:
-                        values = ds[unique]
+                    values = handles[s][name][unique]  # h5py wants increasing indices
                 except Exception as exc:
                     raise ShardError(f"{self.files[s]}: cannot read {name!r} ({exc})") from None
                 if name not in out:
                     out[name] = np.empty((len(indices), *values.shape[1:]), values.dtype)
                 out[name][rows] = values[inverse]
+        out["images"] = self._read_images(handles, shard, local)
         return out
+
+    def _small_arrays(self, handles: list[dict]) -> dict[str, np.ndarray]:
+        """Every shard's small per-frame arrays, concatenated in global frame order (read once
+        per process when they fit in ``cache_mb``)."""
+        if self._small is None or self._small_pid != os.getpid():
+            parts: dict[str, list[np.ndarray]] = {n: [] for n in READ if n != "images"}
+            for s, handle in enumerate(handles):
+                for name, part in parts.items():
+                    try:
+                        part.append(handle[name][()])
+                    except Exception as exc:
+                        raise ShardError(f"{self.files[s]}: cannot read {name!r} ({exc})") \
+                            from None
+            self._small = {name: np.concatenate(part) for name, part in parts.items()}
+            self._small_pid = os.getpid()
+        return self._small
+
+    def _read_images(self, handles: list[dict], shard: np.ndarray,
+                     local: np.ndarray) -> np.ndarray:
+        """uint8 images (N, H, W, 3) of frames ``local`` of shards ``shard``."""
+        images = np.empty((len(local), *self.image_shape), np.uint8)
+        for s in np.unique(shard):
+            rows = np.flatnonzero(shard == s)
+            handle = handles[s]
+            try:  # one frame per chunk: frame reads beat an HDF5 selection
+                if handle["frames"] is None:
+                    handle["frames"] = FrameReader(self.files[s], handle["images"])
+                images[rows] = handle["frames"].read(local[rows])
+            except Exception as exc:
+                raise ShardError(f"{self.files[s]}: cannot read 'images' ({exc})") from None
+        return images
 
     def batch(self, indices: Sequence[int], augment: bool = True) -> dict[str, np.ndarray]:
         """Frames at ``indices``, augmented (when enabled) and labelled, as numpy arrays."""
