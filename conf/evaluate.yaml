@@ -12,6 +12,8 @@ defaults:
 agent: expert            # expert | rmp | depth | controls (the learned heads need ckpt)
 ckpt: null               # learned agents: a train.py checkpoint or an exported .onnx, or a list (mean ± std)
 device: cpu              # torch device of the learned agents' network
+rmp_metric: raw          # rmp head: raw (the predicted metrics as they are, the paper) | psd
+                         # (each projected onto the positive semi-definite cone before the solve)
 learned_escape: false    # learned agents get the expert's deadlock escape waypoint (expert.escape_after)
 torch_threads: 1         # per evaluating process (spaces run in parallel with n_jobs)
 spaces: holdout          # holdout | train | all | a list of names or ROS map .yaml paths

@@ -128,6 +128,32 @@ def test_rmp_agent_fed_the_experts_labels_reproduces_its_controls():
     assert any(r.travelled > 0.3 for r in results)
 
 
+def test_psd_metric_projection_of_the_rmp_head(rng):
+    from neural_rmp.agents.learned import controls_from_prediction
+    from neural_rmp.rmp.algebra import project_psd
+
+    expert = Expert.from_config(compose("evaluate"))
+    b, points = 64, expert.vehicle.num_points
+    accel = rng.normal(size=(b, points, 2))
+    factor = rng.normal(size=(b, points, 2, 2))
+    psd = factor @ np.swapaxes(factor, -1, -2)
+    odometry = (rng.uniform(-0.3, 0.3, b), rng.normal(0, 0.3, b), rng.normal(0, 0.3, (b, 2)),
+                rng.normal(0, 2, (b, 2)), None)
+    def controls(metric, mode):
+        return controls_from_prediction("rmp", expert, pack_rmp(accel, metric), *odometry,
+                                        metric=mode)
+    # PSD predictions: projecting changes nothing
+    np.testing.assert_allclose(controls(psd, "psd"), controls(psd, "raw"), atol=1e-9)
+    # indefinite ones: the projection is what the solve sees
+    indefinite = psd - 2.0 * np.eye(2)
+    np.testing.assert_allclose(controls(indefinite, "psd"),
+                               controls(project_psd(indefinite), "raw"), atol=1e-9)
+    assert not np.allclose(controls(indefinite, "psd"), controls(indefinite, "raw"))
+    with pytest.raises(ConfigError, match="rmp_metric must be raw or psd"):
+        evaluate(compose("evaluate", ["agent=rmp", "ckpt=x.ckpt", "rmp_metric=clip",
+                                      "output_dir=/tmp/unused"]))
+
+
 def test_evaluate_learned_agent_with_several_checkpoints(checkpoints, tmp_path):
     ckpt = checkpoints["controls"]
     result = subprocess.run(

@@ -114,3 +114,22 @@ def test_pullback_general_dimensions_equal_brute_force(rng):
     q2 = algebra.resolve(*algebra.pullback(accel2, metric2, jac2))
     np.testing.assert_allclose(q2, _brute_force_least_squares(accel2, metric2, jac2), rtol=1e-6,
                                atol=1e-9)
+
+
+def test_project_psd_is_the_nearest_psd_matrix(rng):
+    m = rng.normal(size=(200, 2, 2)) * 3.0
+    projected = algebra.project_psd(m)
+    np.testing.assert_allclose(projected, np.swapaxes(projected, -1, -2), atol=1e-12)
+    assert np.linalg.eigvalsh(projected).min() > -1e-12
+    psd = random_psd(rng, 2, 2, (50,))
+    np.testing.assert_allclose(algebra.project_psd(psd), psd, rtol=1e-10, atol=1e-12)
+    # brute force: no PSD matrix on a grid around it is closer in the Frobenius norm
+    sym = 0.5 * (m + np.swapaxes(m, -1, -2))
+    best = np.linalg.norm(projected - sym, axis=(1, 2))
+    for a in np.linspace(0, 6, 13):
+        for c in np.linspace(0, 6, 13):
+            for b in np.linspace(-6, 6, 25):
+                if a * c - b * b < 0:
+                    continue
+                candidate = np.array([[a, b], [b, c]])
+                assert (np.linalg.norm(candidate - sym, axis=(1, 2)) >= best - 1e-9).all()

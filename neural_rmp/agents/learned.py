@@ -21,6 +21,7 @@ import torch
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.data.labels import unpack_rmp
 from neural_rmp.models.network import NavigationNet
+from neural_rmp.rmp.algebra import project_psd
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.rollout import Observation
 from neural_rmp.sim.sensors import beam_end_points
@@ -29,12 +30,20 @@ from neural_rmp.sim.sensors import beam_end_points
 def controls_from_prediction(head: str, expert: Expert, predicted: np.ndarray,
                              steering: np.ndarray, yaw_rate: np.ndarray,
                              local_velocity: np.ndarray, waypoint: np.ndarray,
-                             laser: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
+                             laser: tuple[np.ndarray, np.ndarray, np.ndarray],
+                             metric: str = "raw") -> np.ndarray:
     """[v̇ m/s², ψ̇ rad/s] (B, 2) from a head's prediction in label units (B, ...); robot frame
     odometry; ``laser`` = (cos, sin of the beam angles, mount (x, y) m) for the depth head.
+    ``metric`` (rmp head): ``raw`` uses the predicted metrics as they are (the paper),
+    ``psd`` projects each onto the positive semi-definite cone first.
     The one place where each head's output becomes a command (agents, export parity)."""
     if head == "rmp":
-        accel, metric = unpack_rmp(predicted)
+        accel, metric_ = unpack_rmp(predicted)
+        if metric == "psd":
+            metric_ = project_psd(metric_)
+        elif metric != "raw":
+            raise ValueError(f"metric must be raw or psd, got {metric!r}")
+        metric = metric_
         accel, metric = expert.add_extra_rmps(accel, metric, yaw_rate, local_velocity, waypoint)
         return expert.controls_from_rmps(accel, metric, steering, yaw_rate, local_velocity)[0]
     if head == "depth":
@@ -52,9 +61,10 @@ class LearnedAgent:
 
     def __init__(self, net: NavigationNet | None, expert: Expert, laser_angles: np.ndarray,
                  laser_mount, device: str | torch.device = "cpu", predictor=None,
-                 head: str | None = None) -> None:
+                 head: str | None = None, metric: str = "raw") -> None:
         """``net`` (torch), or ``predictor`` (a callable: numpy batch → predictions in label
-        units, e.g. an exported ONNX model) with its ``head``."""
+        units, e.g. an exported ONNX model) with its ``head``; ``metric``: see
+        :func:`controls_from_prediction`."""
         if (net is None) == (predictor is None):
             raise ValueError("give either net or predictor")
         self.net = None if net is None else net.eval()
@@ -66,6 +76,9 @@ class LearnedAgent:
         self._cos, self._sin = np.cos(angles), np.sin(angles)
         self.mount = np.asarray(laser_mount, dtype=float)
         self.last_prediction: np.ndarray | None = None
+        if metric not in ("raw", "psd"):
+            raise ValueError(f"metric must be raw or psd, got {metric!r}")
+        self.metric = metric
 
     def reset(self, cars: int) -> None:
         self.last_prediction = None
@@ -98,7 +111,7 @@ class LearnedAgent:
         s = obs.state
         return controls_from_prediction(self.head, self.expert, predicted, s.steering,
                                         s.yaw_rate, s.local_velocity, obs.waypoint,
-                                        (self._cos, self._sin, self.mount))
+                                        (self._cos, self._sin, self.mount), self.metric)
 
     def use_escape(self, expert_agent: ExpertAgent) -> LearnedAgent:
         """Give the network the expert's deadlock escape: after standing still

@@ -89,10 +89,11 @@ def make_agent(cfg: DictConfig, expert: Expert, world: World, loaded=None):
         angles = LaserParams(**loaded.cfg.laser).angles
         if isinstance(loaded, LoadedOnnx):
             agent = LearnedAgent(None, expert, angles, expert.vehicle.laser_mount,
-                                 predictor=loaded.predictor, head=loaded.head)
+                                 predictor=loaded.predictor, head=loaded.head,
+                                 metric=str(cfg.rmp_metric))
         else:
             agent = LearnedAgent(loaded.net, expert, angles, expert.vehicle.laser_mount,
-                                 str(cfg.device))
+                                 str(cfg.device), metric=str(cfg.rmp_metric))
         if bool(cfg.learned_escape):
             agent.use_escape(ExpertAgent(expert, world, float(cfg.rollout.dt),
                                          float(laser.fov_min), float(laser.fov_step),
@@ -193,6 +194,8 @@ def evaluate_one(cfg: DictConfig, spaces: list[Space], out_dir: Path,
     metrics = {"agent": cfg.agent, "expert": cfg.expert.name, "planner": cfg.planner.name,
                "jacobian": cfg.expert.jacobian, "vehicle": cfg.vehicle.name,
                "seed": int(cfg.seed), "spaces": per_space, "mean": mean_over_spaces(per_space)}
+    if cfg.agent == "rmp":
+        metrics["rmp_metric"] = str(cfg.rmp_metric)
     if ckpt is not None:
         metrics["ckpt"] = str(Path(ckpt).resolve())
     write_json(out_dir / "metrics.json", metrics)
@@ -210,6 +213,8 @@ def evaluate(cfg: DictConfig) -> dict:
     spaces = resolve_spaces(OmegaConf.to_object(cfg.spaces) if not isinstance(cfg.spaces, str)
                             else cfg.spaces)
     Expert.from_config(cfg)  # fail on a bad config before any work
+    if str(cfg.rmp_metric) not in ("raw", "psd"):
+        raise ConfigError(f"config key rmp_metric must be raw or psd; got {cfg.rmp_metric!r}")
     if cfg.agent not in AGENTS:
         make_agent(cfg, None, None)
     ckpts = checkpoint_list(cfg)

@@ -68,6 +68,14 @@ def pinv_sym(m: np.ndarray, rcond: float = DEFAULT_RCOND) -> np.ndarray:
     return np.einsum("...ij,...j,...kj->...ik", vec, inv, vec)
 
 
+def project_psd(m: np.ndarray, floor: float = 0.0) -> np.ndarray:
+    """Nearest (Frobenius) symmetric matrices (..., n, n) with eigenvalues ≥ ``floor``: the
+    symmetric part with its eigenvalues clipped. A network's predicted metric need not be
+    positive semi-definite; an indefinite one can turn a solve's direction around."""
+    lam, vec = np.linalg.eigh(symmetric_part(m))
+    return np.einsum("...ij,...j,...kj->...ik", vec, np.maximum(lam, floor), vec)
+
+
 def solve_sym(m: np.ndarray, f: np.ndarray, rcond: float = DEFAULT_RCOND) -> np.ndarray:
     """x = M⁺ f for symmetric M (..., n, n) and f (..., n); closed form when n = 2."""
     if m.shape[-1] == 2:
