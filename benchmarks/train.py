@@ -3,14 +3,20 @@ through the real loader (target: loader ≥ 95 % of model-only).
 
     python benchmarks/train.py [--quick] [--json PATH]
 
-Both cores: torch uses 2 threads, the loader one worker process (the cpu profile's
-settings), batch 64 (16 for ResNet-50), the rmp head, Adam. "Real loader" reads shards of the
-matching image size with augmentation and expert labels: data/cpu for 64 x 64 when present,
-otherwise (and for other sizes) a few episodes generated into a temporary directory first.
+Torch uses 2 threads (both cores), batch 64 (16 for ResNet-50), the rmp head, Adam. "Real
+loader" reads shards of the matching image size with augmentation and expert labels — data/cpu
+for 64 x 64 when present, otherwise (and for other sizes) a few episodes generated into a
+temporary directory first — in two ways: in the training process (``num_workers=0``, the cpu
+profile's setting on 2 cores) and in one worker process (``num_workers=1``, which on 2 cores
+competes with torch's two threads). The target applies to the cpu profile's setting. The
+shards are read once before measuring when they fit in half the free memory, as they are from
+the second epoch of a training run on (page-cache misses made the first epoch's reads ~2x
+slower here).
 """
 
 from __future__ import annotations
 
+import os
 import shutil
 import statistics
 import tempfile
@@ -70,7 +76,21 @@ def data_for(size: int, scratch: Path) -> Path:
     return directory
 
 
-def loader(directory: Path, b: int):
+def warm_page_cache(directory: Path) -> bool:
+    """Read every shard once (the OS keeps them cached) when they fit in half the free memory."""
+    files = sorted(directory.glob("*.h5"))
+    total = sum(f.stat().st_size for f in files)
+    free = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    if total > free / 2:
+        return False
+    for f in files:
+        with f.open("rb") as handle:
+            while handle.read(16 << 20):
+                pass
+    return True
+
+
+def loader(directory: Path, b: int, workers: int):
     from torch.utils.data import DataLoader, RandomSampler
 
     from neural_rmp.data.dataset import collate, dataset_from_config
@@ -80,14 +100,15 @@ def loader(directory: Path, b: int):
         cfg.output_dir = "/tmp/unused"
     dataset = dataset_from_config(cfg, augment=True)
     sampler = RandomSampler(dataset, replacement=True, num_samples=10**9)
-    return iter(DataLoader(dataset, batch_size=b, sampler=sampler, num_workers=1,
-                           collate_fn=collate,
-                           persistent_workers=True, prefetch_factor=4))
+    extra = {"persistent_workers": True, "prefetch_factor": 4} if workers else {}
+    return iter(DataLoader(dataset, batch_size=b, sampler=sampler, num_workers=workers,
+                           collate_fn=collate, **extra))
 
 
 def main() -> None:
     args = common.parser(__doc__.splitlines()[0]).parse_args()
     torch.set_num_threads(2)
+    profile_workers = int(compose("train", ["experiment=cpu"]).data.loader.num_workers)
     rows, measured = [], []
     scratch = Path(tempfile.mkdtemp(prefix="neural_rmp_bench_train_"))
     try:
@@ -104,24 +125,38 @@ def main() -> None:
                     yield batch
 
             timed(step, repeat(), 2)  # warm-up
-            real = loader(data_for(size, scratch), b)
-            timed(step, real, 3)  # warm-up: workers started, caches
-            # alternate the two measurements (rates on this VM drift by tens of per cent
-            # over a minute) and compare medians
-            pairs = [(timed(step, repeat(), count // ROUNDS), timed(step, real, count // ROUNDS))
-                     for _ in range(ROUNDS)]
-            model_only = statistics.median(p[0] for p in pairs)
-            through = statistics.median(p[1] for p in pairs)
+            directory = data_for(size, scratch)
+            cached = warm_page_cache(directory)
+            loaders = {w: loader(directory, b, w) for w in (0, 1)}
+            for real in loaders.values():
+                timed(step, real, 10)  # warm-up: worker started, shards opened, caches
+            # alternate the measurements (rates on this VM drift by tens of per cent over a
+            # minute) and compare medians
+            rounds = [(timed(step, repeat(), count // ROUNDS),
+                       *(timed(step, loaders[w], count // ROUNDS) for w in (0, 1)))
+                      for _ in range(ROUNDS)]
+            model_only = statistics.median(r[0] for r in rounds)
+            in_process = statistics.median(r[1] for r in rounds)
+            worker = statistics.median(r[2] for r in rounds)
+            through = in_process if profile_workers == 0 else worker
             measured.append({"backbone": backbone, "image": size, "batch": b,
                              "model_only_samples_per_s": model_only,
-                             "loader_samples_per_s": through, "ratio": through / model_only})
-            rows.append([backbone, f"{size}²", b, f"{model_only:,.1f}", f"{through:,.1f}",
-                         f"{through / model_only:.1%}", "≥ 95 %"])
+                             "loader_in_process_samples_per_s": in_process,
+                             "loader_1_worker_samples_per_s": worker,
+                             "profile_num_workers": profile_workers,
+                             "page_cache_warmed": cached,
+                             "ratio": through / model_only,
+                             "ratio_in_process": in_process / model_only,
+                             "ratio_1_worker": worker / model_only})
+            rows.append([backbone, f"{size}²", b, f"{model_only:,.1f}", f"{in_process:,.1f}",
+                         f"{in_process / model_only:.1%}", f"{worker:,.1f}",
+                         f"{worker / model_only:.1%}", "≥ 95 %"])
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
-    print("training samples/s (rmp head, Adam, 2 threads, loader: 1 worker)")
-    common.print_table(["backbone", "image", "batch", "model-only", "real loader", "ratio",
-                        "target"], rows)
+    print(f"training samples/s (rmp head, Adam, 2 threads; the cpu profile loads with "
+          f"num_workers={profile_workers})")
+    common.print_table(["backbone", "image", "batch", "model-only", "in process", "ratio",
+                        "1 worker", "ratio", "target"], rows)
     common.write_json(args.json, {"command": common.command_line(), "env": common.environment(),
                                   "rows": measured})
 
