@@ -99,7 +99,7 @@ class ExpertLabelsAgent(LearnedAgent):
         params = LaserParams()
         self.teacher = ExpertAgent(expert, world, RolloutParams().dt, params.fov_min,
                                    params.fov_step, params.beams)
-        self.net, self.predictor, self.head = None, None, "rmp"
+        self.net, self.predictor, self.head, self.metric = None, None, "rmp", "raw"
         self.expert = expert
         self._cos = self._sin = self.mount = None  # no scan: the rmp head
         self.expert_controls: list[np.ndarray] = []
