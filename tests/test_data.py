@@ -32,6 +32,7 @@ from neural_rmp.data.shards import (
     shard_name,
 )
 from neural_rmp.rmp import Expert
+from neural_rmp.sim.sensors import beam_end_points
 
 ROOT = Path(__file__).resolve().parents[1]
 ARRAYS = (*FRAME_DATASETS, "episodes/start", "episodes/goal", "episodes/frames", "laser/angles")
@@ -86,14 +87,15 @@ def test_generation_writes_complete_shards_and_manifest(shards):
     assert not list(shards.glob(".*.tmp"))
 
 
-def test_round_trip_of_the_writer(tmp_path, rng):
+@pytest.mark.parametrize("extra", [2, 0])  # 0: an expert without rear points
+def test_round_trip_of_the_writer(tmp_path, rng, extra):
     path = tmp_path / "one.h5"
-    writer = ShardWriter(path, (16, 16, 3), 5, 2, "lzf")
+    writer = ShardWriter(path, (16, 16, 3), 5, extra, "lzf")
     episodes = []
     for length in (3, 7):
         frames = {"images": rng.integers(0, 256, (length, 16, 16, 3), dtype=np.uint8),
-                  "extra_obstacles": rng.normal(size=(length, 2, 2)),
-                  "extra_valid": rng.random((length, 2)) < 0.5}
+                  "extra_obstacles": rng.normal(size=(length, extra, 2)),
+                  "extra_valid": rng.random((length, extra)) < 0.5}
         for name, shape in (("scan", (5,)), ("waypoint", (2,)), ("path_waypoint", (2,)),
                             ("speed", ()), ("steering", ()), ("yaw_rate", ()),
                             ("local_velocity", (2,)), ("pose", (3,)), ("controls", (2,))):
@@ -183,6 +185,37 @@ def test_photometric_augmentation(rng):
     same = augment_batch(batch, off, np.full((1, 8), 0.5))
     for key, value in batch.items():
         np.testing.assert_array_equal(same[key], value)
+
+
+def test_a_scan_only_expert_labels_without_the_recorded_rear_points(shards):
+    """Data recorded by the default expert (rear points from the map), labelled by an expert
+    with rear_sensing=none: the labels are that expert's decisions on the scan alone."""
+    scan_only = Expert.from_config(compose("generate", ["data=tiny",
+                                                        "expert.rear_sensing=none"]))
+    dataset = ShardDataset(shards, scan_only)
+    assert "extra_obstacles" not in dataset.read([0, 1])
+    batch = dataset.batch(np.arange(len(dataset)), augment=False)
+    raw = dataset.read(np.arange(len(dataset)))
+    full = ShardDataset(shards, Expert.from_config(compose("generate", ["data=tiny"])))
+    assert full.read([0])["extra_obstacles"].shape[1] > 0  # the shards do hold rear points
+    points = beam_end_points(raw["scan"], np.cos(dataset.labeller.angles),
+                             np.sin(dataset.labeller.angles), dataset.labeller.mount)
+    own = scan_only.solve(raw["steering"], raw["yaw_rate"], raw["local_velocity"], points,
+                          raw["waypoint"])
+    np.testing.assert_array_equal(batch["controls"], own.controls)
+    assert not np.allclose(batch["controls"], full.batch(np.arange(len(dataset)),
+                                                         augment=False)["controls"])
+
+
+def test_generation_with_the_reference_expert_stores_no_rear_points(tmp_path):
+    generate(tiny(tmp_path, "expert=reference", "data.spaces=[home_01]",
+                  "data.episodes_per_space=2", "data.cars=2", "data.max_steps=60"))
+    [shard] = list(tmp_path.glob("*.h5"))
+    with h5py.File(shard, "r") as f:
+        assert f["extra_obstacles"].shape[1:] == (0, 2) and f["scan"].shape[0] > 0
+    expert = Expert.from_config(compose("generate", ["data=tiny", "expert=reference"]))
+    batch = ShardDataset(tmp_path, expert).batch([0, 1], augment=False)
+    assert np.isfinite(batch["rmp"]).all()
 
 
 def test_cached_and_uncached_reads_are_the_same_frames(shards, expert, rng):

@@ -27,6 +27,7 @@ from neural_rmp.rmp.expert import Expert
 INPUTS = ("waypoint", "local_velocity", "yaw_rate", "steering", "speed")
 LABELS = ("rmp", "depth", "controls")
 READ = tuple(name for name in FRAME_DATASETS if name not in ("episode", "step", "pose"))
+EXTRA = ("extra_obstacles", "extra_valid")  # the recording expert's points beyond the scan
 CHUNK_CACHE = 8 << 20  # bytes of HDF5 chunk cache per dataset
 
 
@@ -103,6 +104,10 @@ class ShardDataset(Dataset):
         self.seed = seed
         self.epoch = 0
         self.expert = expert
+        # an expert with rear_sensing=none labels from the scan alone: the recording expert's
+        # rear points (map or memory) are not read, and shards may differ in their number
+        self.use_extra = expert.params.rear_sensing != "none"
+        self.names = READ if self.use_extra else tuple(n for n in READ if n not in EXTRA)
         self._geometry()
         self._handles: list[dict] | None = None
         self._pid = -1
@@ -114,16 +119,18 @@ class ShardDataset(Dataset):
         """Bytes of all frames' small arrays (everything but the images)."""
         with h5py.File(self.files[0], "r") as f:
             per_frame = sum(f[name].dtype.itemsize * int(np.prod(f[name].shape[1:]))
-                            for name in READ if name != "images")
+                            for name in self.names if name != "images")
         return per_frame * len(self)
 
     def _geometry(self) -> None:
-        """Laser geometry and frame shapes, which every shard must share."""
+        """Laser geometry and frame shapes, which every shard must share (and the number of
+        extra obstacle points, unless the labelling expert ignores them)."""
         reference = None
         for path in self.files:
             with h5py.File(path, "r") as f:
                 geometry = (f["laser/angles"][()], f["laser"].attrs["mount"],
-                            f["images"].shape[1:], f["extra_obstacles"].shape[1:])
+                            f["images"].shape[1:],
+                            f["extra_obstacles"].shape[1:] if self.use_extra else None)
             if reference is None:
                 reference = geometry
             elif not (np.array_equal(geometry[0], reference[0])
@@ -157,7 +164,7 @@ class ShardDataset(Dataset):
                 except OSError as exc:
                     raise ShardError(f"{path}: cannot be opened ({exc})") from None
                 self._handles.append({"file": f, "frames": None,
-                                      **{name: f[name] for name in READ}})
+                                      **{name: f[name] for name in self.names}})
             self._pid = os.getpid()
         return self._handles
 
@@ -185,7 +192,7 @@ class ShardDataset(Dataset):
         for s in np.unique(shard):
             rows = np.flatnonzero(shard == s)
             unique, inverse = np.unique(local[rows], return_inverse=True)
-            for name in READ:
+            for name in self.names:
                 if name == "images":
                     continue
                 try:
@@ -202,7 +209,7 @@ class ShardDataset(Dataset):
         """Every shard's small per-frame arrays, concatenated in global frame order (read once
         per process when they fit in ``cache_mb``)."""
         if self._small is None or self._small_pid != os.getpid():
-            parts: dict[str, list[np.ndarray]] = {n: [] for n in READ if n != "images"}
+            parts: dict[str, list[np.ndarray]] = {n: [] for n in self.names if n != "images"}
             for s, handle in enumerate(handles):
                 for name, part in parts.items():
                     try:

@@ -46,6 +46,8 @@ class Labeller:
     def obstacles(self, batch: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray | None]:
         """The expert's obstacle points (B, M, 2) and validity mask (None when all valid)."""
         points = beam_end_points(batch["scan"], self._cos, self._sin, self.mount)
+        if "extra_obstacles" not in batch:  # the scan alone (rear_sensing=none)
+            return points, None
         extra, valid = batch["extra_obstacles"], batch["extra_valid"]
         if extra.shape[1] == 0:
             return points, None

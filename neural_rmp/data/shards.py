@@ -121,8 +121,11 @@ class ShardWriter:
         self._small("step", (), np.int32)
 
     def _small(self, name: str, shape: tuple[int, ...], dtype) -> None:
-        self.file.create_dataset(name, (0, *shape), dtype, maxshape=(None, *shape),
-                                 chunks=(SMALL_CHUNK, *shape))
+        # a zero-size dimension (no extra obstacle points: rear_sensing=none) gets an
+        # unlimited maximum so that its chunk dimension can be 1 (HDF5 wants positive chunks)
+        self.file.create_dataset(name, (0, *shape), dtype,
+                                 maxshape=(None, *(d if d else None for d in shape)),
+                                 chunks=(SMALL_CHUNK, *(max(d, 1) for d in shape)))
 
     def append_episode(self, frames: dict[str, np.ndarray], start, goal, outcome: str) -> None:
         """Append one episode's frames (arrays keyed by dataset name, T frames each)."""
