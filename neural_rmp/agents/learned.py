@@ -26,6 +26,8 @@ from neural_rmp.rmp.expert import Expert
 from neural_rmp.rollout import Observation
 from neural_rmp.sim.sensors import beam_end_points
 
+METRIC_MODES = ("raw", "psd")  # the rmp head's predicted metrics: as they are | PSD-projected
+
 
 def controls_from_prediction(head: str, expert: Expert, predicted: np.ndarray,
                              steering: np.ndarray, yaw_rate: np.ndarray,
@@ -38,14 +40,12 @@ def controls_from_prediction(head: str, expert: Expert, predicted: np.ndarray,
     ``psd`` projects each onto the positive semi-definite cone first.
     The one place where each head's output becomes a command (agents, export parity)."""
     if head == "rmp":
-        accel, metric_ = unpack_rmp(predicted)
+        accel, metrics = unpack_rmp(predicted)
         if metric == "psd":
-            metric_ = project_psd(metric_)
-        elif metric != "raw":
-            raise ValueError(f"metric must be raw or psd, got {metric!r}")
-        metric = metric_
-        accel, metric = expert.add_extra_rmps(accel, metric, yaw_rate, local_velocity, waypoint)
-        return expert.controls_from_rmps(accel, metric, steering, yaw_rate, local_velocity)[0]
+            metrics = project_psd(metrics)
+        accel, metrics = expert.add_extra_rmps(accel, metrics, yaw_rate, local_velocity,
+                                               waypoint)
+        return expert.controls_from_rmps(accel, metrics, steering, yaw_rate, local_velocity)[0]
     if head == "depth":
         cos, sin, mount = laser
         points = beam_end_points(np.clip(predicted, 0.0, None), cos, sin, mount)
@@ -76,8 +76,8 @@ class LearnedAgent:
         self._cos, self._sin = np.cos(angles), np.sin(angles)
         self.mount = np.asarray(laser_mount, dtype=float)
         self.last_prediction: np.ndarray | None = None
-        if metric not in ("raw", "psd"):
-            raise ValueError(f"metric must be raw or psd, got {metric!r}")
+        if metric not in METRIC_MODES:
+            raise ValueError(f"metric must be one of {METRIC_MODES}, got {metric!r}")
         self.metric = metric
 
     def reset(self, cars: int) -> None:

@@ -12,6 +12,7 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from neural_rmp.agents.expert_agent import ExpertAgent
+from neural_rmp.agents.learned import METRIC_MODES
 from neural_rmp.config import ConfigError
 from neural_rmp.eval.metrics import aggregate_runs, mean_over_spaces, summarise, table1_markdown
 from neural_rmp.eval.trajectories import save_results
@@ -213,7 +214,7 @@ def evaluate(cfg: DictConfig) -> dict:
     spaces = resolve_spaces(OmegaConf.to_object(cfg.spaces) if not isinstance(cfg.spaces, str)
                             else cfg.spaces)
     Expert.from_config(cfg)  # fail on a bad config before any work
-    if str(cfg.rmp_metric) not in ("raw", "psd"):
+    if str(cfg.rmp_metric) not in METRIC_MODES:
         raise ConfigError(f"config key rmp_metric must be raw or psd; got {cfg.rmp_metric!r}")
     if cfg.agent not in AGENTS:
         make_agent(cfg, None, None)
