@@ -218,6 +218,28 @@ def test_generation_with_the_reference_expert_stores_no_rear_points(tmp_path):
     assert np.isfinite(batch["rmp"]).all()
 
 
+def test_shards_with_and_without_rear_points_read_together(shards, tmp_path, expert):
+    """A scan-only learner's DAgger rounds next to the default expert's data: the default
+    expert reads both, the rounds without rear points padded with invalid points."""
+    mixed = tmp_path / "mixed"
+    shutil.copytree(shards, mixed)
+    generate(tiny(mixed, "expert=reference", "data.spaces=[hall_01]",
+                  "data.episodes_per_space=2", "data.cars=2", "data.max_steps=60"))
+    alone = tmp_path / "alone"
+    generate(tiny(alone, "expert=reference", "data.spaces=[hall_01]",
+                  "data.episodes_per_space=2", "data.cars=2", "data.max_steps=60"))
+    dataset = ShardDataset(mixed, expert)
+    assert len(dataset) == len(ShardDataset(shards, expert)) + len(ShardDataset(alone, expert))
+    k = next(i for i, f in enumerate(dataset.files) if f.name.startswith("hall_01"))
+    rows = np.arange(dataset.offsets[k], dataset.offsets[k + 1])
+    raw = dataset.read(rows)
+    assert raw["extra_obstacles"].shape[1] == dataset.extra_points > 0
+    assert not raw["extra_valid"].any()  # padded: no rear points
+    own = ShardDataset(alone, expert).batch(np.arange(len(rows)), augment=False)
+    np.testing.assert_array_equal(dataset.batch(rows, augment=False)["controls"],
+                                  own["controls"])
+
+
 def test_cached_and_uncached_reads_are_the_same_frames(shards, expert, rng):
     cached = ShardDataset(shards, expert)
     uncached = ShardDataset(shards, expert, cache_mb=0)

@@ -126,20 +126,30 @@ class ShardDataset(Dataset):
         """Laser geometry and frame shapes, which every shard must share (and the number of
         extra obstacle points, unless the labelling expert ignores them)."""
         reference = None
+        extra = 0
         for path in self.files:
             with h5py.File(path, "r") as f:
                 geometry = (f["laser/angles"][()], f["laser"].attrs["mount"],
-                            f["images"].shape[1:],
-                            f["extra_obstacles"].shape[1:] if self.use_extra else None)
+                            f["images"].shape[1:])
+                extra = max(extra, f["extra_obstacles"].shape[1]) if self.use_extra else 0
             if reference is None:
                 reference = geometry
             elif not (np.array_equal(geometry[0], reference[0])
                       and np.array_equal(geometry[1], reference[1])
                       and geometry[2:] == reference[2:]):
-                raise ShardError(f"{path}: laser geometry, image size or expert inputs differ "
+                raise ShardError(f"{path}: laser geometry or image size differ "
                                  f"from {self.files[0]}")
-        angles, mount, self.image_shape, _ = reference
+        angles, mount, self.image_shape = reference
+        self.extra_points = extra  # shards with fewer rear points are padded, marked invalid
         self.labeller = Labeller(self.expert, angles, mount)
+
+    def _pad_extra(self, name: str, values: np.ndarray) -> np.ndarray:
+        """A shard's extra obstacle points padded to ``extra_points`` (zeros, not valid), so
+        that shards recorded by experts with and without rear points read together."""
+        missing = self.extra_points - values.shape[1] if name in EXTRA else 0
+        if missing <= 0:
+            return values
+        return np.pad(values, [(0, 0), (0, missing)] + [(0, 0)] * (values.ndim - 2))
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
@@ -196,7 +206,7 @@ class ShardDataset(Dataset):
                 if name == "images":
                     continue
                 try:
-                    values = handles[s][name][unique]  # h5py wants increasing indices
+                    values = self._pad_extra(name, handles[s][name][unique])  # increasing
                 except Exception as exc:
                     raise ShardError(f"{self.files[s]}: cannot read {name!r} ({exc})") from None
                 if name not in out:
@@ -213,7 +223,7 @@ class ShardDataset(Dataset):
             for s, handle in enumerate(handles):
                 for name, part in parts.items():
                     try:
-                        part.append(handle[name][()])
+                        part.append(self._pad_extra(name, handle[name][()]))
                     except Exception as exc:
                         raise ShardError(f"{self.files[s]}: cannot read {name!r} ({exc})") \
                             from None
