@@ -76,3 +76,24 @@ def test_escape_after_standing_still_goes_the_freer_way(wall_x, expect_forward):
             assert x > 0 and y > 0
         else:  # the wall is ahead: back out on the side away from the waypoint
             assert x < 0 and y < 0
+
+
+@pytest.mark.parametrize("escape_speed,escapes", [(0.05, True), (0.02, False)])
+def test_creeping_back_and_forth_counts_as_standstill_below_escape_speed(escape_speed, escapes):
+    """A car oscillating at ±3 cm/s (the slow K-turn deadlock) escapes only when that is
+    below ``escape_speed`` (default 0.05 m/s; the first version's 0.02 never fired)."""
+    expert = make_expert("expert=default", "expert.escape_after=1.0",
+                         f"expert.escape_speed={escape_speed}")
+    plan = Floorplan(np.zeros((80, 80)), 0.05, (-2.0, -2.0, 0.0), name="open")
+    with World(plan, [Box(1.5, 0.0, 0.1, 3.0)], []) as world:
+        agent = ExpertAgent(expert, world)
+        agent.reset(1)
+        waypoint = np.array([[-0.8, -0.6]])  # behind, to the right
+        used = []
+        for step in range(15):
+            speed = 0.03 * np.sign(np.sin(step))  # creeping forward and back
+            state = CarState(*(np.array([v]) for v in (0.0, 0.0, 0.0, speed, 0.0, 0.0)))
+            obs = observe(world, expert, state, waypoint)
+            used.append(agent.waypoints(obs, agent.obstacles(obs)[0]))
+        assert np.allclose(used[0], waypoint)
+        assert (not np.allclose(used[-1], waypoint)) == escapes

@@ -9,4 +9,5 @@ rear_sensing: map        # the laser's blind sector cast on the known map: no mo
 all_points_avoid: true   # the rear control points feel obstacles too ...
 rear_obstacle_gain: 3.0  # ... three times as strongly as the side points (the head has 25)
 escape_after: 3.0        # s of standstill before backing out of a wall-facing deadlock
+escape_speed: 0.05       # m/s: creeping back and forth slower than this counts as standstill
 head_damping: 2.5        # s m/rad: half the authors' D = 5 (minirccar); turns into doors sooner

@@ -8,7 +8,7 @@ it reverses blind (REFERENCE.md §7: all its collisions). Per config (``conf/exp
   ``rear_sensing: memory`` carries the scan points of the last ``memory_time`` s in the world
   frame and offers those behind the laser's field of view;
 - ``all_points_avoid`` lets every control point, the rear ones too, feel obstacles;
-- ``escape_after`` > 0: a car standing still (|v| < 2 cm/s) that long, away from its goal,
+- ``escape_after`` > 0: a car standing still (|v| < ``escape_speed``) that long, away from its goal,
   drives for ``escape_time`` s toward a point 1 m behind it on the side away from its waypoint
   (which turns its heading toward the waypoint: the wall-facing deadlock), or, when its nearest
   obstacle is behind rather than ahead, 1 m ahead on the waypoint's side.
@@ -25,7 +25,6 @@ import numpy as np
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.rollout import Observation
 
-STANDSTILL_SPEED = 0.02  # m/s
 ESCAPE_TARGET = (-1.0, 0.6)  # m, robot frame at escape start: behind, away from the waypoint
 
 
@@ -129,7 +128,7 @@ class ExpertAgent:
             self.escape_goal = np.concatenate((self.escape_goal, np.zeros((grow, 2))))
         state = obs.state
         tolerance = 1.5 * self.expert.vehicle.radius
-        still = (np.abs(state.speed) < STANDSTILL_SPEED) & \
+        still = (np.abs(state.speed) < p.escape_speed) & \
             (np.hypot(*waypoint.T) > tolerance)
         self.still[idx] = np.where(still, self.still[idx] + self.dt, 0.0)
         start = (self.still[idx] >= p.escape_after) & (self.escape_left[idx] <= 0)

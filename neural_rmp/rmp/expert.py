@@ -58,7 +58,8 @@ class ExpertParams:
     fill the laser's blind sector) | ``memory`` (scan points of the last memory_time s, carried
     in the world frame); all_points_avoid gives every control point obstacle RMPs (those the
     vehicle table leaves without get rear_obstacle_gain as their obstacle acceleration gain);
-    escape_after (s of standstill, 0: off) starts escape_time s of backing out of a deadlock;
+    escape_after (s of standstill: |speed| < escape_speed m/s; 0: off) starts escape_time s of
+    backing out of a deadlock;
     head_damping (s m/rad) replaces the vehicle's heading-RMP damping D when not None.
     """
 
@@ -83,6 +84,7 @@ class ExpertParams:
     head_damping: float | None = None
     escape_after: float = 0.0
     escape_time: float = 2.0
+    escape_speed: float = 0.02
     extra_rmps: tuple[tuple[str, ExtraRMP], ...] = ()
 
     @classmethod
@@ -116,6 +118,7 @@ class ExpertParams:
             head_damping=check.optional_number("head_damping", positive=True),
             escape_after=check.number("escape_after", nonnegative=True),
             escape_time=check.number("escape_time", positive=True),
+            escape_speed=check.number("escape_speed", positive=True),
             extra_rmps=_extra_rmps(check, num_points),
         )
 

@@ -119,12 +119,13 @@ hydra:
     - hydra.run.dir=docs/eval/holdout_default
     - hydra.mode=RUN
     task:
+    - n_jobs=2
     - expert=default
     - planner=default
   job:
     name: evaluate
     chdir: false
-    override_dirname: expert=default,planner=default
+    override_dirname: expert=default,n_jobs=2,planner=default
     id: ???
     num: ???
     config_name: evaluate
@@ -151,6 +152,8 @@ hydra:
       provider: schema
     output_dir: /work/main/docs/eval/holdout_default
     choices:
+      laser: default
+      rollout: default
       planner: default
       expert: default
       vehicle: minirccar

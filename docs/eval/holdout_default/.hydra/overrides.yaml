@@ -1,2 +1,3 @@
+- n_jobs=2
 - expert=default
 - planner=default

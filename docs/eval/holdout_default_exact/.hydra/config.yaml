@@ -107,6 +107,7 @@ expert:
   head_damping: 2.5
   escape_after: 3.0
   escape_time: 2.0
+  escape_speed: 0.05
   extra_rmps: {}
 planner:
   name: default
@@ -115,15 +116,6 @@ planner:
   soft_weight: 4.0
   lookahead: 5.0
   visibility_clearance: 0.3
-agent: expert
-spaces: holdout
-episodes: 200
-seed: 0
-n_jobs: 1
-plot_episodes: 0
-min_path_length: 3.0
-start_heading: uniform
-start_clearance: null
 rollout:
   dt: 0.1
   max_steps: 2000
@@ -140,4 +132,19 @@ laser:
   noise_std: 0.0
   dropout: 0.0
   backend: analytic
+agent: expert
+ckpt: null
+device: cpu
+rmp_metric: raw
+learned_escape: false
+torch_threads: 1
+spaces: holdout
+episodes: 200
+seed: 0
+n_jobs: 2
+plot_episodes: 0
+video_episodes: 0
+min_path_length: 3.0
+start_heading: uniform
+start_clearance: null
 output_dir: ${hydra:runtime.output_dir}

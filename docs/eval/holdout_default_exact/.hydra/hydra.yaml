@@ -119,6 +119,7 @@ hydra:
     - hydra.run.dir=docs/eval/holdout_default_exact
     - hydra.mode=RUN
     task:
+    - n_jobs=2
     - expert=default
     - planner=default
     - expert.jacobian=exact
@@ -126,7 +127,7 @@ hydra:
   job:
     name: evaluate
     chdir: false
-    override_dirname: expert.jacobian=exact,expert=default,planner=default,plot_episodes=0
+    override_dirname: expert.jacobian=exact,expert=default,n_jobs=2,planner=default,plot_episodes=0
     id: ???
     num: ???
     config_name: evaluate
@@ -153,6 +154,8 @@ hydra:
       provider: schema
     output_dir: /work/main/docs/eval/holdout_default_exact
     choices:
+      laser: default
+      rollout: default
       planner: default
       expert: default
       vehicle: minirccar

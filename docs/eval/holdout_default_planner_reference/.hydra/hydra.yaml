@@ -119,13 +119,14 @@ hydra:
     - hydra.run.dir=docs/eval/holdout_default_planner_reference
     - hydra.mode=RUN
     task:
+    - n_jobs=2
     - expert=default
     - planner=reference
     - plot_episodes=0
   job:
     name: evaluate
     chdir: false
-    override_dirname: expert=default,planner=reference,plot_episodes=0
+    override_dirname: expert=default,n_jobs=2,planner=reference,plot_episodes=0
     id: ???
     num: ???
     config_name: evaluate
@@ -152,6 +153,8 @@ hydra:
       provider: schema
     output_dir: /work/main/docs/eval/holdout_default_planner_reference
     choices:
+      laser: default
+      rollout: default
       planner: reference
       expert: default
       vehicle: minirccar

@@ -119,6 +119,7 @@ hydra:
     - hydra.run.dir=docs/eval/holdout_default_rccar
     - hydra.mode=RUN
     task:
+    - n_jobs=2
     - expert=default
     - planner=default
     - vehicle=rccar
@@ -126,7 +127,7 @@ hydra:
   job:
     name: evaluate
     chdir: false
-    override_dirname: expert=default,planner=default,plot_episodes=0,vehicle=rccar
+    override_dirname: expert=default,n_jobs=2,planner=default,plot_episodes=0,vehicle=rccar
     id: ???
     num: ???
     config_name: evaluate
@@ -153,6 +154,8 @@ hydra:
       provider: schema
     output_dir: /work/main/docs/eval/holdout_default_rccar
     choices:
+      laser: default
+      rollout: default
       planner: default
       expert: default
       vehicle: rccar

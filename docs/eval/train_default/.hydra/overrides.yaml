@@ -1,3 +1,4 @@
+- n_jobs=2
 - expert=default
 - planner=default
 - spaces=train
