@@ -4,12 +4,13 @@ through the real loader (target: loader ≥ 95 % of model-only).
     python benchmarks/train.py [--quick] [--json PATH]
 
 Torch uses 2 threads (both cores), batch 64 (16 for ResNet-50), the rmp head, Adam. "Real
-loader" reads shards of the matching image size with augmentation and expert labels — data/cpu
-for 64 x 64 when present, otherwise (and for other sizes) a few episodes generated into a
+loader" reads the expert's shards (round 0, the data every training run starts from; earlier
+runs' DAgger rounds are left out) of the matching image size with augmentation and expert
+labels — data/cpu for 64 x 64 when present, otherwise (and for other sizes) a few episodes generated into a
 temporary directory first — in two ways: in the training process (``num_workers=0``, the cpu
 profile's setting on 2 cores) and in one worker process (``num_workers=1``, which on 2 cores
 competes with torch's two threads). The target applies to the cpu profile's setting. The
-shards are read once before measuring when they fit in half the free memory, as they are from
+shards are read once before measuring when they fit in half the available memory, as they are from
 the second epoch of a training run on (page-cache misses made the first epoch's reads ~2x
 slower here).
 """
@@ -76,18 +77,35 @@ def data_for(size: int, scratch: Path) -> Path:
     return directory
 
 
-def warm_page_cache(directory: Path) -> bool:
-    """Read every shard once (the OS keeps them cached) when they fit in half the free memory."""
-    files = sorted(directory.glob("*.h5"))
+def available_memory() -> int:
+    """Bytes the kernel could give without swapping (MemAvailable: free + reclaimable cache)."""
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
+def warm_page_cache(files: list[Path]) -> bool:
+    """Read the shards once (the OS keeps them cached) when they fit in half the available
+    memory."""
     total = sum(f.stat().st_size for f in files)
-    free = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    if total > free / 2:
+    if total > available_memory() / 2:
         return False
     for f in files:
         with f.open("rb") as handle:
             while handle.read(16 << 20):
                 pass
     return True
+
+
+def expert_shards(directory: Path) -> list[Path]:
+    """The expert's shards (round 0): what a training run reads from its first epoch on."""
+    from neural_rmp.data.shards import read_manifest
+
+    return [directory / r.file for r in read_manifest(directory).values() if r.round == 0]
 
 
 def loader(directory: Path, b: int, workers: int):
@@ -98,7 +116,7 @@ def loader(directory: Path, b: int, workers: int):
     cfg = compose("train", [f"data.dir={directory}"])
     with open_dict(cfg):
         cfg.output_dir = "/tmp/unused"
-    dataset = dataset_from_config(cfg, augment=True)
+    dataset = dataset_from_config(cfg, augment=True, rounds=[0])
     sampler = RandomSampler(dataset, replacement=True, num_samples=10**9)
     extra = {"persistent_workers": True, "prefetch_factor": 4} if workers else {}
     return iter(DataLoader(dataset, batch_size=b, sampler=sampler, num_workers=workers,
@@ -126,8 +144,8 @@ def main() -> None:
 
             timed(step, repeat(), 2)  # warm-up
             directory = data_for(size, scratch)
-            cached = warm_page_cache(directory)
             loaders = {w: loader(directory, b, w) for w in (0, 1)}
+            cached = warm_page_cache(expert_shards(directory))
             for real in loaders.values():
                 timed(step, real, 10)  # warm-up: worker started, shards opened, caches
             # alternate the measurements (rates on this VM drift by tens of per cent over a

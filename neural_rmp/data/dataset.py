@@ -233,15 +233,31 @@ class ShardDataset(Dataset):
 
     def _read_images(self, handles: list[dict], shard: np.ndarray,
                      local: np.ndarray) -> np.ndarray:
-        """uint8 images (N, H, W, 3) of frames ``local`` of shards ``shard``."""
+        """uint8 images (N, H, W, 3) of frames ``local`` of shards ``shard``: frames of shards
+        stored as unfiltered one-frame chunks are read straight into the batch, one ``preadv``
+        each, in the batch's order; other shards through h5py."""
         images = np.empty((len(local), *self.image_shape), np.uint8)
-        for s in np.unique(shard):
-            rows = np.flatnonzero(shard == s)
+        flat = images.reshape(len(local), -1)
+        readers: dict[int, FrameReader] = {}
+        for s in np.unique(shard).tolist():
             handle = handles[s]
             try:  # one frame per chunk: frame reads beat an HDF5 selection
                 if handle["frames"] is None:
                     handle["frames"] = FrameReader(self.files[s], handle["images"])
-                images[rows] = handle["frames"].read(local[rows])
+            except Exception as exc:
+                raise ShardError(f"{self.files[s]}: cannot read 'images' ({exc})") from None
+            readers[s] = handle["frames"]
+        if all(r.fd is not None for r in readers.values()):
+            for k, (s, i) in enumerate(zip(shard.tolist(), local.tolist())):
+                try:
+                    readers[s].read_into(i, flat[k])
+                except OSError as exc:
+                    raise ShardError(f"{self.files[s]}: cannot read 'images' ({exc})") from None
+            return images
+        for s in np.unique(shard):
+            rows = np.flatnonzero(shard == s)
+            try:
+                images[rows] = handles[s]["frames"].read(local[rows])
             except Exception as exc:
                 raise ShardError(f"{self.files[s]}: cannot read 'images' ({exc})") from None
         return images
@@ -272,7 +288,7 @@ class ShardDataset(Dataset):
 
 class FrameReader:
     """Frames of a one-frame-per-chunk image dataset. When the chunks are stored unfiltered
-    (the default), their byte offsets are listed once and frames are read with ``os.pread``,
+    (the default), their byte offsets are listed once and frames are read with ``os.preadv``,
     bypassing HDF5's chunk lookup (several times faster); otherwise through h5py."""
 
     def __init__(self, path: str | Path, ds: h5py.Dataset) -> None:
@@ -281,7 +297,7 @@ class FrameReader:
         self.nbytes = int(np.prod(self.shape)) * ds.dtype.itemsize
         self.offsets: np.ndarray | None = None
         self.fd: int | None = None
-        if (hasattr(os, "pread") and ds.compression is None and not ds.shuffle
+        if (hasattr(os, "preadv") and ds.compression is None and not ds.shuffle
                 and ds.chunks == (1, *self.shape)):
             offsets = np.full(ds.shape[0], -1, dtype=np.int64)
 
@@ -301,11 +317,15 @@ class FrameReader:
         out = np.empty((len(frames), *self.shape), self.ds.dtype)
         flat = out.reshape(len(frames), -1).view(np.uint8)
         for k, i in enumerate(frames):
-            raw = os.pread(self.fd, self.nbytes, int(self.offsets[i]))
-            if len(raw) != self.nbytes:
-                raise OSError(f"frame {int(i)}: short read ({len(raw)} of {self.nbytes} bytes)")
-            flat[k] = np.frombuffer(raw, np.uint8)
+            self.read_into(int(i), flat[k])
         return out
+
+    def read_into(self, frame: int, out: np.ndarray) -> None:
+        """Frame ``frame`` into the contiguous uint8 buffer ``out`` (nbytes), one ``preadv``
+        (only when ``fd`` is set: unfiltered one-frame chunks)."""
+        got = os.preadv(self.fd, [out], int(self.offsets[frame]))
+        if got != self.nbytes:
+            raise OSError(f"frame {frame}: short read ({got} of {self.nbytes} bytes)")
 
     def close(self) -> None:
         if self.fd is not None:
