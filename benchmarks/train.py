@@ -6,13 +6,15 @@ through the real loader (target: loader ≥ 95 % of model-only).
 Torch uses 2 threads (both cores), batch 64 (16 for ResNet-50), the rmp head, Adam. "Real
 loader" reads the expert's shards (round 0, the data every training run starts from; earlier
 runs' DAgger rounds are left out) of the matching image size with augmentation and expert
-labels — data/cpu for 64 x 64 when present, otherwise (and for other sizes) a few episodes generated into a
-temporary directory first — in two ways: in the training process (``num_workers=0``, the cpu
-profile's setting on 2 cores) and in one worker process (``num_workers=1``, which on 2 cores
-competes with torch's two threads). The target applies to the cpu profile's setting. The
-shards are read once before measuring when they fit in half the available memory, as they are from
-the second epoch of a training run on (page-cache misses made the first epoch's reads ~2x
-slower here).
+labels — data/cpu for 64 x 64 when present, otherwise (and for other sizes) a few episodes
+generated into a temporary directory first — in two ways: in the training process
+(``num_workers=0``, the cpu profile's setting on 2 cores) and in one worker process
+(``num_workers=1``, which on 2 cores competes with torch's two threads). The target applies to
+the cpu profile's setting. The shards are read once before measuring when they fit in half the
+available memory, as they are from the second epoch of a training run on (page-cache misses
+made the first epoch's reads ~2x slower here). Rates on this VM drift by several per cent
+within a minute, so model-only and loader runs alternate and their medians are compared; the
+loader's own time per batch, measured alone, gives the ratio it allows ("bound").
 """
 
 from __future__ import annotations
@@ -35,7 +37,11 @@ ROOT = Path(__file__).resolve().parents[1]
 FULL = (("small_cnn", 64, 64), ("resnet18", 64, 64), ("small_cnn", 128, 64),
         ("resnet50", 224, 16))
 QUICK = (("small_cnn", 64, 64), ("resnet18", 64, 64))
-ROUNDS = 5  # alternating model-only / real-loader measurements per row
+ROUNDS = 9  # alternating model-only / real-loader measurements per row (medians compared)
+# batches per row and kind in a full run: ~2 s per measurement (the 64² small CNN is the
+# cheapest model, where the loader matters most and the rates are noisiest)
+BATCHES = {("small_cnn", 64): 180, ("resnet18", 64): 63, ("small_cnn", 128): 63,
+           ("resnet50", 224): 18}
 
 
 def synthetic(size: int, b: int) -> dict[str, torch.Tensor]:
@@ -123,6 +129,22 @@ def loader(directory: Path, b: int, workers: int):
                            collate_fn=collate, **extra))
 
 
+def loader_alone_ms(batches, count: int) -> float:
+    """Median ms per batch of the loader by itself (no training step)."""
+    times = []
+    for _ in range(count):
+        start = time.perf_counter()
+        next(batches)
+        times.append(1e3 * (time.perf_counter() - start))
+    return statistics.median(times)
+
+
+def bound(model_only: float, b: int, loader_ms: float) -> float:
+    """The ratio an in-process loader of ``loader_ms`` per batch allows: step / (step + load)."""
+    step_ms = 1e3 * b / model_only
+    return step_ms / (step_ms + loader_ms)
+
+
 def main() -> None:
     args = common.parser(__doc__.splitlines()[0]).parse_args()
     torch.set_num_threads(2)
@@ -135,8 +157,8 @@ def main() -> None:
             net = NavigationNet("rmp", backbone)
             step = make_step(net)
             fixed = synthetic(size, b)
-            count = (5 if backbone == "resnet50" else 10) if args.quick else \
-                (10 if backbone == "resnet50" else 60)
+            count = ((5 if backbone == "resnet50" else 10) if args.quick else
+                     BATCHES[(backbone, size)])
 
             def repeat(batch=fixed):
                 while True:
@@ -150,11 +172,13 @@ def main() -> None:
                 timed(step, real, 10)  # warm-up: worker started, shards opened, caches
             # alternate the measurements (rates on this VM drift by tens of per cent over a
             # minute) and compare medians
-            rounds = [(timed(step, repeat(), count // ROUNDS),
-                       *(timed(step, loaders[w], count // ROUNDS) for w in (0, 1)))
+            per_round = max(count // ROUNDS, 1)
+            rounds = [(timed(step, repeat(), per_round),
+                       *(timed(step, loaders[w], per_round) for w in (0, 1)))
                       for _ in range(ROUNDS)]
             model_only = statistics.median(r[0] for r in rounds)
             in_process = statistics.median(r[1] for r in rounds)
+            alone = loader_alone_ms(loaders[0], 20)
             worker = statistics.median(r[2] for r in rounds)
             through = in_process if profile_workers == 0 else worker
             measured.append({"backbone": backbone, "image": size, "batch": b,
@@ -165,16 +189,21 @@ def main() -> None:
                              "page_cache_warmed": cached,
                              "ratio": through / model_only,
                              "ratio_in_process": in_process / model_only,
-                             "ratio_1_worker": worker / model_only})
+                             "ratio_1_worker": worker / model_only,
+                             "loader_alone_ms_per_batch": alone,
+                             "ratio_bound_in_process": bound(model_only, b, alone)})
             rows.append([backbone, f"{size}²", b, f"{model_only:,.1f}", f"{in_process:,.1f}",
                          f"{in_process / model_only:.1%}", f"{worker:,.1f}",
-                         f"{worker / model_only:.1%}", "≥ 95 %"])
+                         f"{worker / model_only:.1%}", f"{alone:.1f}",
+                         f"{bound(model_only, b, alone):.1%}", "≥ 95 %"])
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
     print(f"training samples/s (rmp head, Adam, 2 threads; the cpu profile loads with "
           f"num_workers={profile_workers})")
     common.print_table(["backbone", "image", "batch", "model-only", "in process", "ratio",
-                        "1 worker", "ratio", "target"], rows)
+                        "1 worker", "ratio", "loader ms", "bound", "target"], rows)
+    print("loader ms: the in-process loader alone, per batch; bound: the ratio it allows, "
+          "step / (step + loader)")
     common.write_json(args.json, {"command": common.command_line(), "env": common.environment(),
                                   "rows": measured})
 

@@ -256,7 +256,7 @@ def test_cached_and_uncached_reads_are_the_same_frames(shards, expert, rng):
         for name in a:
             np.testing.assert_array_equal(one[name][0], f[name][local], err_msg=name)
     shard = np.searchsorted(cached.offsets, indices, side="right") - 1
-    for k in np.flatnonzero(shard != shard[0])[:5].tolist() + [0]:  # images of mixed shards
+    for k in [*np.flatnonzero(shard != shard[0])[:5].tolist(), 0]:  # images of mixed shards
         with h5py.File(cached.files[shard[k]], "r") as f:
             stored = f["images"][indices[k] - cached.offsets[shard[k]]]
         np.testing.assert_array_equal(a["images"][k], stored)

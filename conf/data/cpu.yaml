@@ -17,6 +17,8 @@ min_path_length: 3.0        # m between start and goal along the path
 start_heading: uniform      # uniform (the paper) | path
 n_jobs: 1                   # spaces generated in parallel processes within this worker
 compression: null           # images: null | lzf | gzip
+looks: 1                    # looks per space a shard's episodes are spread over: its own, plus
+                            # looks - 1 other colour/texture/light styles (use a new data.dir)
 camera:
   width: 64                 # px
   height: 64                # px

@@ -248,7 +248,7 @@ class ShardDataset(Dataset):
                 raise ShardError(f"{self.files[s]}: cannot read 'images' ({exc})") from None
             readers[s] = handle["frames"]
         if all(r.fd is not None for r in readers.values()):
-            for k, (s, i) in enumerate(zip(shard.tolist(), local.tolist())):
+            for k, (s, i) in enumerate(zip(shard.tolist(), local.tolist(), strict=True)):
                 try:
                     readers[s].read_into(i, flat[k])
                 except OSError as exc:

@@ -3,8 +3,11 @@
 Per space of ``data.spaces`` this worker writes one shard (``data.worker`` of ``data.workers``,
 DAgger round ``data.round``): its share of ``data.episodes_per_space`` sampled start/goal
 pairs (REFERENCE.md §7), driven by the expert in pybullet with one random light per episode,
-collided and short episodes dropped. A shard already complete in the manifest is skipped, so a
-re-run after an interruption finishes only what is missing. Spread it over processes with
+collided and short episodes dropped. With ``data.looks`` = K > 1 the episodes are spread over K
+looks of the space (its own and K − 1 other colour, texture and light styles of the same
+geometry, drawn per round and worker): domain randomisation for the image. A shard already
+complete in the manifest is skipped, so a re-run after an interruption finishes only what is
+missing. Spread it over processes with
 Hydra: ``python -m neural_rmp.data.generate -m data.workers=4 data.worker=0,1,2,3``.
 """
 
@@ -77,6 +80,7 @@ class GenerationParams:
     diffuse: tuple[float, float]
     tint: float
     run: str = ""  # DAgger: the run whose learner drove (its shards are its own)
+    looks: int = 1  # looks of each space a shard's episodes are spread over (1: its own)
 
     @classmethod
     def from_config(cls, node) -> GenerationParams:
@@ -108,7 +112,8 @@ class GenerationParams:
                    check.number("min_path_length", nonnegative=True), heading, count("n_jobs"),
                    compression, camera_params, bool(light.get("randomise")),
                    light.vector("ambient", 2), light.vector("diffuse", 2),
-                   light.number("tint", nonnegative=True), str(node.get("run", "") or ""))
+                   light.number("tint", nonnegative=True), str(node.get("run", "") or ""),
+                   count("looks") if "looks" in node else 1)
 
 
 def expert_driver(expert: Expert, world: World, laser: LaserParams, dt: float) -> ExpertAgent:
@@ -141,25 +146,39 @@ def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
     params = RolloutParams(**{**cfg.rollout, "max_steps": gen.max_steps, "record": False})
     laser_params = LaserParams(**cfg.laser)
     cam = gen.camera
-    with World.from_space(space) as world, atomic_path(gen.directory / name) as tmp:
-        laser = Laser(world, expert.vehicle.laser_mount, laser_params, rng=np.random.default_rng(
-            [gen.seed, gen.round, gen.worker, 7]))
-        rollout = Rollout(world, planner, expert.vehicle, laser, params, Camera(world, cam))
-        agent = driver(expert, world, laser_params, params.dt)
-        labeller = agent if isinstance(agent, ExpertAgent) else agent.expert
-        writer = ShardWriter(tmp, (cam.height, cam.width, 3), laser_params.beams,
-                             labeller.extra_points(laser_params.beams), gen.compression)
-        outcomes: dict[str, int] = {}
-        bar = tqdm(total=len(episodes), desc=name, unit="episode", disable=not show_progress)
+    outcomes: dict[str, int] = {}
+    dropped: dict[str, int] = {}
+    writer: ShardWriter | None = None
+    bar = tqdm(total=len(episodes), desc=name, unit="episode", disable=not show_progress)
+    with atomic_path(gen.directory / name) as tmp:
+        for look in range(gen.looks):  # episodes look, look + looks, ... in that look
+            chosen = episodes[look::gen.looks]
+            style = None if look == 0 else f"r{gen.round}w{gen.worker}l{look}"
+            with World.from_space(space, style) as world:
+                laser = Laser(world, expert.vehicle.laser_mount, laser_params,
+                              rng=np.random.default_rng([gen.seed, gen.round, gen.worker, 7]
+                                                        + ([look] if look else [])))
+                rollout = Rollout(world, planner, expert.vehicle, laser, params,
+                                  Camera(world, cam))
+                agent = driver(expert, world, laser_params, params.dt)
+                if writer is None:
+                    labeller = agent if isinstance(agent, ExpertAgent) else agent.expert
+                    writer = ShardWriter(tmp, (cam.height, cam.width, 3), laser_params.beams,
+                                         labeller.extra_points(laser_params.beams),
+                                         gen.compression)
 
-        def keep(k: int, frames: dict, outcome: str) -> None:
-            e = episodes[k]
-            writer.append_episode(frames, e.start, e.goal, outcome)
+                def keep(k: int, frames: dict, outcome: str, chosen=chosen,
+                         writer=writer) -> None:
+                    e = chosen[k]
+                    writer.append_episode(frames, e.start, e.goal, outcome)
 
-        recorder = EpisodeRecorder(agent, episodes, gen.min_steps, gen.drop_outcomes, keep)
-        for r in rollout.run(agent, episodes, bar, recorder, lights, max_active=gen.cars):
-            outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
-        dropped = dict(recorder.dropped)
+                recorder = EpisodeRecorder(agent, chosen, gen.min_steps, gen.drop_outcomes, keep)
+                chosen_lights = None if lights is None else lights[look::gen.looks]
+                for r in rollout.run(agent, chosen, bar, recorder, chosen_lights,
+                                     max_active=gen.cars):
+                    outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
+                for key, value in recorder.dropped.items():
+                    dropped[key] = dropped.get(key, 0) + value
         bar.close()
         used = OmegaConf.masked_copy(cfg, ["vehicle", "expert", "planner", "rollout", "laser",
                                            "data"])
@@ -167,7 +186,8 @@ def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
                  "round": gen.round, "worker": gen.worker, "workers": gen.workers,
                  "space": space.name, "code_version": code_version(), "dt": params.dt,
                  "outcomes": json.dumps(outcomes), "dropped": json.dumps(dropped),
-                 "expert": str(cfg.expert.name), "vehicle": str(cfg.vehicle.name)}
+                 "expert": str(cfg.expert.name), "vehicle": str(cfg.vehicle.name),
+                 "looks": gen.looks}
         frames, kept = writer.frames, len(writer.episode_rows)
         writer.close(attrs, laser_params.angles, expert.vehicle.laser_mount)
         size, digest = tmp.stat().st_size, sha256(tmp)
