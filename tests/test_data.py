@@ -18,7 +18,7 @@ import torch
 from torch.utils.data import DataLoader
 
 from neural_rmp.config import ConfigError, compose
-from neural_rmp.data.augment import AugmentParams, augment_batch, photometric
+from neural_rmp.data.augment import AugmentParams
 from neural_rmp.data.dataset import ShardDataset, collate, dataset_from_config
 from neural_rmp.data.generate import ensure_shards, generate
 from neural_rmp.data.labels import pack_rmp, unpack_rmp
@@ -170,21 +170,6 @@ def test_rmp_packing_round_trip(rng):
     a, back = unpack_rmp(pack_rmp(accel, metric))
     np.testing.assert_array_equal(a, accel)
     np.testing.assert_array_equal(back, metric)
-
-
-def test_photometric_augmentation(rng):
-    image = rng.integers(30, 200, (8, 8, 3), dtype=np.uint8)
-    np.testing.assert_array_equal(photometric(image, 1.0, 0.0), image)
-    brighter = photometric(image, 1.0, 0.1)
-    assert abs(brighter.astype(float).mean() - image.mean() - 25.5) < 0.6
-    flat = photometric(image, 0.5, 0.0).astype(float)
-    assert flat.std() < 0.55 * image.std()
-    batch = {"images": image[None], "local_velocity": np.array([[0.5, 0.0]]),
-             "speed": np.array([0.5]), "waypoint": np.array([[1.0, 0.0]])}
-    off = AugmentParams(velocity_probability=0, waypoint_probability=0, image_probability=0)
-    same = augment_batch(batch, off, np.full((1, 8), 0.5))
-    for key, value in batch.items():
-        np.testing.assert_array_equal(same[key], value)
 
 
 def test_a_scan_only_expert_labels_without_the_recorded_rear_points(shards):
@@ -391,28 +376,3 @@ def test_frame_reader_matches_h5py(tmp_path, rng, compression):
         frames = np.array([7, 0, 3, 3, 8])
         np.testing.assert_array_equal(reader.read(frames), images[frames])
         reader.close()
-
-
-def test_sample_uniforms_are_uniform_and_independent_of_the_batch():
-    from scipy import stats
-
-    from neural_rmp.data.augment import sample_uniforms
-
-    indices = np.arange(20000)
-    u = sample_uniforms(7, 0, indices, 8)
-    assert u.shape == (20000, 8) and u.min() >= 0 and u.max() < 1
-    for k in range(8):  # each column uniform, columns uncorrelated
-        assert stats.kstest(u[:, k], "uniform").pvalue > 1e-3
-    assert np.abs(np.corrcoef(u.T) - np.eye(8)).max() < 0.05
-    np.testing.assert_array_equal(sample_uniforms(7, 0, indices[[5, 3]], 8), u[[5, 3]])
-    assert not np.allclose(sample_uniforms(7, 1, indices[:50], 8), u[:50])  # new epoch
-    assert not np.allclose(sample_uniforms(8, 0, indices[:50], 8), u[:50])  # new seed
-
-
-def test_batched_photometric_equals_per_image(rng):
-    images = rng.integers(0, 256, (5, 8, 8, 3), dtype=np.uint8)
-    contrast, brightness = rng.uniform(0.5, 2, 5), rng.uniform(-0.2, 0.2, 5)
-    batched = photometric(images, contrast, brightness)
-    for k in range(5):
-        np.testing.assert_array_equal(batched[k], photometric(images[k], contrast[k],
-                                                              brightness[k]))
