@@ -220,16 +220,33 @@ def read_manifest(directory: Path) -> dict[str, ShardRecord]:
         raise ShardError(f"{path}: malformed manifest ({exc})") from None
 
 
+def _write_manifest(directory: Path, shards: dict[str, ShardRecord]) -> None:
+    write_json(directory / MANIFEST, {
+        "format_version": FORMAT_VERSION,
+        "updated": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        "shards": {name: asdict(r) for name, r in sorted(shards.items())}})
+
+
 def add_to_manifest(directory: Path, record: ShardRecord) -> None:
     """Add (or replace) one shard's entry, under the manifest lock, atomically."""
     directory = Path(directory)
     with _locked(directory):
         shards = read_manifest(directory)
         shards[record.file] = record
-        write_json(directory / MANIFEST, {
-            "format_version": FORMAT_VERSION,
-            "updated": time.strftime("%Y-%m-%dT%H:%M:%S"),
-            "shards": {name: asdict(r) for name, r in sorted(shards.items())}})
+        _write_manifest(directory, shards)
+
+
+def remove_from_manifest(directory: Path, names: list[str]) -> list[ShardRecord]:
+    """Drop these shards' entries (under the lock, atomically), then delete their files; a
+    reader never sees a listed shard whose file is gone. Returns the removed records."""
+    directory = Path(directory)
+    with _locked(directory):
+        shards = read_manifest(directory)
+        removed = [shards.pop(name) for name in names if name in shards]
+        _write_manifest(directory, shards)
+    for record in removed:
+        (directory / record.file).unlink(missing_ok=True)
+    return removed
 
 
 def is_complete(directory: Path, name: str) -> bool:
