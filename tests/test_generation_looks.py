@@ -6,10 +6,11 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+import pytest
 
 from neural_rmp.config import compose
 from neural_rmp.data.generate import generate
-from neural_rmp.data.shards import read_manifest
+from neural_rmp.data.shards import ShardError, read_manifest
 
 
 def episodes_by_start(directory: Path) -> dict[tuple, dict[str, np.ndarray]]:
@@ -40,3 +41,5 @@ def test_looks_spread_episodes_over_styles_with_the_same_driving(tmp_path):
         np.testing.assert_array_equal(frames["scan"], other["scan"])
         same_look += int(np.array_equal(frames["images"], other["images"]))
     assert same_look == 1  # only the first episode keeps the space's own look
+    with pytest.raises(ShardError, match=r"data\.looks=1, but the config asks for data\.looks=3"):
+        generate(compose("generate", [*common, f"data.dir={one}", "data.looks=3"]))

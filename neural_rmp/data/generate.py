@@ -7,8 +7,9 @@ collided and short episodes dropped. With ``data.looks`` = K > 1 the episodes ar
 looks of the space (its own and K − 1 other colour, texture and light styles of the same
 geometry, drawn per round and worker): domain randomisation for the image. A shard already
 complete in the manifest is skipped, so a re-run after an interruption finishes only what is
-missing. Spread it over processes with
-Hydra: ``python -m neural_rmp.data.generate -m data.workers=4 data.worker=0,1,2,3``.
+missing (a complete shard made with other ``data.looks`` is an error, not skipped). Spread it
+over processes with Hydra: ``python -m neural_rmp.data.generate -m data.workers=4
+data.worker=0,1,2,3``.
 """
 
 from __future__ import annotations
@@ -116,6 +117,21 @@ class GenerationParams:
                    count("looks") if "looks" in node else 1)
 
 
+def check_looks(path: Path, looks: int) -> None:
+    """Raise ShardError when the complete shard at ``path`` was made with other looks (shard
+    names do not carry them; shards from before data.looks existed have one)."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            stored = int(f.attrs.get("looks", 1))
+    except OSError as exc:
+        raise ShardError(f"{path}: cannot be opened ({exc})") from None
+    if stored != looks:
+        raise ShardError(f"{path}: generated with data.looks={stored}, but the config asks for "
+                         f"data.looks={looks}; give such data its own data.dir")
+
+
 def expert_driver(expert: Expert, world: World, laser: LaserParams, dt: float) -> ExpertAgent:
     """The default driver of generation: the expert itself."""
     return ExpertAgent(expert, world, dt, laser.fov_min, laser.fov_step, laser.beams)
@@ -131,6 +147,7 @@ def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
     gen = GenerationParams.from_config(cfg.data)
     name = shard_name(space.name, gen.round, gen.worker, gen.workers, gen.run)
     if is_complete(gen.directory, name):
+        check_looks(gen.directory / name, gen.looks)
         return None
     remove_stale_temporaries(gen.directory, name)
     expert = Expert.from_config(cfg)
