@@ -115,3 +115,24 @@ def test_waypoint_is_furthest_visible_within_lookahead_never_behind():
     # A robot whose view is blocked keeps its previous choice.
     _wp3, idx3 = planner.waypoints(np.array([[2.0, 3.5]]), [path], idx)  # inside the wall block
     assert idx3[0] == idx[0]
+
+
+def test_clearance_at_robot_lets_a_robot_near_a_wall_see_its_path():
+    # A long room; the robot stands 0.2 m from the bottom wall, its path runs along it.
+    plan = Floorplan(room(40, 120), 0.05)
+    strict = Planner(plan, PlannerParams(visibility_clearance=0.3))
+    relaxed = Planner(plan, PlannerParams(visibility_clearance=0.3, clearance_at_robot=True))
+    near = np.array([0.5, 0.275])  # cell centre; its clearance 0.2 m < 0.3 m
+    path = strict.plan(near, np.array([5.0, 1.0]))
+    _wp, idx = strict.waypoints(near[None], [path], np.array([0]))
+    assert idx[0] == 0  # strict: nothing visible, the waypoint stays on the robot
+    wp, idx = relaxed.waypoints(near[None], [path], np.array([0]))
+    assert idx[0] > 20 and np.hypot(*(wp[0] - near)) > 1.0
+    # The relaxed line still keeps the robot's own clearance less one cell from the wall.
+    limit = strict.clearance[tuple(plan.world_to_cell(near[None])[0])] - plan.resolution
+    assert Planner(plan, PlannerParams(visibility_clearance=limit)).visible(near, wp[0])
+    # Away from walls both rules choose the same waypoint.
+    free = np.array([[2.0, 1.0]])
+    path2 = strict.plan(free[0], np.array([5.5, 1.2]))
+    assert (strict.waypoints(free, [path2], np.array([0]))[1]
+            == relaxed.waypoints(free, [path2], np.array([0]))[1]).all()

@@ -17,8 +17,10 @@ min_path_length: 3.0        # m between start and goal along the path
 start_heading: uniform      # uniform (the paper) | path
 n_jobs: 1                   # spaces generated in parallel processes within this worker
 compression: null           # images: null | lzf | gzip
-looks: 1                    # looks per space a shard's episodes are spread over: its own, plus
-                            # looks - 1 other colour/texture/light styles (use a new data.dir)
+looks: 4                    # looks per space a shard's episodes are spread over: its own, plus
+                            # looks - 1 other colour/texture/light styles (domain randomisation
+                            # for the camera: docs/results.md §10.4; 1 = the paper's lighting-only
+                            # randomisation; another value needs another data.dir)
 camera:
   width: 64                 # px
   height: 64                # px

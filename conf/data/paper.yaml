@@ -13,6 +13,8 @@ cars: 8
 max_steps: 2000
 min_steps: 200
 compression: lzf
+looks: 1                    # the paper's lighting-only randomisation (data.looks=4: the cpu
+                            # profile's colour/texture randomisation, docs/results.md §10.4)
 camera:
   width: 224
   height: 224

@@ -8,6 +8,7 @@ spaces: [home_01, office_01]
 episodes_per_space: 3
 cars: 3
 max_steps: 200
+looks: 1                    # 3 episodes per space: one look (the tests of data.looks set it)
 min_steps: 10
 loader:
   batch_size: 16

@@ -5,3 +5,5 @@ soft_radius: 0.45           # m, paths pay more closer than this
 soft_weight: 4.0            # extra cost per step at the inflation ring
 lookahead: 5.0              # m of path (one point per cell; authors: 100 cells) the waypoint may run ahead
 visibility_clearance: 0.05  # m the robot-to-waypoint line must keep from obstacles (authors: 0.05)
+clearance_at_robot: false   # true: the line need only keep the robot's own clearance less a cell
+                            # when that is smaller (a robot near a wall still sees its path)

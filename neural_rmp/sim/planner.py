@@ -7,7 +7,10 @@ soft radius), so paths keep off walls without refusing narrow doors. Diagonal st
 a blocked corner. The controller's waypoint is the furthest point on the path, at most
 ``lookahead`` m of path ahead of the previous choice and never behind it, that the robot sees:
 the straight line from the robot to it keeps more than ``visibility_clearance`` m from every
-obstacle. All positions are world frame, metres.
+obstacle. With ``clearance_at_robot`` the line need only keep the smaller of that and the
+robot's own clearance less one cell: a robot that starts or stands closer to a wall than
+``visibility_clearance`` would otherwise see no point at all and keep a waypoint on itself.
+All positions are world frame, metres.
 """
 
 from __future__ import annotations
@@ -30,13 +33,15 @@ class NoPathError(ValueError):
 
 @dataclass(frozen=True)
 class PlannerParams:
-    """inflation_radius, soft_radius, visibility_clearance, lookahead: m; soft_weight ≥ 0."""
+    """inflation_radius, soft_radius, visibility_clearance, lookahead: m; soft_weight ≥ 0;
+    clearance_at_robot: relax the visibility clearance to the robot's own (module docstring)."""
 
     inflation_radius: float = 0.15
     soft_radius: float = 0.45
     soft_weight: float = 4.0
     lookahead: float = 5.0
     visibility_clearance: float = 0.05
+    clearance_at_robot: bool = False
 
 
 @numba.njit(cache=True, nogil=True)
@@ -175,16 +180,23 @@ def _furthest_visible(clearance, origin, path, lo, hi, threshold):  # pragma: no
 
 @numba.njit(cache=True, nogil=True)
 def _waypoint_batch(clearance, origins, points, offsets, cars, previous, lookahead,
-                    threshold):  # pragma: no cover - compiled
+                    threshold, at_robot):  # pragma: no cover - compiled
     """For each robot b (path cars[b] of the packed paths): the furthest visible index in
-    [previous, previous + lookahead] of its path, or previous when none is visible."""
+    [previous, previous + lookahead] of its path, or previous when none is visible. With
+    ``at_robot`` the threshold is at most the robot's cell clearance less one cell."""
     out = previous.copy()
+    h, w = clearance.shape
     for b in range(origins.shape[0]):
         start = offsets[cars[b]]
         end = offsets[cars[b] + 1] - 1
         lo = start + previous[b]
         hi = min(lo + lookahead, end)
-        best = _furthest_visible(clearance, origins[b], points, lo, hi, threshold)
+        limit = threshold
+        r = math.floor(origins[b, 0])
+        c = math.floor(origins[b, 1])
+        if at_robot and 0 <= r < h and 0 <= c < w:
+            limit = min(threshold, max(clearance[r, c] - 1.0, 0.0))
+        best = _furthest_visible(clearance, origins[b], points, lo, hi, limit)
         if best >= 0:
             out[b] = best - start
     return out
@@ -286,7 +298,8 @@ class Planner:
         index = _waypoint_batch(self._clearance_cells, origins, packed.cells, packed.offsets,
                                 np.asarray(cars, dtype=np.int64),
                                 np.asarray(previous, dtype=np.int64), lookahead,
-                                self.params.visibility_clearance / self.floorplan.resolution)
+                                self.params.visibility_clearance / self.floorplan.resolution,
+                                bool(self.params.clearance_at_robot))
         return packed.point(np.asarray(cars, dtype=np.int64), index), index
 
     def _to_cell_units(self, xy: np.ndarray) -> np.ndarray:
