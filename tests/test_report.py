@@ -38,10 +38,20 @@ def test_report_from_stored_runs(tmp_path, capsys):
     report = json.loads((tmp_path / "report" / "report.json").read_text())
     assert set(report["mean"]) == {"expert", "reference expert"}
     assert "report:" in capsys.readouterr().out
+    # several runs under one label (e.g. training seeds): their mean ± std
+    assert main([f"both={default},{reference}", "--out", str(tmp_path / "seeds")]) == 0
+    both = json.loads((tmp_path / "seeds" / "report.json").read_text())["mean"]["both"]
+    ref = json.loads((reference / "metrics.json").read_text())
+    assert both["reached"] == pytest.approx((stored["mean"]["reached"] + ref["mean"]["reached"])
+                                            / 2)
+    assert both["runs"] == 2 and "reached_std" in both
+    assert "± " in (tmp_path / "seeds" / "table.md").read_text()
     # runs of different episodes do not go in one table
     other = run(tmp_path, "other_seed", "seed=9")
     with pytest.raises(ReportError, match="other_seed"):
         build_report({"a": default, "b": other}, tmp_path / "bad")
+    with pytest.raises(ReportError, match="other_seed"):
+        build_report({"a": [default, other]}, tmp_path / "bad")
     assert main([f"a={tmp_path / 'missing'}", "--out", str(tmp_path / "x")]) == 2
 
 

@@ -4,7 +4,9 @@
         rmp=outputs/evaluate/B depth=outputs/evaluate/C controls=outputs/evaluate/D
 
 Each LABEL=RUN names an ``evaluate.py`` run directory (its ``metrics.json``; with several
-checkpoints the mean ± std one at the top and ``ckpt_0/`` for the pictures). The runs must cover
+checkpoints the mean ± std one at the top and ``ckpt_0/`` for the pictures), or several
+separated by commas, LABEL=RUN_A,RUN_B,RUN_C (e.g. one per training seed, evaluated apart),
+whose metrics are combined into mean ± std (the pictures are RUN_A's). The runs must cover
 the same spaces with the same seed and episode count (the same episodes). Writes ``table.md``
 (reached % / collision % per space and mean, then the means with Wilson 95 % intervals),
 ``report.json`` and ``compare_SPACE.png`` (the agents' trajectories side by side).
@@ -17,7 +19,7 @@ import json
 import sys
 from pathlib import Path
 
-from neural_rmp.eval.metrics import table1_markdown
+from neural_rmp.eval.metrics import aggregate_runs, table1_markdown
 from neural_rmp.eval.trajectories import load_results
 from neural_rmp.io import write_json, write_text
 
@@ -37,9 +39,17 @@ def read_run(run: Path) -> dict:
         raise ReportError(f"{path}: not valid JSON ({exc})") from None
 
 
-def gather(runs: dict[str, Path]) -> dict[str, dict]:
-    """metrics.json of each labelled run, checked to cover the same episodes."""
-    metrics = {label: read_run(run) for label, run in runs.items()}
+def read_runs(runs: list[Path]) -> dict:
+    """One run's metrics, or the mean ± std of several runs' (same spaces, seed, episodes)."""
+    if len(runs) == 1:
+        return read_run(runs[0])
+    parts = gather({str(run): [run] for run in runs})
+    return aggregate_runs(list(parts.values()))
+
+
+def gather(runs: dict[str, list[Path]]) -> dict[str, dict]:
+    """metrics.json of each labelled run (list), checked to cover the same episodes."""
+    metrics = {label: read_runs(parts) for label, parts in runs.items()}
     first_label, first = next(iter(metrics.items()))
     key = (list(first["spaces"]), first.get("seed"),
            [first["spaces"][s]["episodes"] // first["spaces"][s].get("runs", 1)
@@ -49,8 +59,8 @@ def gather(runs: dict[str, Path]) -> dict[str, dict]:
                  [m["spaces"][s]["episodes"] // m["spaces"][s].get("runs", 1)
                   for s in m["spaces"]])
         if other != key:
-            raise ReportError(f"{runs[label]}: its spaces, seed or episodes {other} differ from "
-                              f"{runs[first_label]}'s {key}")
+            raise ReportError(f"{_name(runs[label])}: its spaces, seed or episodes {other} "
+                              f"differ from {_name(runs[first_label])}'s {key}")
     return metrics
 
 
@@ -72,6 +82,10 @@ def intervals_markdown(metrics: dict[str, dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _name(parts: list[Path]) -> str:
+    return ",".join(str(p) for p in parts)
+
+
 def trajectory_file(run: Path, space: str) -> Path | None:
     for directory in (run, run / "ckpt_0"):
         path = directory / f"trajectories_{space}.npz"
@@ -80,26 +94,29 @@ def trajectory_file(run: Path, space: str) -> Path | None:
     return None
 
 
-def build_report(runs: dict[str, Path], out: Path, max_episodes: int = 8) -> dict:
-    """Write table.md, report.json and one comparison figure per space into ``out``."""
+def build_report(runs: dict[str, Path | list[Path]], out: Path, max_episodes: int = 8) -> dict:
+    """Write table.md, report.json and one comparison figure per space into ``out``; a label
+    with a list of runs gets their mean ± std (see :func:`read_runs`)."""
     from neural_rmp.config import compose
     from neural_rmp.rmp.vehicle import Vehicle
     from neural_rmp.sim.spaces import registry
     from neural_rmp.viz.trajectories import comparison_figure, save_figure
 
-    runs = {label: Path(run) for label, run in runs.items()}
+    runs = {label: [Path(p) for p in (run if isinstance(run, list | tuple) else [run])]
+            for label, run in runs.items()}
     metrics = gather(runs)
     first = next(iter(metrics.values()))
     text = ("# Closed loop on " + ", ".join(first["spaces"]) + "\n\n" + table1_markdown(metrics)
             + "\n" + intervals_markdown(metrics) + "\nRuns:\n\n"
-            + "".join(f"- {label}: `{run}`\n" for label, run in runs.items()))
+            + "".join(f"- {label}: " + ", ".join(f"`{p}`" for p in parts) + "\n"
+                      for label, parts in runs.items()))
     out.mkdir(parents=True, exist_ok=True)
     known = registry()
     vehicle = first.get("vehicle", "minirccar")
     outline = Vehicle.from_config(compose("evaluate", [f"vehicle={vehicle}"]).vehicle).points
     figures = []
     for space in first["spaces"]:
-        files = {label: trajectory_file(run, space) for label, run in runs.items()}
+        files = {label: trajectory_file(parts[0], space) for label, parts in runs.items()}
         if space not in known or any(f is None for f in files.values()):
             continue  # a ROS map run elsewhere, or runs made without plots
         agents = {label: load_results(f) for label, f in files.items()}
@@ -107,7 +124,7 @@ def build_report(runs: dict[str, Path], out: Path, max_episodes: int = 8) -> dic
         figures.append(str(save_figure(figure, out / f"compare_{space}.png")))
     text += "".join(f"\n![{Path(f).stem}]({Path(f).name})\n" for f in figures)
     write_text(out / "table.md", text)
-    summary = {"runs": {label: str(run) for label, run in runs.items()},
+    summary = {"runs": {label: [str(p) for p in parts] for label, parts in runs.items()},
                "mean": {label: m["mean"] for label, m in metrics.items()},
                "spaces": {label: {s: {k: v for k, v in d.items() if k != "rows"}
                                   for s, d in m["spaces"].items()}
@@ -117,19 +134,21 @@ def build_report(runs: dict[str, Path], out: Path, max_episodes: int = 8) -> dic
     return summary
 
 
-def parse_runs(items: list[str]) -> dict[str, Path]:
+def parse_runs(items: list[str]) -> dict[str, list[Path]]:
     runs = {}
     for item in items:
         label, sep, run = item.partition("=")
-        if not sep or not label or not run:
-            raise ReportError(f"{item!r}: give runs as LABEL=RUN_DIR")
-        runs[label] = Path(run)
+        parts = [p for p in run.split(",") if p]
+        if not sep or not label or not parts:
+            raise ReportError(f"{item!r}: give runs as LABEL=RUN_DIR or LABEL=RUN_A,RUN_B")
+        runs[label] = [Path(p) for p in parts]
     return runs
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("runs", nargs="+", help="LABEL=RUN_DIR of evaluate.py runs")
+    parser.add_argument("runs", nargs="+", help="LABEL=RUN_DIR of evaluate.py runs "
+                        "(LABEL=RUN_A,RUN_B,...: their mean ± std)")
     parser.add_argument("--out", type=Path, required=True, help="directory for the report")
     parser.add_argument("--episodes", type=int, default=8, help="trajectories drawn per panel")
     args = parser.parse_args(argv)
