@@ -14,7 +14,9 @@ from typing import Protocol
 
 import numba
 import numpy as np
+from omegaconf import DictConfig, OmegaConf
 
+from neural_rmp.config import ConfigError
 from neural_rmp.rmp.ackermann import CarState, integrate
 from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.sim.collision import FootprintChecker
@@ -107,7 +109,9 @@ class EpisodeResult:
 @dataclass(frozen=True)
 class RolloutParams:
     """dt, stuck_time in s; progress_step in m; max_steps steps; goal_tolerance in units of the
-    vehicle radius r; collision margin m; record trajectories."""
+    vehicle radius r; collision margin m; record trajectories; threads: numba threads the
+    compiled batch loops (laser, waypoints, obstacle sums) split the cars over (the results do
+    not depend on it)."""
 
     dt: float = 0.1
     max_steps: int = 2000
@@ -116,6 +120,21 @@ class RolloutParams:
     progress_step: float = 0.05
     collision_margin: float = 0.0
     record: bool = True
+    threads: int = 1
+
+    def __post_init__(self) -> None:
+        if int(self.threads) != self.threads or self.threads < 1:
+            raise ValueError(f"rollout.threads must be an integer ≥ 1, got {self.threads!r}")
+
+    @classmethod
+    def from_config(cls, node, **overrides) -> RolloutParams:
+        """From a ``rollout`` config node (with ``overrides``); a bad key is one ConfigError."""
+        values = {**OmegaConf.to_container(node, resolve=True), **overrides} \
+            if isinstance(node, DictConfig) else {**node, **overrides}
+        try:
+            return cls(**values)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"config group rollout: {exc}") from None
 
 
 @dataclass
@@ -146,6 +165,16 @@ class Rollout:
         ``observer`` sees each step, ``lights`` (one sensors.Lighting per episode) light the
         camera images. With ``max_active`` at most that many cars drive at once, the next
         episode starting as soon as one ends (the results do not depend on it)."""
+        previous_threads = numba.get_num_threads()
+        numba.set_num_threads(min(int(self.params.threads), numba.config.NUMBA_NUM_THREADS))
+        try:
+            return self._run(agent, episodes, progress, observer, lights, max_active)
+        finally:
+            numba.set_num_threads(previous_threads)
+
+    def _run(self, agent: Agent, episodes: list[EpisodeSpec], progress,
+             observer: RolloutObserver | None, lights: list | None,
+             max_active: int | None) -> list[EpisodeResult]:
         p = self.params
         n = len(episodes)
         starts = np.array([e.start for e in episodes], dtype=float).reshape(n, 3)

@@ -15,7 +15,7 @@ from neural_rmp.eval.metrics import wilson_interval
 from neural_rmp.rollout import EpisodeSpec, Rollout, RolloutParams
 from neural_rmp.sim.floorplan import FREE, OCCUPIED, Floorplan
 from neural_rmp.sim.layout import Box, Layout
-from neural_rmp.sim.planner import Planner
+from neural_rmp.sim.planner import Planner, PlannerParams
 from neural_rmp.sim.rosmap import write_ros_map
 from neural_rmp.sim.sensors import Laser
 from neural_rmp.sim.world import World
@@ -63,6 +63,8 @@ def test_evaluate_writes_metrics_table_and_figures(tmp_path):
     ("agent=rmp", "needs ckpt=PATH"),
     ("ckpt=/nowhere/x.ckpt", "ckpt is for the learned agents"),
     ("expert.rear_sensing=radar", "expert.rear_sensing"),
+    ("planner.waypoint_stride=0", "planner.waypoint_stride"),
+    ("rollout.threads=0", "rollout.threads"),
 ])
 def test_evaluate_bad_input_is_one_clear_error(tmp_path, override, message):
     result = run_evaluate(tmp_path, override, "episodes=2", check=False)
@@ -151,3 +153,25 @@ def test_refilling_cars_gives_the_same_episodes_as_all_at_once():
     for a, b in zip(together, refilled, strict=True):
         assert (a.outcome, a.steps) == (b.outcome, b.steps)
         np.testing.assert_array_equal(a.poses, b.poses)
+
+
+def test_threads_split_the_cars_without_changing_a_bit():
+    from neural_rmp.sim.episodes import sample_episodes
+    from neural_rmp.sim.spaces import registry
+
+    space = registry()["office_h1"]
+    expert = make_expert("expert=default")
+    planner = Planner(space.floorplan, PlannerParams(visibility_clearance=0.3))
+    episodes = sample_episodes(space.name, planner, 9, 5, expert.vehicle.radius + 0.05)
+    runs = []
+    with World.from_space(space) as world:
+        for threads in (1, 2):
+            rollout = Rollout(world, planner, expert.vehicle,
+                              Laser(world, expert.vehicle.laser_mount),
+                              RolloutParams(max_steps=120, threads=threads))
+            runs.append(rollout.run(ExpertAgent(expert, world), episodes))
+    for a, b in zip(*runs, strict=True):
+        assert (a.outcome, a.steps) == (b.outcome, b.steps)
+        np.testing.assert_array_equal(a.poses, b.poses)
+    with pytest.raises(ValueError, match=r"rollout\.threads"):
+        RolloutParams(threads=0)

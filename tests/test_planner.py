@@ -136,3 +136,54 @@ def test_clearance_at_robot_lets_a_robot_near_a_wall_see_its_path():
     path2 = strict.plan(free[0], np.array([5.5, 1.2]))
     assert (strict.waypoints(free, [path2], np.array([0]))[1]
             == relaxed.waypoints(free, [path2], np.array([0]))[1]).all()
+
+
+def _stride_rule(visible: np.ndarray, stride: int) -> int:
+    """The coarse-to-fine rule on candidate visibilities (lo..hi): offset of its choice or -1."""
+    hi = len(visible) - 1
+    above, j = hi + 1, hi
+    while not visible[j]:
+        if j == 0:
+            return -1
+        above, j = j, max(j - stride, 0)
+    finer = [k for k in range(above - 1, j, -1) if visible[k]]
+    return finer[0] if finer else j
+
+
+def test_waypoint_stride_follows_its_rule_and_equals_exact_on_one_visible_run(rng):
+    # A room with pillars: from many places the visible part of a path comes in several runs.
+    grid = room(60, 100)
+    for r, c in rng.integers(8, 52, size=(12, 2)) * [1, 2]:
+        grid[r:r + 4, c:c + 4] = OCCUPIED
+    plan = Floorplan(grid, 0.05)
+    params = dict(inflation_radius=0.1, soft_radius=0.2, lookahead=3.0, visibility_clearance=0.1)
+    exact = Planner(plan, PlannerParams(**params))
+    free = np.argwhere(exact.clearance > 0.15)
+    checked = islands = 0
+    while checked < 40:
+        a, b = plan.cell_to_world(free[rng.integers(len(free), size=2)])
+        try:
+            path = exact.plan(a, b)
+        except ValueError:
+            continue
+        robot = plan.cell_to_world(free[rng.integers(len(free))])[None]
+        previous = np.array([rng.integers(0, max(len(path) - 5, 1))])
+        hi = min(previous[0] + 60, len(path) - 1)
+        vis = exact.visible(np.broadcast_to(robot[0], (hi - previous[0] + 1, 2)),
+                            path[previous[0]:hi + 1])
+        runs = int(np.count_nonzero(np.diff(vis.astype(int)) == 1) + vis[0])
+        islands += runs > 1
+        for stride in (1, 2, 4, 7):
+            coarse = Planner(plan, PlannerParams(**params, waypoint_stride=stride))
+            _wp, idx = coarse.waypoints(robot, [path], previous)
+            choice = _stride_rule(vis, stride)
+            assert idx[0] == (previous[0] if choice < 0 else previous[0] + choice)
+            if stride == 1 or runs <= 1:
+                assert idx[0] == exact.waypoints(robot, [path], previous)[1][0]
+        checked += 1
+    assert islands > 0  # the case where the coarse search may differ was exercised
+
+
+def test_waypoint_stride_must_be_a_positive_integer():
+    with pytest.raises(ValueError, match="waypoint_stride"):
+        PlannerParams(waypoint_stride=0)

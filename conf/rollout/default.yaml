@@ -5,3 +5,4 @@ goal_tolerance: 1.5    # reached within this many vehicle radii of the goal
 stuck_time: 10.0       # s without progress
 progress_step: 0.05    # m that count as progress
 collision_margin: 0.0  # m added around the footprint
+threads: 1             # numba threads for the compiled batch loops (same results for any count)

@@ -160,7 +160,7 @@ def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
     rng = np.random.default_rng([gen.seed, gen.round, gen.worker, stable_seed(space.name) % 2**32])
     lights = ([Lighting.random(rng, gen.ambient, gen.diffuse, gen.tint) for _ in episodes]
               if gen.randomise_lighting else None)
-    params = RolloutParams(**{**cfg.rollout, "max_steps": gen.max_steps, "record": False})
+    params = RolloutParams.from_config(cfg.rollout, max_steps=gen.max_steps, record=False)
     laser_params = LaserParams(**cfg.laser)
     cam = gen.camera
     outcomes: dict[str, int] = {}

@@ -202,7 +202,7 @@ def record_log(space_name: str, cfg: DictConfig, path: str | Path, episodes: int
     laser_params = LaserParams(**cfg.laser)
     with World.from_space(space, style=style) as world:
         laser = Laser(world, expert.vehicle.laser_mount, laser_params)
-        params = RolloutParams(**{**OmegaConf.to_object(cfg.rollout), "max_steps": max_steps})
+        params = RolloutParams.from_config(cfg.rollout, max_steps=max_steps)
         rollout = Rollout(world, planner, expert.vehicle, laser, params,
                           Camera(world, CameraParams(**cfg.data.camera)))
         agent = ExpertAgent(expert, world, params.dt, laser_params.fov_min,

@@ -108,7 +108,7 @@ def planner_params(node) -> PlannerParams:
     values = {k: v for k, v in node.items() if k != "name"}
     try:
         return PlannerParams(**values)
-    except TypeError as exc:
+    except (TypeError, ValueError) as exc:
         raise ConfigError(f"config group planner: {exc}") from None
 
 
@@ -128,7 +128,7 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
                           f"got {cfg.start_heading!r}")
     episodes = sample_episodes(space.name, planner, int(cfg.episodes), int(cfg.seed), clearance,
                                float(cfg.min_path_length), str(cfg.start_heading))
-    params = RolloutParams(**cfg.rollout)
+    params = RolloutParams.from_config(cfg.rollout)
     with World.from_space(space) as world:
         laser = Laser(world, expert.vehicle.laser_mount, LaserParams(**cfg.laser))
         filmed = min(int(cfg.video_episodes), len(episodes)) if out_dir is not None else 0

@@ -111,12 +111,12 @@ def _hit_disc(ox, oy, dx, dy, disc, best):  # pragma: no cover - compiled
     return best
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, parallel=True)
 def _cast_grid(ox, oy, angles, segments, discs, x0, y0, cell, nx, ny, seg_start, seg_items,
                disc_start, disc_items, max_range, out):  # pragma: no cover - compiled
     """Amanatides–Woo traversal of a uniform grid; each cell lists the shapes whose bounding
     box overlaps it; a ray stops once its best hit lies before the current cell's exit."""
-    for i in range(ox.shape[0]):
+    for i in numba.prange(ox.shape[0]):
         for j in range(angles.shape[1]):
             dx = math.cos(angles[i, j])
             dy = math.sin(angles[i, j])
