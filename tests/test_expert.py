@@ -132,3 +132,49 @@ def test_extra_keep_right_rmp_moves_the_car_right():
                           expert.vehicle, 0.1)
         ys.append(float(state.y))
     assert min(ys) < -0.05  # drifts right of the straight line
+
+
+@pytest.mark.parametrize("overrides", [
+    ("expert=reference", "vehicle=minirccar"),
+    ("expert=default", "vehicle=minirccar"),
+    ("expert=default", "vehicle=rccar", "expert.jacobian=exact"),
+    ("expert=reference", "vehicle=minirccar", "expert.jacobian=exact"),
+])
+def test_fused_backend_equals_the_array_form(overrides, rng):
+    arrays = make_expert(*overrides, "expert.backend=numba")
+    fused = make_expert(*overrides, "expert.backend=fused")
+    batch = (5, 7)
+    steering = rng.uniform(-0.4, 0.4, batch)
+    yaw_rate = rng.normal(0.0, 0.5, batch)
+    velocity = np.stack((rng.uniform(-0.8, 1.0, batch), rng.normal(0.0, 0.05, batch)), -1)
+    obstacles = rng.uniform(-4, 4, (*batch, 75, 2))
+    obstacles[0, 0, 0] = arrays.vehicle.points[3]  # exactly on a control point
+    waypoint = rng.uniform(-5, 5, (*batch, 2))
+    waypoint[1, 2] = np.nan  # a car without a waypoint: no goal or heading RMP
+    has_goal = rng.uniform(size=batch) < 0.8
+    for mask in (None, rng.uniform(size=(*batch, 75)) < 0.7):
+        for obs in (obstacles, None):
+            args = (steering, yaw_rate, velocity, obs, waypoint, None if obs is None else mask,
+                    has_goal)
+            want, got = arrays.solve(*args), fused.solve(*args)
+            for name in ("accel", "metric", "controls", "controls_unclipped"):
+                a, b = getattr(want, name), getattr(got, name)
+                assert a.shape == b.shape
+                np.testing.assert_allclose(b, a, rtol=1e-10, atol=1e-12 * np.abs(a).max())
+    # Unbatched call, one car.
+    one = (steering[0, 0], yaw_rate[0, 0], velocity[0, 0], obstacles[0, 0], waypoint[0, 0])
+    np.testing.assert_allclose(fused.solve(*one).controls, arrays.solve(*one).controls,
+                               rtol=1e-10)
+
+
+def test_fused_backend_with_extra_rmps_is_the_array_form(rng):
+    extra = ("+expert.extra_rmps.slow._target_=neural_rmp.rmp.leaves.SpeedLimitRMP",
+             "+expert.extra_rmps.slow.points=[0,1,11]", "+expert.extra_rmps.slow.max_speed=0.3")
+    fused = make_expert("expert.backend=fused", *extra)
+    arrays = make_expert("expert.backend=numba", *extra)
+    plain = make_expert("expert.backend=fused")
+    args = (rng.uniform(-0.3, 0.3, 6), rng.normal(0, 0.3, 6),
+            np.stack((rng.uniform(0.4, 0.9, 6), np.zeros(6)), -1), rng.uniform(-3, 3, (6, 50, 2)),
+            rng.uniform(1, 4, (6, 2)))
+    np.testing.assert_array_equal(fused.solve(*args).controls, arrays.solve(*args).controls)
+    assert not np.allclose(fused.solve(*args).controls, plain.solve(*args).controls)

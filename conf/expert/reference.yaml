@@ -12,7 +12,8 @@ obstacle_metric_scale: 0.0625  # a_w of w(d) = a_w exp(-c (d - b)), dimensionles
 obstacle_metric_decay: 9.0     # c, 1/m
 obstacle_metric_offset: 0.49   # b, m
 rcond: 1.0e-15                 # relative pseudo-inverse cut-off (numpy.linalg.pinv's default)
-backend: numba                 # obstacle RMP sums: numba (compiled loop) | numpy (arrays); equal
+backend: fused                 # fused (the whole solve compiled per car; with extra_rmps: numba) |
+                               # numba (arrays, compiled obstacle sums) | numpy: equal to rounding
 # Improvements over the authors' expert, all off here (see conf/expert/default.yaml):
 rear_sensing: none             # none | map (cast the laser's blind sector on the known map) | memory
 rear_beams: 25                 # beams filling the blind sector (4.8 deg apart, like the laser's)

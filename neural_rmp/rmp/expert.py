@@ -39,7 +39,7 @@ from neural_rmp.rmp.leaves import (
 )
 from neural_rmp.rmp.vehicle import Vehicle
 
-BACKENDS = ("numba", "numpy")
+BACKENDS = ("numba", "numpy", "fused")
 REAR_SENSING = ("none", "map", "memory")
 
 
@@ -51,8 +51,10 @@ class ExpertParams:
     goal_attraction_gain α (m/s²), goal_damping β (1/s), goal_epsilon (m);
     obstacle_damping η (s/m), obstacle_offset γ, obstacle_epsilon (m);
     obstacle metric w(d) = scale · exp(−decay (d − offset)), decay in 1/m, offset in m;
-    rcond: relative pseudo-inverse cut-off; backend: ``numba`` (compiled obstacle sums) or
-    ``numpy`` (the same formula in array form; equal results); extra_rmps: leaves added from
+    rcond: relative pseudo-inverse cut-off; backend: ``fused`` (the whole decision compiled per
+    car, ``rmp.fused``; with extra_rmps, Python leaves, it falls back to ``numba``), ``numba``
+    (array form, compiled obstacle sums) or ``numpy`` (all arrays): equal to rounding;
+    extra_rmps: leaves added from
     config. Improvements over the authors' expert (off in ``reference``), used by the
     ExpertAgent: rear_sensing ``none`` | ``map`` (rear_beams more beams cast on the known map
     fill the laser's blind sector) | ``memory`` (scan points of the last memory_time s, carried
@@ -75,7 +77,7 @@ class ExpertParams:
     obstacle_metric_decay: float = 9.0
     obstacle_metric_offset: float = 0.49
     rcond: float = algebra.DEFAULT_RCOND
-    backend: str = "numba"
+    backend: str = "fused"
     rear_sensing: str = "none"
     rear_beams: int = 25
     memory_time: float = 3.0
@@ -187,6 +189,8 @@ class Expert:
         gain = np.where(vehicle.obstacle_mask, vehicle.obstacle_gain,
                         self.params.rear_obstacle_gain)
         self._obstacle_gain = gain[self._obstacle_index]
+        self._avoid = avoid
+        self._fused_gain = np.where(avoid, gain, 0.0).astype(np.float64)
         self._workspace = Workspace()
         self._head_damping = (vehicle.head_damping if self.params.head_damping is None
                               else self.params.head_damping)
@@ -226,7 +230,7 @@ class Expert:
             f_obs, m_obs = obstacle_rmp(
                 self._obstacle_points, velocities[..., idx, :], np.asarray(obstacles, dtype=float),
                 self._obstacle_gain, obstacle_mask, self._obstacle_params, self._workspace,
-                p.backend)
+                "numba" if p.backend == "fused" else p.backend)
             force[..., idx, :] += f_obs
             metric[..., idx, :, :] += m_obs
         head_accel, head_weight = heading_rmp(goal[..., 1], yaw_rate, goal_on, v.head_gain,
@@ -315,6 +319,12 @@ class Expert:
         """
         steering = np.asarray(steering, dtype=float)
         local_velocity = np.asarray(local_velocity, dtype=float)
+        if self.params.backend == "fused" and not self.params.extra_rmps:
+            from neural_rmp.rmp.fused import solve_fused
+
+            goal, goal_on = _goal(waypoint, has_goal, np.shape(yaw_rate))
+            return ExpertOutput(*solve_fused(self, steering, yaw_rate, local_velocity, obstacles,
+                                             goal, goal_on, obstacle_mask))
         accel, metric = self.point_rmps(steering, yaw_rate, local_velocity, obstacles, waypoint,
                                         obstacle_mask, has_goal)
         controls, raw = self.controls_from_rmps(accel, metric, steering, yaw_rate,
