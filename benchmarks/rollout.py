@@ -2,7 +2,8 @@
 
     python benchmarks/rollout.py [--quick] [--json PATH]
 
-One core, planner=default. Closed-loop car-steps include the laser scan, the waypoint choice,
+One core, planner=default, unless a row names 2 threads (numba threads over the cars on 2
+cores, rollout.threads=2). Closed-loop car-steps include the laser scan, the waypoint choice,
 the expert solve, the integration and the footprint collision test. Targets (issue 3):
 ≥ 20,000 50-beam scans/s batched; ≥ 2,000 single-car steps/s and ≥ 50,000 batched car-steps/s
 (the authors' full step: 177 steps/s); frames/s at 64² and 224²; episodes per minute of the
@@ -11,8 +12,11 @@ the expert solve, the integration and the footprint collision test. Targets (iss
 
 from __future__ import annotations
 
+import os
+
 import common
 
+ALL_CORES = os.sched_getaffinity(0)
 CORE = common.pin_one_core()
 
 import time  # noqa: E402
@@ -40,17 +44,44 @@ def random_cars(planner: Planner, n: int, seed: int = 0) -> CarState:
     return CarState.at_rest(xy[:, 0], xy[:, 1], rng.uniform(0, 2 * np.pi, n))
 
 
-def closed_loop_rate(world, planner, expert_name: str, cars: int, steps: int) -> float:
-    expert = Expert.from_config(compose("main", [f"expert={expert_name}"]))
+def closed_loop_rate(world, overrides: list[str], cars: int, steps: int,
+                     threads: int = 1) -> float:
+    """Car-steps/s of the expert (config ``overrides``) driving ``cars`` cars for ``steps``
+    steps; with threads > 1 the process may use that many cores while it runs."""
+    cfg = compose("evaluate", overrides)
+    planner = Planner(world.floorplan, planner_params(cfg.planner))
+    expert = Expert.from_config(cfg)
     episodes = sample_episodes(SPACE, planner, cars, 7, expert.vehicle.radius + 0.02)
     rollout = Rollout(world, planner, expert.vehicle, Laser(world, expert.vehicle.laser_mount),
-                      RolloutParams(max_steps=steps, record=False, stuck_time=1e9))
+                      RolloutParams(max_steps=steps, record=False, stuck_time=1e9,
+                                    threads=threads))
     agent = ExpertAgent(expert, world)
-    rollout.run(agent, episodes[:1])  # warm-up (compilation)
-    start = time.perf_counter()
-    results = rollout.run(agent, episodes)
-    elapsed = time.perf_counter() - start
-    return sum(r.steps for r in results) / elapsed
+    pinned = os.sched_getaffinity(0)
+    if threads > 1:
+        os.sched_setaffinity(0, set(sorted(ALL_CORES)[:threads]))
+    try:
+        rollout.run(agent, episodes[:2])  # warm-up (compilation)
+        best = 0.0
+        for _ in range(2):
+            start = time.perf_counter()
+            results = rollout.run(agent, episodes)
+            best = max(best, sum(r.steps for r in results) / (time.perf_counter() - start))
+    finally:
+        os.sched_setaffinity(0, pinned)
+    return best
+
+
+CLOSED_LOOP = (  # label, overrides, cars, threads
+    ("expert=reference", ["expert=reference"], 1, 1),
+    ("expert=default", [], 1, 1),
+    ("expert=reference", ["expert=reference"], 256, 1),
+    ("expert=default", [], 256, 1),
+    ("expert=default, expert.backend=numba (array form)", ["expert.backend=numba"], 256, 1),
+    ("expert=default, planner.waypoint_stride=4", ["planner.waypoint_stride=4"], 256, 1),
+    ("expert=default, 2 threads", [], 256, 2),
+    ("expert=default, planner.waypoint_stride=4, 2 threads", ["planner.waypoint_stride=4"],
+     256, 2),
+)
 
 
 def main() -> None:
@@ -70,13 +101,16 @@ def main() -> None:
             results[f"scans_per_s_{backend}"] = rate
             rows.append([f"laser scans/s, 256 cars, {backend}", f"{rate:,.0f}", "≥ 20,000"])
         steps = 50 if quick else 200
-        for expert_name in ("reference", "default"):
-            for cars in (1, 256):
-                rate = closed_loop_rate(world, planner, expert_name, cars, steps)
-                results[f"car_steps_per_s_{expert_name}_{cars}"] = rate
-                target = "≥ 2,000" if cars == 1 else "≥ 50,000"
-                rows.append([f"closed-loop car-steps/s, {cars} car(s), expert={expert_name}",
-                             f"{rate:,.0f}", target])
+        for label, overrides, cars, threads in CLOSED_LOOP:
+            if threads > len(ALL_CORES):
+                continue
+            rate = closed_loop_rate(world, overrides, cars, steps, threads)
+            key = "_".join(["car_steps_per_s", *(o.replace("=", "_").replace(".", "_")
+                                                 for o in overrides), str(cars), f"t{threads}"])
+            results[key] = rate
+            target = "≥ 2,000" if cars == 1 else "≥ 50,000"
+            rows.append([f"closed-loop car-steps/s, {cars} car(s), {label}", f"{rate:,.0f}",
+                         target])
         for size in (64, 224):
             camera = Camera(world, CameraParams(size, size))
             cars = random_cars(planner, 8)

@@ -22,6 +22,7 @@ from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.sim.collision import FootprintChecker
 from neural_rmp.sim.planner import Planner
 from neural_rmp.sim.sensors import Camera, Laser
+from neural_rmp.threads import compiled_threads
 
 OUTCOMES = ("reached", "collision", "stuck", "timeout")
 
@@ -165,12 +166,8 @@ class Rollout:
         ``observer`` sees each step, ``lights`` (one sensors.Lighting per episode) light the
         camera images. With ``max_active`` at most that many cars drive at once, the next
         episode starting as soon as one ends (the results do not depend on it)."""
-        previous_threads = numba.get_num_threads()
-        numba.set_num_threads(min(int(self.params.threads), numba.config.NUMBA_NUM_THREADS))
-        try:
+        with compiled_threads(self.params.threads):
             return self._run(agent, episodes, progress, observer, lights, max_active)
-        finally:
-            numba.set_num_threads(previous_threads)
 
     def _run(self, agent: Agent, episodes: list[EpisodeSpec], progress,
              observer: RolloutObserver | None, lights: list | None,

@@ -4,8 +4,7 @@ Same formula as :func:`neural_rmp.rmp.leaves.obstacle_rmp` (its numpy form is th
 the tests hold the two equal): per (car, control point) it accumulates over the M obstacle points
 the natural force Σ w a and the metric Σ w h hᵀ in registers, instead of ~25 passes over
 (cars × points × obstacles) arrays. IEEE arithmetic (no fastmath), compiled on first use and
-cached on disk. Cars run in parallel on ``numba.set_num_threads`` threads (each car's sums are
-the same whatever the thread count).
+cached on disk.
 """
 
 from __future__ import annotations
@@ -20,11 +19,11 @@ from neural_rmp.rmp.leaves import ObstacleParams
 TINY_DIST2 = 1e-300  # m²: an obstacle exactly on a control point has no direction, metric 0
 
 
-@numba.njit(cache=True, nogil=True, fastmath=False, parallel=True)
+@numba.njit(cache=True, nogil=True, fastmath=False)
 def _obstacle_sums(points, velocities, obstacles, mask, gain, repel_gain, damping, offset,
                    epsilon, w_const, decay, force, metric):  # pragma: no cover - compiled
     cars, count = obstacles.shape[0], obstacles.shape[1]
-    for b in numba.prange(cars):
+    for b in range(cars):
         for i in range(points.shape[0]):
             px = points[i, 0]
             py = points[i, 1]

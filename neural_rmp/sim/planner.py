@@ -13,7 +13,7 @@ robot's own clearance less one cell: a robot that starts or stands closer to a w
 With ``waypoint_stride`` k > 1 the search tests every k-th candidate down from the furthest and
 then the k − 1 above the first visible one: the same choice whenever the visible candidates form
 one run (measured: 99.7 % of car-steps for k = 4), about 3× fewer line tests. The batch loops
-run over cars in parallel (numba threads, ``numba.set_num_threads``; one thread unless set).
+run over cars on ``neural_rmp.threads`` threads (one unless asked).
 All positions are world frame, metres.
 """
 
@@ -27,6 +27,7 @@ import numba
 import numpy as np
 
 from neural_rmp.sim.floorplan import FREE, Floorplan
+from neural_rmp.threads import pick
 
 SQRT2 = math.sqrt(2.0)
 
@@ -198,28 +199,41 @@ def _furthest_visible(clearance, origin, path, lo, hi, threshold, stride):  # pr
     return j
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
-def _waypoint_batch(clearance, origins, points, offsets, cars, previous, lookahead,
-                    threshold, at_robot, stride):  # pragma: no cover - compiled
-    """For each robot b (path cars[b] of the packed paths): the furthest visible index in
-    [previous, previous + lookahead] of its path, or previous when none is visible. With
+@numba.njit(cache=True, nogil=True)
+def _waypoint_one(clearance, origins, points, offsets, cars, previous, lookahead, threshold,
+                  at_robot, stride, out, b):  # pragma: no cover - compiled
+    """Robot b (path cars[b] of the packed paths): the furthest visible index in [previous,
+    previous + lookahead] of its path into out[b], unchanged when none is visible. With
     ``at_robot`` the threshold is at most the robot's cell clearance less one cell."""
-    out = previous.copy()
     h, w = clearance.shape
+    start = offsets[cars[b]]
+    end = offsets[cars[b] + 1] - 1
+    lo = start + previous[b]
+    hi = min(lo + lookahead, end)
+    limit = threshold
+    r = math.floor(origins[b, 0])
+    c = math.floor(origins[b, 1])
+    if at_robot and 0 <= r < h and 0 <= c < w:
+        limit = min(threshold, max(clearance[r, c] - 1.0, 0.0))
+    best = _furthest_visible(clearance, origins[b], points, lo, hi, limit, stride)
+    if best >= 0:
+        out[b] = best - start
+
+
+@numba.njit(cache=True, nogil=True)
+def _waypoint_serial(clearance, origins, points, offsets, cars, previous, lookahead,
+                     threshold, at_robot, stride, out):  # pragma: no cover - compiled
+    for b in range(origins.shape[0]):
+        _waypoint_one(clearance, origins, points, offsets, cars, previous, lookahead, threshold,
+                      at_robot, stride, out, b)
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _waypoint_parallel(clearance, origins, points, offsets, cars, previous, lookahead,
+                       threshold, at_robot, stride, out):  # pragma: no cover - compiled
     for b in numba.prange(origins.shape[0]):
-        start = offsets[cars[b]]
-        end = offsets[cars[b] + 1] - 1
-        lo = start + previous[b]
-        hi = min(lo + lookahead, end)
-        limit = threshold
-        r = math.floor(origins[b, 0])
-        c = math.floor(origins[b, 1])
-        if at_robot and 0 <= r < h and 0 <= c < w:
-            limit = min(threshold, max(clearance[r, c] - 1.0, 0.0))
-        best = _furthest_visible(clearance, origins[b], points, lo, hi, limit, stride)
-        if best >= 0:
-            out[b] = best - start
-    return out
+        _waypoint_one(clearance, origins, points, offsets, cars, previous, lookahead, threshold,
+                      at_robot, stride, out, b)
 
 
 @dataclass(frozen=True)
@@ -315,12 +329,13 @@ class Planner:
         """:meth:`waypoints` for robots following paths ``cars`` (B,) of ``packed``."""
         lookahead = max(round(self.params.lookahead / self.floorplan.resolution), 1)
         origins = np.ascontiguousarray(self._to_cell_units(np.asarray(positions, dtype=float)))
-        index = _waypoint_batch(self._clearance_cells, origins, packed.cells, packed.offsets,
-                                np.asarray(cars, dtype=np.int64),
-                                np.asarray(previous, dtype=np.int64), lookahead,
-                                self.params.visibility_clearance / self.floorplan.resolution,
-                                bool(self.params.clearance_at_robot),
-                                int(self.params.waypoint_stride))
+        previous = np.asarray(previous, dtype=np.int64)
+        index = previous.copy()
+        pick(_waypoint_serial, _waypoint_parallel)(
+            self._clearance_cells, origins, packed.cells, packed.offsets,
+            np.asarray(cars, dtype=np.int64), previous, lookahead,
+            self.params.visibility_clearance / self.floorplan.resolution,
+            bool(self.params.clearance_at_robot), int(self.params.waypoint_stride), index)
         return packed.point(np.asarray(cars, dtype=np.int64), index), index
 
     def _to_cell_units(self, xy: np.ndarray) -> np.ndarray:

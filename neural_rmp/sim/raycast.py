@@ -17,6 +17,7 @@ import numba
 import numpy as np
 
 from neural_rmp.geometry2d import Shapes2D
+from neural_rmp.threads import pick
 
 
 @numba.njit(cache=True, nogil=True)
@@ -111,62 +112,78 @@ def _hit_disc(ox, oy, dx, dy, disc, best):  # pragma: no cover - compiled
     return best
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
-def _cast_grid(ox, oy, angles, segments, discs, x0, y0, cell, nx, ny, seg_start, seg_items,
-               disc_start, disc_items, max_range, out):  # pragma: no cover - compiled
+@numba.njit(cache=True, nogil=True)
+def _cast_origin(ox, oy, angles, segments, discs, x0, y0, cell, nx, ny, seg_start, seg_items,
+                 disc_start, disc_items, max_range, out, i):  # pragma: no cover - compiled
     """Amanatides–Woo traversal of a uniform grid; each cell lists the shapes whose bounding
-    box overlaps it; a ray stops once its best hit lies before the current cell's exit."""
-    for i in numba.prange(ox.shape[0]):
-        for j in range(angles.shape[1]):
-            dx = math.cos(angles[i, j])
-            dy = math.sin(angles[i, j])
-            best = max_range
-            gx = (ox[i] - x0) / cell
-            gy = (oy[i] - y0) / cell
-            cx = math.floor(gx)
-            cy = math.floor(gy)
-            if cx < 0 or cx >= nx or cy < 0 or cy >= ny:  # outside the grid: test everything
-                for k in range(segments.shape[0]):
-                    best = _hit_segment(ox[i], oy[i], dx, dy, segments[k], best)
-                for k in range(discs.shape[0]):
-                    best = _hit_disc(ox[i], oy[i], dx, dy, discs[k], best)
-                out[i, j] = best
-                continue
-            step_x = 1 if dx > 0 else -1
-            step_y = 1 if dy > 0 else -1
-            inf = 1e300
-            t_dx = abs(cell / dx) if dx != 0.0 else inf
-            t_dy = abs(cell / dy) if dy != 0.0 else inf
-            if dx > 0:
-                t_x = (math.floor(gx) + 1.0 - gx) * cell / dx
-            elif dx < 0:
-                t_x = (gx - math.floor(gx)) * cell / -dx
-            else:
-                t_x = inf
-            if dy > 0:
-                t_y = (math.floor(gy) + 1.0 - gy) * cell / dy
-            elif dy < 0:
-                t_y = (gy - math.floor(gy)) * cell / -dy
-            else:
-                t_y = inf
-            while True:
-                c = cy * nx + cx
-                for k in range(seg_start[c], seg_start[c + 1]):
-                    best = _hit_segment(ox[i], oy[i], dx, dy, segments[seg_items[k]], best)
-                for k in range(disc_start[c], disc_start[c + 1]):
-                    best = _hit_disc(ox[i], oy[i], dx, dy, discs[disc_items[k]], best)
-                t_exit = min(t_x, t_y)
-                if best <= t_exit or t_exit >= max_range:
-                    break
-                if t_x < t_y:
-                    cx += step_x
-                    t_x += t_dx
-                else:
-                    cy += step_y
-                    t_y += t_dy
-                if cx < 0 or cx >= nx or cy < 0 or cy >= ny:
-                    break
+    box overlaps it; a ray stops once its best hit lies before the current cell's exit. The
+    rays (R,) of origin i into out[i]."""
+    for j in range(angles.shape[1]):
+        dx = math.cos(angles[i, j])
+        dy = math.sin(angles[i, j])
+        best = max_range
+        gx = (ox[i] - x0) / cell
+        gy = (oy[i] - y0) / cell
+        cx = math.floor(gx)
+        cy = math.floor(gy)
+        if cx < 0 or cx >= nx or cy < 0 or cy >= ny:  # outside the grid: test everything
+            for k in range(segments.shape[0]):
+                best = _hit_segment(ox[i], oy[i], dx, dy, segments[k], best)
+            for k in range(discs.shape[0]):
+                best = _hit_disc(ox[i], oy[i], dx, dy, discs[k], best)
             out[i, j] = best
+            continue
+        step_x = 1 if dx > 0 else -1
+        step_y = 1 if dy > 0 else -1
+        inf = 1e300
+        t_dx = abs(cell / dx) if dx != 0.0 else inf
+        t_dy = abs(cell / dy) if dy != 0.0 else inf
+        if dx > 0:
+            t_x = (math.floor(gx) + 1.0 - gx) * cell / dx
+        elif dx < 0:
+            t_x = (gx - math.floor(gx)) * cell / -dx
+        else:
+            t_x = inf
+        if dy > 0:
+            t_y = (math.floor(gy) + 1.0 - gy) * cell / dy
+        elif dy < 0:
+            t_y = (gy - math.floor(gy)) * cell / -dy
+        else:
+            t_y = inf
+        while True:
+            c = cy * nx + cx
+            for k in range(seg_start[c], seg_start[c + 1]):
+                best = _hit_segment(ox[i], oy[i], dx, dy, segments[seg_items[k]], best)
+            for k in range(disc_start[c], disc_start[c + 1]):
+                best = _hit_disc(ox[i], oy[i], dx, dy, discs[disc_items[k]], best)
+            t_exit = min(t_x, t_y)
+            if best <= t_exit or t_exit >= max_range:
+                break
+            if t_x < t_y:
+                cx += step_x
+                t_x += t_dx
+            else:
+                cy += step_y
+                t_y += t_dy
+            if cx < 0 or cx >= nx or cy < 0 or cy >= ny:
+                break
+        out[i, j] = best
+
+
+@numba.njit(cache=True, nogil=True)
+def _cast_serial(ox, oy, angles, segments, discs, x0, y0, cell, nx, ny, seg_start, seg_items,
+                 disc_start, disc_items, max_range, out):  # pragma: no cover - compiled
+    for i in range(ox.shape[0]):
+        _cast_origin(ox, oy, angles, segments, discs, x0, y0, cell, nx, ny, seg_start,
+                     seg_items, disc_start, disc_items, max_range, out, i)
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
+def _cast_parallel(ox, oy, angles, segments, discs, x0, y0, cell, nx, ny, seg_start,
+                   seg_items, disc_start, disc_items, max_range, out):  # pragma: no cover
+    for i in numba.prange(ox.shape[0]):
+        _cast_origin(ox, oy, angles, segments, discs, x0, y0, cell, nx, ny, seg_start,
+                     seg_items, disc_start, disc_items, max_range, out, i)
 
 
 class GridRayCaster:
@@ -215,8 +232,8 @@ class GridRayCaster:
         angles = np.ascontiguousarray(
             np.broadcast_to(angles, (origins.shape[0], angles.shape[-1])), dtype=np.float64)
         out = np.empty(angles.shape)
-        _cast_grid(origins[:, 0].copy(), origins[:, 1].copy(), angles, self.segments,
-                   self.discs, float(self.x0), float(self.y0), self.cell, self.nx, self.ny,
-                   self.seg_start, self.seg_items, self.disc_start, self.disc_items,
-                   float(max_range), out)
+        cast = pick(_cast_serial, _cast_parallel)
+        cast(origins[:, 0].copy(), origins[:, 1].copy(), angles, self.segments, self.discs,
+             float(self.x0), float(self.y0), self.cell, self.nx, self.ny, self.seg_start,
+             self.seg_items, self.disc_start, self.disc_items, float(max_range), out)
         return out

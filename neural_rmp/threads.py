@@ -1,0 +1,37 @@
+"""Threads for the compiled batch loops (laser, waypoints, expert), one setting per process.
+
+Each batch loop over cars is compiled twice from one per-car body: a plain loop and a
+``numba.prange`` loop. The plain one runs unless :func:`compiled_threads` asks for more than
+one thread, so a process that never asks starts no thread pool and stays safe to fork (the
+DataLoader's workers label samples with the expert). Every car's arithmetic is the same in both:
+the results do not depend on the thread count.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+
+import numba
+
+_threads = 1
+
+
+@contextmanager
+def compiled_threads(count: int) -> Iterator[int]:
+    """Run the batch loops on ``count`` threads (at most numba's pool size) inside the block."""
+    global _threads
+    count = max(1, min(int(count), numba.config.NUMBA_NUM_THREADS))
+    before, before_numba = _threads, numba.get_num_threads()
+    _threads = count
+    numba.set_num_threads(count)
+    try:
+        yield count
+    finally:
+        _threads = before
+        numba.set_num_threads(before_numba)
+
+
+def pick(serial: Callable, parallel: Callable) -> Callable:
+    """The serial or the parallel compiled loop, as the current setting asks."""
+    return parallel if _threads > 1 else serial
