@@ -2,9 +2,10 @@
 
     python benchmarks/expert.py [--quick] [--json PATH]
 
-Rows: the authors' expert (9 control points with obstacle RMPs) with both Jacobians and the
-compiled obstacle sums (the default backend), the numpy backend (the same formula in array
-form) for comparison, and the default expert (obstacle RMPs on all 12 points).
+Rows: the authors' expert (9 control points with obstacle RMPs) with both Jacobians, each with
+the fused backend (the default: the whole decision compiled per car) and the array form with
+compiled obstacle sums (numba), the all-numpy array form for comparison, and the default expert
+(obstacle RMPs on all 12 points; its 2.5 m obstacle cutoff), fused and as arrays.
 A "solve" is the whole expert decision: 12 control points × 50 obstacle points of leaf RMPs,
 the per-point combine, the Jacobians and the pull-back solve (what the authors' solver does in
 1.15 ms, 872 solves/s, on one core of the development machine: REFERENCE.md §7).
@@ -45,9 +46,12 @@ def main() -> None:
     results = {"command": common.command_line(), "pinning": CORE, "env": common.environment(),
                "authors_single_car_solves_per_s": AUTHORS_SOLVES_PER_S, "modes": {}}
     rows = []
-    for name, mode, backend in (("reference", "reference", "numba"),
+    for name, mode, backend in (("reference", "reference", "fused"),
+                                ("reference", "reference", "numba"),
+                                ("reference", "exact", "fused"),
                                 ("reference", "exact", "numba"),
                                 ("reference", "reference", "numpy"),
+                                ("default", "reference", "fused"),
                                 ("default", "reference", "numba")):
         expert = Expert.from_config(compose("main", [f"expert={name}", f"expert.jacobian={mode}",
                                                      f"expert.backend={backend}"]))
@@ -65,7 +69,7 @@ def main() -> None:
         rows += [[name, mode, backend, b, f"{r:,.0f}", f"{1e6 * b / r:.0f}",
                   f"{r / AUTHORS_SOLVES_PER_S:.0f}x"] for b, r in batched.items()]
     print(f"expert solves, 12 control points x 50 obstacle points, {CORE}")
-    common.print_table(["expert", "jacobian", "obstacle sums", "cars/call", "car-solves/s",
+    common.print_table(["expert", "jacobian", "backend", "cars/call", "car-solves/s",
                         "us/call", "vs authors"], rows)
     print(f"targets: single >= 5,000/s, batched >= 100,000/s; authors: {AUTHORS_SOLVES_PER_S:.0f}"
           "/s single (REFERENCE.md §7, not re-measured here)")

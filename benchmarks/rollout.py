@@ -17,6 +17,7 @@ import os
 import common
 
 ALL_CORES = os.sched_getaffinity(0)
+os.environ.setdefault("NUMBA_NUM_THREADS", str(len(ALL_CORES)))  # numba's pool: every core
 CORE = common.pin_one_core()
 
 import time  # noqa: E402
@@ -76,7 +77,8 @@ CLOSED_LOOP = (  # label, overrides, cars, threads
     ("expert=default", [], 1, 1),
     ("expert=reference", ["expert=reference"], 256, 1),
     ("expert=default", [], 256, 1),
-    ("expert=default, expert.backend=numba (array form)", ["expert.backend=numba"], 256, 1),
+    ("expert=default as before: array form, no cutoff",
+     ["expert.backend=numba", "expert.obstacle_cutoff=null"], 256, 1),
     ("expert=default, planner.waypoint_stride=4", ["planner.waypoint_stride=4"], 256, 1),
     ("expert=default, 2 threads", [], 256, 2),
     ("expert=default, planner.waypoint_stride=4, 2 threads", ["planner.waypoint_stride=4"],

@@ -178,3 +178,16 @@ def test_fused_backend_with_extra_rmps_is_the_array_form(rng):
             rng.uniform(1, 4, (6, 2)))
     np.testing.assert_array_equal(fused.solve(*args).controls, arrays.solve(*args).controls)
     assert not np.allclose(fused.solve(*args).controls, plain.solve(*args).controls)
+
+
+def test_fused_backend_obstacle_cutoff_equals_the_array_form(rng):
+    arrays = make_expert("expert=default", "expert.backend=numba", "expert.obstacle_cutoff=1.5")
+    fused = make_expert("expert=default", "expert.backend=fused", "expert.obstacle_cutoff=1.5")
+    args = (rng.uniform(-0.3, 0.3, 20), rng.normal(0, 0.3, 20),
+            np.stack((rng.uniform(-0.5, 0.9, 20), np.zeros(20)), -1),
+            rng.uniform(-3, 3, (20, 75, 2)), rng.uniform(-4, 4, (20, 2)))
+    want, got = arrays.solve(*args), fused.solve(*args)
+    np.testing.assert_allclose(got.controls, want.controls, rtol=1e-10, atol=1e-13)
+    np.testing.assert_allclose(got.metric, want.metric, rtol=1e-10, atol=1e-13)
+    uncut = make_expert("expert=default").solve(*args)
+    assert not np.allclose(uncut.metric, got.metric, rtol=1e-12, atol=0)

@@ -145,3 +145,26 @@ def test_numba_backend_equals_numpy(rng, with_mask):
     np.testing.assert_allclose(m_nb, m_np, rtol=1e-12, atol=1e-15)
     with pytest.raises(ValueError, match="unknown obstacle RMP backend"):
         obstacle_rmp(*args, backend="cuda")
+
+
+def test_obstacle_cutoff_leaves_out_exactly_the_far_points(rng):
+    from dataclasses import replace
+
+    points = rng.uniform(-0.2, 0.2, size=(6, 2))
+    velocities = rng.normal(size=(3, 6, 2))
+    obstacles = rng.uniform(-4, 4, size=(3, 40, 2))
+    gains = rng.uniform(0.5, 5.0, size=6)
+    cut = replace(OBSTACLE, cutoff=2.0)
+    for backend in ("numpy", "numba"):
+        f_cut, m_cut = obstacle_rmp(points, velocities, obstacles, gains, None, cut,
+                                    backend=backend)
+        # The same sums point by point over only the obstacles within 2 m.
+        for i in range(6):
+            near = np.hypot(*(obstacles - points[i]).transpose(2, 0, 1)) <= 2.0
+            f_near, m_near = obstacle_rmp(points[i:i + 1], velocities[:, i:i + 1], obstacles,
+                                          gains[i:i + 1], near, OBSTACLE, backend="numpy")
+            np.testing.assert_allclose(f_cut[:, i], f_near[:, 0], rtol=1e-12, atol=1e-15)
+            np.testing.assert_allclose(m_cut[:, i], m_near[:, 0], rtol=1e-12, atol=1e-15)
+        f_all, _ = obstacle_rmp(points, velocities, obstacles, gains, None, OBSTACLE,
+                                backend=backend)
+        assert not np.allclose(f_cut, f_all, rtol=1e-14, atol=0)  # something was left out

@@ -11,6 +11,8 @@ obstacle_epsilon: 0.001        # added to d in u = (o - x)/(d + eps) and k/(d + 
 obstacle_metric_scale: 0.0625  # a_w of w(d) = a_w exp(-c (d - b)), dimensionless
 obstacle_metric_decay: 9.0     # c, 1/m
 obstacle_metric_offset: 0.49   # b, m
+obstacle_cutoff: null          # m: obstacle points further from a control point are left out (null: none;
+                               # at 2.5 m the weight w is 1e-8 of its value at b)
 rcond: 1.0e-15                 # relative pseudo-inverse cut-off (numpy.linalg.pinv's default)
 backend: fused                 # fused (the whole solve compiled per car; with extra_rmps: numba) |
                                # numba (arrays, compiled obstacle sums) | numpy: equal to rounding

@@ -21,7 +21,7 @@ TINY_DIST2 = 1e-300  # m²: an obstacle exactly on a control point has no direct
 
 @numba.njit(cache=True, nogil=True, fastmath=False)
 def _obstacle_sums(points, velocities, obstacles, mask, gain, repel_gain, damping, offset,
-                   epsilon, w_const, decay, force, metric):  # pragma: no cover - compiled
+                   epsilon, w_const, decay, cutoff2, force, metric):  # pragma: no cover
     cars, count = obstacles.shape[0], obstacles.shape[1]
     for b in range(cars):
         for i in range(points.shape[0]):
@@ -39,6 +39,8 @@ def _obstacle_sums(points, velocities, obstacles, mask, gain, repel_gain, dampin
                 dx = obstacles[b, j, 0] - px
                 dy = obstacles[b, j, 1] - py
                 dist2 = dx * dx + dy * dy
+                if dist2 > cutoff2:  # beyond the cutoff: w = 0, no contribution
+                    continue
                 dist = math.sqrt(dist2)
                 inv = 1.0 / (dist + epsilon)
                 closing = (dx * vx + dy * vy) * inv + offset
@@ -82,5 +84,6 @@ def obstacle_sums(
     _obstacle_sums(points, np.broadcast_to(velocities, (*batch, k, 2)).reshape(cars, k, 2),
                    obstacles.reshape(cars, m, 2), mask, point_gain, float(params.repel_gain),
                    float(params.damping), float(params.offset), float(params.epsilon),
-                   params.weight_constant, float(params.metric_decay), force, metric)
+                   params.weight_constant, float(params.metric_decay), float(params.cutoff) ** 2,
+                   force, metric)
     return force.reshape(*batch, k, 2), metric.reshape(*batch, k, 2, 2)

@@ -12,6 +12,7 @@ All quantities are in the robot frame: x forward, y left, metres, seconds, radia
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -51,6 +52,7 @@ class ExpertParams:
     goal_attraction_gain α (m/s²), goal_damping β (1/s), goal_epsilon (m);
     obstacle_damping η (s/m), obstacle_offset γ, obstacle_epsilon (m);
     obstacle metric w(d) = scale · exp(−decay (d − offset)), decay in 1/m, offset in m;
+    obstacle_cutoff (m or None): obstacle points further from a control point are left out;
     rcond: relative pseudo-inverse cut-off; backend: ``fused`` (the whole decision compiled per
     car, ``rmp.fused``; with extra_rmps, Python leaves, it falls back to ``numba``), ``numba``
     (array form, compiled obstacle sums) or ``numpy`` (all arrays): equal to rounding;
@@ -76,6 +78,7 @@ class ExpertParams:
     obstacle_metric_scale: float = 1.0 / 16.0
     obstacle_metric_decay: float = 9.0
     obstacle_metric_offset: float = 0.49
+    obstacle_cutoff: float | None = None
     rcond: float = algebra.DEFAULT_RCOND
     backend: str = "fused"
     rear_sensing: str = "none"
@@ -110,6 +113,7 @@ class ExpertParams:
             obstacle_metric_scale=check.number("obstacle_metric_scale", **nonneg),
             obstacle_metric_decay=check.number("obstacle_metric_decay", **nonneg),
             obstacle_metric_offset=check.number("obstacle_metric_offset"),
+            obstacle_cutoff=check.optional_number("obstacle_cutoff", positive=True),
             rcond=check.number("rcond", **pos),
             backend=check.choice("backend", BACKENDS),
             rear_sensing=check.choice("rear_sensing", REAR_SENSING),
@@ -197,7 +201,8 @@ class Expert:
         p = self.params
         self._obstacle_params = ObstacleParams(
             vehicle.obstacle_repel_gain, p.obstacle_damping, p.obstacle_offset, p.obstacle_epsilon,
-            p.obstacle_metric_scale, p.obstacle_metric_decay, p.obstacle_metric_offset)
+            p.obstacle_metric_scale, p.obstacle_metric_decay, p.obstacle_metric_offset,
+            math.inf if p.obstacle_cutoff is None else float(p.obstacle_cutoff))
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> Expert:

@@ -48,8 +48,8 @@ def _solve_sym2(a, q, c, fx, fy, rcond):  # pragma: no cover - compiled
 def _expert_one(points, goal_weight, avoid, obstacle_gain, accel_gain, head_index, head_gain,
                 head_damping, head_distance, wheelbase, steering_rate_limit, exact, goal_gain,
                 goal_damping, goal_epsilon, repel_gain, damping, offset, epsilon, w_const, decay,
-                rcond, steering, yaw_rate, velocity, obstacles, mask, has_mask, goal, goal_on,
-                accel_out, metric_out, controls, raw, b):  # pragma: no cover - compiled
+                cutoff2, rcond, steering, yaw_rate, velocity, obstacles, mask, has_mask, goal,
+                goal_on, accel_out, metric_out, controls, raw, b):  # pragma: no cover
     """Car b: per-point RMPs into accel_out (B, P, 2) and metric_out (B, P, 2, 2), controls
     [v̇, ψ̇] into raw (B, 2) and, with ψ̇ clipped, into controls (B, 2)."""
     count = obstacles.shape[1]
@@ -100,6 +100,8 @@ def _expert_one(points, goal_weight, avoid, obstacle_gain, accel_gain, head_inde
                 dx = obstacles[b, j, 0] - px
                 dy = obstacles[b, j, 1] - py
                 dist2 = dx * dx + dy * dy
+                if dist2 > cutoff2:  # beyond the cutoff: w = 0, no contribution
+                    continue
                 d = math.sqrt(dist2)
                 inv = 1.0 / (d + epsilon)
                 closing = (dx * ovx + dy * ovy) * inv + offset
@@ -156,14 +158,14 @@ def _expert_one(points, goal_weight, avoid, obstacle_gain, accel_gain, head_inde
 
 @numba.njit(cache=True, nogil=True)
 def _expert_serial(*args):  # pragma: no cover - compiled
-    """_expert_one's arguments without b; steering (args[22]) sets the batch."""
-    for b in range(args[22].shape[0]):
+    """_expert_one's arguments without b; steering (args[23]) sets the batch."""
+    for b in range(args[23].shape[0]):
         _expert_one(*args, b)
 
 
 @numba.njit(cache=True, nogil=True, parallel=True)
 def _expert_parallel(*args):  # pragma: no cover - compiled
-    for b in numba.prange(args[22].shape[0]):
+    for b in numba.prange(args[23].shape[0]):
         _expert_one(*args, b)
 
 
@@ -202,7 +204,8 @@ def solve_fused(expert, steering: np.ndarray, yaw_rate: np.ndarray, local_veloci
           float(v.steering_rate_limit), p.jacobian == "exact", float(p.goal_attraction_gain),
           float(p.goal_damping), float(p.goal_epsilon), float(o.repel_gain), float(o.damping),
           float(o.offset), float(o.epsilon), o.weight_constant, float(o.metric_decay),
-          float(p.rcond), flat(steering), flat(yaw_rate), flat(local_velocity, 2), obstacles,
-          mask, has_mask, flat(goal, 2), flat(goal_on), accel, metric, controls, raw)
+          float(o.cutoff) ** 2, float(p.rcond), flat(steering), flat(yaw_rate),
+          flat(local_velocity, 2), obstacles, mask, has_mask, flat(goal, 2), flat(goal_on), accel,
+          metric, controls, raw)
     return (accel.reshape(*batch, k, 2), metric.reshape(*batch, k, 2, 2),
             controls.reshape(*batch, 2), raw.reshape(*batch, 2))

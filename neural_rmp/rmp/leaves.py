@@ -10,6 +10,7 @@ adds from YAML (``expert.extra_rmps``) are classes deriving from :class:`ExtraRM
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -71,7 +72,8 @@ class Workspace:
 @dataclass(frozen=True)
 class ObstacleParams:
     """Obstacle RMP constants: k = repel_gain, η = damping (s/m), γ = offset, ε = epsilon (m),
-    w(d) = metric_scale · exp(−metric_decay (d − metric_offset)) with decay in 1/m, offset in m."""
+    w(d) = metric_scale · exp(−metric_decay (d − metric_offset)) with decay in 1/m, offset in m;
+    obstacle points further than ``cutoff`` m from a control point are left out (w = 0)."""
 
     repel_gain: float = 0.2
     damping: float = 0.2
@@ -80,6 +82,7 @@ class ObstacleParams:
     metric_scale: float = 1.0 / 16.0
     metric_decay: float = 9.0
     metric_offset: float = 0.49
+    cutoff: float = math.inf
 
     @property
     def weight_constant(self) -> float:
@@ -141,6 +144,8 @@ def obstacle_rmp(
     np.exp(weight, out=weight)  # w(d) / w_const
     if obstacle_mask is not None:
         weight *= obstacle_mask[..., None, :]
+    if math.isfinite(params.cutoff):
+        weight[dist2 > params.cutoff * params.cutoff] = 0.0
     buf *= weight
     buf *= inv  # w |a| / (d + ε): multiplies (o − x) to give the force
     force = np.einsum("...im,...m->...i", diff, buf)
