@@ -63,7 +63,7 @@ def closed_loop_rate(world, overrides: list[str], cars: int, steps: int,
     try:
         rollout.run(agent, episodes[:2])  # warm-up (compilation)
         best = 0.0
-        for _ in range(2):
+        for _ in range(3):  # the best of three: this VM's neighbours slow single runs
             start = time.perf_counter()
             results = rollout.run(agent, episodes)
             best = max(best, sum(r.steps for r in results) / (time.perf_counter() - start))
@@ -72,17 +72,18 @@ def closed_loop_rate(world, overrides: list[str], cars: int, steps: int,
     return best
 
 
-CLOSED_LOOP = (  # label, overrides, cars, threads
-    ("expert=reference", ["expert=reference"], 1, 1),
-    ("expert=default", [], 1, 1),
-    ("expert=reference", ["expert=reference"], 256, 1),
-    ("expert=default", [], 256, 1),
-    ("expert=default as before: array form, no cutoff",
+CLOSED_LOOP = (  # JSON key, label, overrides, cars, threads
+    ("reference_1", "expert=reference", ["expert=reference"], 1, 1),
+    ("default_1", "expert=default", [], 1, 1),
+    ("reference_256", "expert=reference", ["expert=reference"], 256, 1),
+    ("default_256", "expert=default", [], 256, 1),
+    ("default_arrays_256", "expert=default as before: array form, no cutoff",
      ["expert.backend=numba", "expert.obstacle_cutoff=null"], 256, 1),
-    ("expert=default, planner.waypoint_stride=4", ["planner.waypoint_stride=4"], 256, 1),
-    ("expert=default, 2 threads", [], 256, 2),
-    ("expert=default, planner.waypoint_stride=4, 2 threads", ["planner.waypoint_stride=4"],
-     256, 2),
+    ("default_stride4_256", "expert=default, planner.waypoint_stride=4",
+     ["planner.waypoint_stride=4"], 256, 1),
+    ("default_256_2threads", "expert=default, 2 threads", [], 256, 2),
+    ("default_stride4_256_2threads", "expert=default, planner.waypoint_stride=4, 2 threads",
+     ["planner.waypoint_stride=4"], 256, 2),
 )
 
 
@@ -103,13 +104,11 @@ def main() -> None:
             results[f"scans_per_s_{backend}"] = rate
             rows.append([f"laser scans/s, 256 cars, {backend}", f"{rate:,.0f}", "≥ 20,000"])
         steps = 50 if quick else 200
-        for label, overrides, cars, threads in CLOSED_LOOP:
+        for key, label, overrides, cars, threads in CLOSED_LOOP:
             if threads > len(ALL_CORES):
                 continue
             rate = closed_loop_rate(world, overrides, cars, steps, threads)
-            key = "_".join(["car_steps_per_s", *(o.replace("=", "_").replace(".", "_")
-                                                 for o in overrides), str(cars), f"t{threads}"])
-            results[key] = rate
+            results[f"car_steps_per_s_{key}"] = rate
             target = "≥ 2,000" if cars == 1 else "≥ 50,000"
             rows.append([f"closed-loop car-steps/s, {cars} car(s), {label}", f"{rate:,.0f}",
                          target])
