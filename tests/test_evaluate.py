@@ -102,6 +102,9 @@ def test_fig5_backs_up_turns_and_reaches_without_collision(expert_name):
     assert result.min_speed < -0.05  # it backed up first
     headings = result.poses[:, 2]
     assert np.ptp(headings) > np.pi / 2  # and turned
+    limit = expert.params.reverse_speed_limit
+    if limit is not None:  # the default expert: never faster backwards than its limit
+        assert result.min_speed >= -limit - 1e-9
 
 
 def test_collision_stops_the_car_and_stuck_is_detected():

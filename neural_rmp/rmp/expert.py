@@ -64,7 +64,8 @@ class ExpertParams:
     vehicle table leaves without get rear_obstacle_gain as their obstacle acceleration gain);
     escape_after (s of standstill: |speed| < escape_speed m/s; 0: off) starts escape_time s of
     backing out of a deadlock;
-    head_damping (s m/rad) replaces the vehicle's heading-RMP damping D when not None.
+    head_damping (s m/rad) replaces the vehicle's heading-RMP damping D when not None;
+    reverse_speed_limit (m/s or None): the agent brakes so that it never reverses faster.
     """
 
     name: str = "reference"
@@ -90,6 +91,7 @@ class ExpertParams:
     escape_after: float = 0.0
     escape_time: float = 2.0
     escape_speed: float = 0.02
+    reverse_speed_limit: float | None = None
     extra_rmps: tuple[tuple[str, ExtraRMP], ...] = ()
 
     @classmethod
@@ -125,6 +127,7 @@ class ExpertParams:
             escape_after=check.number("escape_after", nonnegative=True),
             escape_time=check.number("escape_time", positive=True),
             escape_speed=check.number("escape_speed", positive=True),
+            reverse_speed_limit=check.optional_number("reverse_speed_limit", positive=True),
             extra_rmps=_extra_rmps(check, num_points),
         )
 

@@ -1,0 +1,3 @@
+- start_heading=path
+- plot_episodes=0
+- n_jobs=2

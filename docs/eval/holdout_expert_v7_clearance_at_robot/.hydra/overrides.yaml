@@ -1,0 +1,3 @@
+- planner.clearance_at_robot=true
+- plot_episodes=0
+- n_jobs=2

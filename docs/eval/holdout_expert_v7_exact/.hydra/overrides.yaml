@@ -1,0 +1,3 @@
+- expert.jacobian=exact
+- plot_episodes=0
+- n_jobs=2

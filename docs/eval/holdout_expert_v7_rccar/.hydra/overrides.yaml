@@ -1,0 +1,3 @@
+- vehicle=rccar
+- plot_episodes=0
+- n_jobs=2

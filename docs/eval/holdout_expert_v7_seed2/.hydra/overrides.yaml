@@ -1,0 +1,3 @@
+- seed=2
+- plot_episodes=0
+- n_jobs=2

@@ -1,0 +1,3 @@
+- spaces=train
+- plot_episodes=0
+- n_jobs=2

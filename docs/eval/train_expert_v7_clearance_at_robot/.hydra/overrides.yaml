@@ -1,0 +1,4 @@
+- planner.clearance_at_robot=true
+- spaces=train
+- plot_episodes=0
+- n_jobs=2
