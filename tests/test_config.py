@@ -42,7 +42,16 @@ def test_default_expert_composes_from_reference():
     cfg = compose("main", [])
     assert cfg.expert.name == "default"
     assert cfg.vehicle.name == "minirccar"
-    assert ExpertParams.from_config(cfg.expert).goal_attraction_gain == 0.18
+    default = ExpertParams.from_config(cfg.expert)
+    reference = ExpertParams.from_config(compose("main", ["expert=reference"]).expert)
+    # Inherited unchanged from reference.yaml ...
+    assert (default.goal_epsilon, default.obstacle_metric_decay, default.jacobian) == \
+        (reference.goal_epsilon, reference.obstacle_metric_decay, reference.jacobian)
+    # ... overridden in default.yaml: a quicker goal pull at the same terminal speed α/β.
+    assert default.goal_attraction_gain > reference.goal_attraction_gain
+    assert default.goal_attraction_gain / default.goal_damping == pytest.approx(
+        reference.goal_attraction_gain / reference.goal_damping)
+    assert reference.reverse_speed_limit is None and default.reverse_speed_limit > 0
 
 
 @pytest.mark.parametrize("override,key", [

@@ -191,3 +191,40 @@ def test_fused_backend_obstacle_cutoff_equals_the_array_form(rng):
     np.testing.assert_allclose(got.metric, want.metric, rtol=1e-10, atol=1e-13)
     uncut = make_expert("expert=default").solve(*args)
     assert not np.allclose(uncut.metric, got.metric, rtol=1e-12, atol=0)
+
+
+def test_reverse_speed_limit_brakes_exactly_where_needed(rng):
+    from neural_rmp.rmp.expert import limit_reverse_speed
+
+    vehicle = make_expert().vehicle
+    n = 200
+    state = CarState(rng.normal(size=n), rng.normal(size=n), rng.uniform(-3, 3, n),
+                     rng.uniform(-0.8, 0.8, n), rng.uniform(-0.3, 0.3, n), rng.normal(0, 1, n))
+    controls = np.stack((rng.normal(0, 1.5, n), rng.normal(0, 1, n)), -1)
+    limited = limit_reverse_speed(controls, state.speed, state.yaw_rate, 0.3, 0.1)
+    free = integrate(state, controls, vehicle, 0.1).speed
+    capped = integrate(state, limited, vehicle, 0.1).speed
+    binding = free < -0.3
+    assert binding.any() and (~binding).any()
+    np.testing.assert_allclose(capped[binding], -0.3, atol=1e-12)  # brakes to the limit ...
+    np.testing.assert_array_equal(limited[~binding], controls[~binding])  # ... and only there
+    np.testing.assert_array_equal(limited[:, 1], controls[:, 1])  # steering untouched
+
+
+@pytest.mark.parametrize("backend", ["fused", "numba"])
+def test_reverse_speed_limit_is_in_the_experts_command(backend, rng):
+    limited = make_expert("expert=default", f"expert.backend={backend}")
+    free = make_expert("expert=default", f"expert.backend={backend}",
+                       "expert.reverse_speed_limit=null")
+    n = 50
+    args = (rng.uniform(-0.3, 0.3, n), rng.normal(0, 0.3, n),
+            np.stack((rng.uniform(-0.6, 0.2, n), np.zeros(n)), -1),
+            rng.uniform(-3, 3, (n, 75, 2)), rng.uniform(-4, 4, (n, 2)) * [[-1, 1]])
+    a, b = limited.solve(*args), free.solve(*args)
+    speed, yaw = args[2][:, 0], args[1]
+    after = lambda u: speed * np.cos(yaw * 0.1) + 0.1 * u[:, 0]  # noqa: E731
+    assert (after(b.controls) < -0.3).any()  # some would reverse faster ...
+    assert (after(a.controls) >= -0.3 - 1e-12).all()  # ... none does
+    np.testing.assert_array_equal(a.accel, b.accel)  # the RMPs (rmp labels) are untouched
+    with pytest.raises(Exception, match="reverse_speed_limit"):
+        make_expert("expert.reverse_speed_limit=-0.2")

@@ -97,31 +97,3 @@ def test_creeping_back_and_forth_counts_as_standstill_below_escape_speed(escape_
             used.append(agent.waypoints(obs, agent.obstacles(obs)[0]))
         assert np.allclose(used[0], waypoint)
         assert (not np.allclose(used[-1], waypoint)) == escapes
-
-
-def test_reverse_speed_limit_brakes_exactly_where_needed(rng):
-    from neural_rmp.agents.expert_agent import limit_reverse_speed
-    from neural_rmp.rmp import integrate
-    from tests.conftest import make_expert
-
-    vehicle = make_expert().vehicle
-    n = 200
-    state = CarState(rng.normal(size=n), rng.normal(size=n), rng.uniform(-3, 3, n),
-                     rng.uniform(-0.8, 0.8, n), rng.uniform(-0.3, 0.3, n), rng.normal(0, 1, n))
-    controls = np.stack((rng.normal(0, 1.5, n), rng.normal(0, 1, n)), -1)
-    limited = limit_reverse_speed(controls, state, 0.3, 0.1)
-    free = integrate(state, controls, vehicle, 0.1).speed
-    capped = integrate(state, limited, vehicle, 0.1).speed
-    binding = free < -0.3
-    assert binding.any() and (~binding).any()
-    np.testing.assert_allclose(capped[binding], -0.3, atol=1e-12)  # brakes to the limit ...
-    np.testing.assert_array_equal(limited[~binding], controls[~binding])  # ... and only there
-    np.testing.assert_array_equal(limited[:, 1], controls[:, 1])  # steering untouched
-
-
-def test_reverse_speed_limit_must_be_positive():
-    from neural_rmp.config import ConfigError
-    from tests.conftest import make_expert
-
-    with pytest.raises(ConfigError, match="reverse_speed_limit"):
-        make_expert("expert.reverse_speed_limit=-0.2")

@@ -26,7 +26,8 @@ head_damping: null             # s m/rad, replaces the vehicle's heading-RMP dam
 escape_after: 0.0              # s of standstill before backing out of a deadlock (0: never)
 escape_time: 2.0               # s spent backing out
 escape_speed: 0.02             # m/s: slower than this counts as standing still
-reverse_speed_limit: null      # m/s: the expert agent never reverses faster (null: no limit)
+reverse_speed_limit: null      # m/s: no command reverses faster, every head's too (null: no limit)
+reverse_limit_time: 0.1        # s: ... measured this long ahead (the control period, rollout.dt)
 # Leaf RMPs added from config, NAME: {_target_: CLASS, points: [indices], ...}; e.g.
 #   slow: {_target_: neural_rmp.rmp.leaves.SpeedLimitRMP, points: [0, 1, 11], max_speed: 0.5}
 extra_rmps: {}

@@ -11,13 +11,10 @@ it reverses blind (REFERENCE.md §7: all its collisions). Per config (``conf/exp
 - ``escape_after`` > 0: a car standing still (|v| < ``escape_speed``) that long, away from its goal,
   drives for ``escape_time`` s toward a point 1 m behind it on the side away from its waypoint
   (which turns its heading toward the waypoint: the wall-facing deadlock), or, when its nearest
-  obstacle is behind rather than ahead, 1 m ahead on the waypoint's side;
-- ``reverse_speed_limit`` (m/s): the forward acceleration is raised where needed so that the
-  next step's speed is no faster backwards than that (a car reversing into what it turns
-  toward has less room to stop than one driving forward).
+  obstacle is behind rather than ahead, 1 m ahead on the waypoint's side.
 
-The first three prepare the expert's inputs (obstacle points, waypoint); the last acts on its
-controls; the RMP solve is unchanged (and so are the labels recorded from it).
+All of it prepares the expert's inputs (obstacle points, waypoint); the RMP solve is unchanged.
+(``reverse_speed_limit`` acts on the solve's controls, inside the Expert: ``rmp.expert``.)
 """
 
 from __future__ import annotations
@@ -175,20 +172,6 @@ class ExpertAgent:
 
     def act(self, obs: Observation) -> np.ndarray:
         self.last = inputs = self.inputs(obs)
-        controls = self.expert.solve_state(obs.state, inputs.obstacles, inputs.waypoint,
-                                           inputs.mask).controls
-        limit = self.expert.params.reverse_speed_limit
-        if limit is not None:
-            controls = limit_reverse_speed(controls, obs.state, limit, self.dt)
-        self.last_controls = controls
-        return controls
-
-
-def limit_reverse_speed(controls: np.ndarray, state, limit: float, dt: float) -> np.ndarray:
-    """Controls (B, 2) [v̇ m/s², ψ̇ rad/s] with v̇ raised where the next speed (the integrator's:
-    the speed along the new heading plus v̇·dt, ``ackermann.integrate``) would be below −limit
-    m/s; a copy."""
-    projected = state.speed * np.cos(state.yaw_rate * dt)
-    out = np.array(controls, dtype=float, copy=True)
-    out[..., 0] = np.maximum(out[..., 0], (-limit - projected) / dt)
-    return out
+        self.last_controls = self.expert.solve_state(obs.state, inputs.obstacles,
+                                                     inputs.waypoint, inputs.mask).controls
+        return self.last_controls

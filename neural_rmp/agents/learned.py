@@ -51,7 +51,8 @@ def controls_from_prediction(head: str, expert: Expert, predicted: np.ndarray,
         points = beam_end_points(np.clip(predicted, 0.0, None), cos, sin, mount)
         return expert.solve(steering, yaw_rate, local_velocity, points, waypoint).controls
     limit = expert.vehicle.steering_rate_limit
-    return np.stack((predicted[:, 0], np.clip(predicted[:, 1], -limit, limit)), -1)
+    controls = np.stack((predicted[:, 0], np.clip(predicted[:, 1], -limit, limit)), -1)
+    return expert.limit_controls(controls, local_velocity[..., 0], yaw_rate)
 
 
 class LearnedAgent:

@@ -65,7 +65,9 @@ class ExpertParams:
     escape_after (s of standstill: |speed| < escape_speed m/s; 0: off) starts escape_time s of
     backing out of a deadlock;
     head_damping (s m/rad) replaces the vehicle's heading-RMP damping D when not None;
-    reverse_speed_limit (m/s or None): the agent brakes so that it never reverses faster.
+    reverse_speed_limit (m/s or None): the commanded v̇ is raised where needed so that the speed
+    ``reverse_limit_time`` s later (the control period, rollout.dt) is no faster backwards
+    (:func:`limit_reverse_speed`; every head's command passes through it).
     """
 
     name: str = "reference"
@@ -92,6 +94,7 @@ class ExpertParams:
     escape_time: float = 2.0
     escape_speed: float = 0.02
     reverse_speed_limit: float | None = None
+    reverse_limit_time: float = 0.1
     extra_rmps: tuple[tuple[str, ExtraRMP], ...] = ()
 
     @classmethod
@@ -128,6 +131,7 @@ class ExpertParams:
             escape_time=check.number("escape_time", positive=True),
             escape_speed=check.number("escape_speed", positive=True),
             reverse_speed_limit=check.optional_number("reverse_speed_limit", positive=True),
+            reverse_limit_time=check.number("reverse_limit_time", positive=True),
             extra_rmps=_extra_rmps(check, num_points),
         )
 
@@ -306,7 +310,16 @@ class Expert:
         raw = algebra.resolve(force, config_metric, p.rcond)
         clipped = raw.copy()
         np.clip(raw[..., 1], -v.steering_rate_limit, v.steering_rate_limit, out=clipped[..., 1])
-        return clipped, raw
+        return self.limit_controls(clipped, local_velocity[..., 0], yaw_rate), raw
+
+    def limit_controls(self, controls: np.ndarray, speed: np.ndarray,
+                       yaw_rate: np.ndarray) -> np.ndarray:
+        """Controls (..., 2) with ``reverse_speed_limit`` applied (unchanged without one)."""
+        limit = self.params.reverse_speed_limit
+        if limit is None:
+            return controls
+        return limit_reverse_speed(controls, speed, yaw_rate, limit,
+                                   self.params.reverse_limit_time)
 
     def solve(
         self,
@@ -331,8 +344,10 @@ class Expert:
             from neural_rmp.rmp.fused import solve_fused
 
             goal, goal_on = _goal(waypoint, has_goal, np.shape(yaw_rate))
-            return ExpertOutput(*solve_fused(self, steering, yaw_rate, local_velocity, obstacles,
-                                             goal, goal_on, obstacle_mask))
+            accel, metric, controls, raw = solve_fused(self, steering, yaw_rate, local_velocity,
+                                                       obstacles, goal, goal_on, obstacle_mask)
+            controls = self.limit_controls(controls, local_velocity[..., 0], yaw_rate)
+            return ExpertOutput(accel, metric, controls, raw)
         accel, metric = self.point_rmps(steering, yaw_rate, local_velocity, obstacles, waypoint,
                                         obstacle_mask, has_goal)
         controls, raw = self.controls_from_rmps(accel, metric, steering, yaw_rate,
@@ -366,3 +381,15 @@ def _goal(
     if not finite.all():
         goal = np.where(finite[..., None], goal, 0.0)
     return goal, on.astype(float)
+
+
+def limit_reverse_speed(controls: np.ndarray, speed: np.ndarray, yaw_rate: np.ndarray,
+                        limit: float, period: float) -> np.ndarray:
+    """Controls (..., 2) [v̇ m/s², ψ̇ rad/s] with v̇ raised where the speed after ``period`` s
+    — the integrator's: the speed along the new heading, s·cos(ω·period), plus v̇·period
+    (``ackermann.integrate``) — would be faster backwards than ``limit`` m/s; a copy.
+    speed (...,) m/s signed, yaw_rate (...,) rad/s."""
+    projected = np.asarray(speed, dtype=float) * np.cos(np.asarray(yaw_rate) * period)
+    out = np.array(controls, dtype=float, copy=True)
+    out[..., 0] = np.maximum(out[..., 0], (-limit - projected) / period)
+    return out

@@ -88,8 +88,8 @@ vehicle:
 expert:
   name: default
   jacobian: reference
-  goal_attraction_gain: 0.36
-  goal_damping: 0.4
+  goal_attraction_gain: 0.27
+  goal_damping: 0.3
   goal_epsilon: 0.01
   obstacle_damping: 0.2
   obstacle_offset: 0.1
@@ -110,6 +110,7 @@ expert:
   escape_time: 2.0
   escape_speed: 0.05
   reverse_speed_limit: 0.3
+  reverse_limit_time: 0.1
   extra_rmps: {}
 planner:
   name: default
