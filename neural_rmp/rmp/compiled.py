@@ -20,38 +20,47 @@ TINY_DIST2 = 1e-300  # m²: an obstacle exactly on a control point has no direct
 
 
 @numba.njit(cache=True, nogil=True, fastmath=False)
+def point_obstacle_sums(obstacles, mask, has_mask, b, px, py, vx, vy, numerator, repel_gain,
+                        offset, epsilon, decay, cutoff2):  # pragma: no cover - compiled
+    """For car b and one control point at (px, py) moving at η·(vx, vy): Σ over the obstacle
+    points within the cutoff of the force (fx, fy) and of the metric's (m11, m12, m22) over
+    w_const (``numerator`` = −k · w_const · point gain). Shared by the fused expert."""
+    fx = 0.0
+    fy = 0.0
+    m11 = 0.0
+    m12 = 0.0
+    m22 = 0.0
+    for j in range(obstacles.shape[1]):
+        dx = obstacles[b, j, 0] - px
+        dy = obstacles[b, j, 1] - py
+        dist2 = dx * dx + dy * dy
+        if dist2 > cutoff2:  # beyond the cutoff: w = 0, no contribution
+            continue
+        dist = math.sqrt(dist2)
+        inv = 1.0 / (dist + epsilon)
+        closing = (dx * vx + dy * vy) * inv + offset
+        weight = math.exp(-decay * dist)
+        if has_mask:
+            weight = weight * mask[b, j]
+        scale = numerator / (dist + epsilon * repel_gain) * closing * weight * inv
+        fx += scale * dx
+        fy += scale * dy
+        q = weight / max(dist2, TINY_DIST2)
+        m11 += q * dx * dx
+        m12 += q * dx * dy
+        m22 += q * dy * dy
+    return fx, fy, m11, m12, m22
+
+
+@numba.njit(cache=True, nogil=True, fastmath=False)
 def _obstacle_sums(points, velocities, obstacles, mask, gain, repel_gain, damping, offset,
                    epsilon, w_const, decay, cutoff2, force, metric):  # pragma: no cover
-    cars, count = obstacles.shape[0], obstacles.shape[1]
-    for b in range(cars):
+    for b in range(obstacles.shape[0]):
         for i in range(points.shape[0]):
-            px = points[i, 0]
-            py = points[i, 1]
-            vx = damping * velocities[b, i, 0]
-            vy = damping * velocities[b, i, 1]
-            numerator = -repel_gain * w_const * gain[i]
-            fx = 0.0
-            fy = 0.0
-            m11 = 0.0
-            m12 = 0.0
-            m22 = 0.0
-            for j in range(count):
-                dx = obstacles[b, j, 0] - px
-                dy = obstacles[b, j, 1] - py
-                dist2 = dx * dx + dy * dy
-                if dist2 > cutoff2:  # beyond the cutoff: w = 0, no contribution
-                    continue
-                dist = math.sqrt(dist2)
-                inv = 1.0 / (dist + epsilon)
-                closing = (dx * vx + dy * vy) * inv + offset
-                weight = math.exp(-decay * dist) * mask[b, j]
-                scale = numerator / (dist + epsilon * repel_gain) * closing * weight * inv
-                fx += scale * dx
-                fy += scale * dy
-                q = weight / max(dist2, TINY_DIST2)
-                m11 += q * dx * dx
-                m12 += q * dx * dy
-                m22 += q * dy * dy
+            fx, fy, m11, m12, m22 = point_obstacle_sums(
+                obstacles, mask, True, b, points[i, 0], points[i, 1],
+                damping * velocities[b, i, 0], damping * velocities[b, i, 1],
+                -repel_gain * w_const * gain[i], repel_gain, offset, epsilon, decay, cutoff2)
             force[b, i, 0] = fx
             force[b, i, 1] = fy
             metric[b, i, 0, 0] = m11 * w_const

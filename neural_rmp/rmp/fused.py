@@ -21,9 +21,8 @@ import numba
 import numpy as np
 
 from neural_rmp.rmp.algebra import ABS_TINY
+from neural_rmp.rmp.compiled import point_obstacle_sums
 from neural_rmp.threads import pick
-
-TINY_DIST2 = 1e-300  # m², as in the obstacle sums
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -52,7 +51,6 @@ def _expert_one(points, goal_weight, avoid, obstacle_gain, accel_gain, head_inde
                 goal_on, accel_out, metric_out, controls, raw, b):  # pragma: no cover
     """Car b: per-point RMPs into accel_out (B, P, 2) and metric_out (B, P, 2, 2), controls
     [v̇, ψ̇] into raw (B, 2) and, with ψ̇ clipped, into controls (B, 2)."""
-    count = obstacles.shape[1]
     w = yaw_rate[b]
     lvx = velocity[b, 0]
     lvy = velocity[b, 1]
@@ -87,34 +85,11 @@ def _expert_one(points, goal_weight, avoid, obstacle_gain, accel_gain, head_inde
         a = active
         q = 0.0
         c = active
-        if avoid[i]:  # obstacle RMP sums (compiled._obstacle_sums)
-            ovx = damping * vx
-            ovy = damping * vy
-            numerator = -repel_gain * w_const * obstacle_gain[i]
-            sfx = 0.0
-            sfy = 0.0
-            s11 = 0.0
-            s12 = 0.0
-            s22 = 0.0
-            for j in range(count):
-                dx = obstacles[b, j, 0] - px
-                dy = obstacles[b, j, 1] - py
-                dist2 = dx * dx + dy * dy
-                if dist2 > cutoff2:  # beyond the cutoff: w = 0, no contribution
-                    continue
-                d = math.sqrt(dist2)
-                inv = 1.0 / (d + epsilon)
-                closing = (dx * ovx + dy * ovy) * inv + offset
-                weight = math.exp(-decay * d)
-                if has_mask:
-                    weight = weight * mask[b, j]
-                scale = numerator / (d + epsilon * repel_gain) * closing * weight * inv
-                sfx += scale * dx
-                sfy += scale * dy
-                r = weight / max(dist2, TINY_DIST2)
-                s11 += r * dx * dx
-                s12 += r * dx * dy
-                s22 += r * dy * dy
+        if avoid[i]:  # obstacle RMP sums (compiled.point_obstacle_sums)
+            sfx, sfy, s11, s12, s22 = point_obstacle_sums(
+                obstacles, mask, has_mask, b, px, py, damping * vx, damping * vy,
+                -repel_gain * w_const * obstacle_gain[i], repel_gain, offset, epsilon, decay,
+                cutoff2)
             fx += sfx
             fy += sfy
             a += s11 * w_const
