@@ -184,6 +184,21 @@ def test_collision_prefilter_on_the_grid_changes_no_answer(rng):
         assert 0.05 < exact.mean() < 0.95  # both outcomes occur
 
 
+@pytest.mark.parametrize("name", ["home_h2", "hall_h1"])
+def test_compiled_footprint_test_equals_the_array_form(name, rng):
+    space = registry()[name]
+    with World.from_space(space) as world:
+        assert len(world.shapes.discs) or name != "hall_h1"  # hall_h1 has round furniture
+        x0, x1, y0, y1 = space.floorplan.extent
+        n = 4000  # anywhere on the map: inside walls, touching them, clear of them
+        state = CarState.at_rest(rng.uniform(x0, x1, n), rng.uniform(y0, y1, n),
+                                 rng.uniform(0, 2 * np.pi, n))
+        checker = FootprintChecker(world.shapes, MINI_OUTLINE, 0.0, space.floorplan)
+        arrays = checker.collides_arrays(state)
+        np.testing.assert_array_equal(checker.collides(state), arrays)
+        assert 0.1 < arrays.mean() < 0.9
+
+
 def test_camera_projection_matches_the_rendered_image():
     """A red pillar rendered ahead-left lands in the column the pinhole projection gives."""
     from neural_rmp.sim.sensors import Camera, CameraParams
