@@ -63,7 +63,7 @@ def closed_loop_rate(world, overrides: list[str], cars: int, steps: int,
     try:
         rollout.run(agent, episodes[:2])  # warm-up (compilation)
         best = 0.0
-        for _ in range(3):  # the best of three: this VM's neighbours slow single runs
+        for _ in range(5):  # the best of five: this VM's neighbours slow single runs
             start = time.perf_counter()
             results = rollout.run(agent, episodes)
             best = max(best, sum(r.steps for r in results) / (time.perf_counter() - start))
@@ -77,7 +77,7 @@ CLOSED_LOOP = (  # JSON key, label, overrides, cars, threads
     ("default_1", "expert=default", [], 1, 1),
     ("reference_256", "expert=reference", ["expert=reference"], 256, 1),
     ("default_256", "expert=default", [], 256, 1),
-    ("default_arrays_256", "expert=default as before: array form, no cutoff",
+    ("default_arrays_256", "expert=default, array form (expert.backend=numba), no cutoff",
      ["expert.backend=numba", "expert.obstacle_cutoff=null"], 256, 1),
     ("default_stride4_256", "expert=default, planner.waypoint_stride=4",
      ["planner.waypoint_stride=4"], 256, 1),
