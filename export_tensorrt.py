@@ -11,31 +11,7 @@ and writes it as NAME.build_engine.sh next to the ONNX file. NAME.export.json ho
 measured.
 """
 
-from __future__ import annotations
-
-import sys
-
-import hydra
-from omegaconf import DictConfig
-
-from neural_rmp.config import config_dir
-
-
-@hydra.main(config_path=str(config_dir()), config_name="export", version_base="1.3")
-def main(cfg: DictConfig) -> None:
-    from neural_rmp.config import ConfigError
-    from neural_rmp.deploy.export import export
-    from neural_rmp.deploy.onnx_export import ExportError
-    from neural_rmp.models.checkpoint import CheckpointError
-
-    try:
-        summary = export(cfg)
-    except (ConfigError, CheckpointError, ExportError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
-    if not summary["parity_ok"]:
-        sys.exit(1)
-
+from neural_rmp.cli.export_tensorrt import main
 
 if __name__ == "__main__":
     main()

@@ -10,29 +10,7 @@ The configured data (``data=``) is generated first when its shards are missing. 
 writes runs/NAME/TIME/: checkpoints/{last,best}.ckpt, tensorboard/, config.yaml, metrics.json.
 """
 
-import sys
-
-import hydra
-from omegaconf import DictConfig
-
-from neural_rmp.config import ConfigError, config_dir
-from neural_rmp.data.shards import ShardError
-from neural_rmp.models.module import NonFiniteLossError
-
-
-@hydra.main(config_path=str(config_dir()), config_name="train", version_base="1.3")
-def main(cfg: DictConfig) -> None:
-    from neural_rmp.training.run import train
-
-    try:
-        metrics, _ = train(cfg)
-    except (ConfigError, ShardError, NonFiniteLossError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
-    shown = {k: round(v, 4) for k, v in metrics.items() if k.startswith("val/")}
-    print(f"trained {cfg.name}: epoch {metrics['epoch']}, {shown}")
-    print(f"run directory: {cfg.output_dir}")
-
+from neural_rmp.cli.train import main
 
 if __name__ == "__main__":
     main()

@@ -23,10 +23,11 @@ import torch
 from omegaconf import OmegaConf, open_dict
 
 from neural_rmp.config import compose
-from neural_rmp.deploy.controller import Controller
-from neural_rmp.deploy.onnx_export import ExportedNetwork, export_onnx, onnx_session
+from neural_rmp.deploy.onnx_export import ExportedNetwork, export_onnx
+from neural_rmp.models.build import build_net
 from neural_rmp.models.checkpoint import LoadedNetwork
-from neural_rmp.training.run import build_net
+from neural_rmp.runtime.controller import Controller
+from neural_rmp.runtime.model_file import onnx_session
 
 FULL = (("small_cnn", 64), ("small_cnn", 128), ("resnet18", 64), ("resnet18", 224),
         ("resnet50", 224))
@@ -70,9 +71,9 @@ def latencies(loaded: LoadedNetwork, size: int, path: Path, quick: bool) -> dict
     try:
         import tensorrt  # noqa: F401
 
-        from neural_rmp.deploy.controller import TensorRTPredictor
         from neural_rmp.deploy.export import engine_spec
         from neural_rmp.deploy.tensorrt import build_engine
+        from neural_rmp.runtime.predictors import TensorRTPredictor
 
         if torch.cuda.is_available():
             cfg = compose("export", [])

@@ -26,11 +26,10 @@ import numpy as np  # noqa: E402
 
 from neural_rmp.agents.expert_agent import ExpertAgent  # noqa: E402
 from neural_rmp.config import compose  # noqa: E402
-from neural_rmp.eval.closed_loop import planner_params  # noqa: E402
 from neural_rmp.rmp import CarState, Expert  # noqa: E402
 from neural_rmp.rollout import Rollout, RolloutParams  # noqa: E402
 from neural_rmp.sim.episodes import sample_episodes  # noqa: E402
-from neural_rmp.sim.planner import Planner  # noqa: E402
+from neural_rmp.sim.planner import Planner, PlannerParams  # noqa: E402
 from neural_rmp.sim.sensors import Camera, CameraParams, Laser, LaserParams  # noqa: E402
 from neural_rmp.sim.spaces import registry  # noqa: E402
 from neural_rmp.sim.world import World  # noqa: E402
@@ -50,7 +49,7 @@ def closed_loop_rate(world, overrides: list[str], cars: int, steps: int,
     """Car-steps/s of the expert (config ``overrides``) driving ``cars`` cars for ``steps``
     steps; with threads > 1 the process may use that many cores while it runs."""
     cfg = compose("evaluate", overrides)
-    planner = Planner(world.floorplan, planner_params(cfg.planner))
+    planner = Planner(world.floorplan, PlannerParams.from_config(cfg.planner))
     expert = Expert.from_config(cfg)
     episodes = sample_episodes(SPACE, planner, cars, 7, expert.vehicle.radius + 0.02)
     rollout = Rollout(world, planner, expert.vehicle, Laser(world, expert.vehicle.laser_mount),
@@ -91,7 +90,7 @@ def main() -> None:
     args = common.parser(__doc__.splitlines()[0]).parse_args()
     quick = args.quick
     space = registry()[SPACE]
-    planner = Planner(space.floorplan, planner_params(compose("evaluate").planner))
+    planner = Planner(space.floorplan, PlannerParams.from_config(compose("evaluate").planner))
     results: dict = {"command": common.command_line(), "pinning": CORE, "space": SPACE,
                      "env": common.environment()}
     rows = []

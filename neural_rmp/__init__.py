@@ -1,3 +1,28 @@
-"""neural_rmp: Neural Autonomous Navigation with Riemannian Motion Policy, in plain Python."""
+"""neural_rmp: Neural Autonomous Navigation with Riemannian Motion Policy, in plain Python.
+
+The package's rooms form one direction of imports: each imports only rooms below it, never one
+above (not even inside a function); rooms on one line are independent of each other. The
+import-linter contract in ``pyproject.toml`` holds this order, top to bottom:
+
+====================  =========================================================================
+``__main__``, ``cli``   the main job and the command-line entry points (Hydra mains)
+``pipeline``            the main job's stages: generate → train → evaluate → export
+``eval``, ``deploy``    closed-loop evaluation and Table 1 | ONNX/TensorRT export with parity
+``training``            ``train()``: Lightning fit, DAgger collection wired into the data module
+``models``              the networks, their config-built form, checkpoints, a torch predictor
+``data``                HDF5 shards, generation, the dataset with expert labels, logs
+``viz``                 pictures and films of runs, RMPs and predictions
+``scene``               one door to the simulator: space, planner, episodes, world, rollout
+``runtime``             what runs on the car: exported model files, predictors, the controller
+``agents``              observations → commands: the expert agent, learned agents, head solves
+``rollout``, ``scripted``  the batched closed loop | the analytic scripted scenarios
+``sim``                 spaces, floorplans, ROS maps, pybullet world, sensors, planner, episodes
+``rmp``                 the RMP mathematics and the expert (the paper's section III)
+``config``, ``io``,      config access and errors, atomic files and figures,
+``threads``, ``geometry2d``  compiled-loop threads, 2-D geometry and laser end points
+====================  =========================================================================
+
+Formulas, parameters and protocol: ``docs/reference.md``.
+"""
 
 __version__ = "0.1.0"

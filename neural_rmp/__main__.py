@@ -51,7 +51,8 @@ def run(cfg: DictConfig) -> dict:
 
 def scenarios(cfg: DictConfig, out_dir: Path) -> dict:
     """Drive the configured scripted scenarios; scenarios.png and their outcomes."""
-    from neural_rmp.viz.trajectories import save_figure, scenario_figure
+    from neural_rmp.io import save_figure
+    from neural_rmp.viz.trajectories import scenario_figure
 
     expert = Expert.from_config(cfg)
     known = builtin_scenarios()

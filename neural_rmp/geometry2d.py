@@ -144,3 +144,10 @@ def points_in_polygon(points: np.ndarray, polygons: np.ndarray) -> np.ndarray:
     dy = np.where(straddle, v1[..., 1] - v0[..., 1], 1.0)
     x_cross = v0[..., 0] + (py - v0[..., 1]) * (v1[..., 0] - v0[..., 0]) / dy
     return (straddle & (px < x_cross)).sum(axis=-1) % 2 == 1
+
+
+def beam_end_points(ranges: np.ndarray, cos: np.ndarray, sin: np.ndarray,
+                    mount: np.ndarray) -> np.ndarray:
+    """End points (..., beams, 2), robot frame, m, of beams with ranges (..., beams) m, whose
+    angles have cosines ``cos`` and sines ``sin``, cast from the laser ``mount`` (x, y) m."""
+    return np.stack((mount[0] + ranges * cos, mount[1] + ranges * sin), axis=-1)

@@ -1,4 +1,5 @@
-"""Atomic file writing: a temporary name in the same directory, then an atomic rename.
+"""Atomic file writing (text, JSON, figures): a temporary name in the same directory, then an
+atomic rename.
 
 An interrupted run therefore never leaves a half-written file under the final name.
 """
@@ -51,4 +52,16 @@ def write_text(path: str | Path, text: str) -> Path:
     path = Path(path)
     with atomic_path(path) as tmp:
         tmp.write_text(text)
+    return path
+
+
+def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:
+    """Write a matplotlib figure atomically (format from the suffix, PNG by default), then
+    close it."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
+    plt.close(fig)
     return path

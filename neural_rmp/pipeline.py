@@ -161,10 +161,10 @@ def stage_export(cfg: DictConfig, state: PipelineState) -> None:
 def pipeline_errors() -> tuple[type[Exception], ...]:
     """Errors of bad configs or inputs that the main job reports in one line (exit 2)."""
     from neural_rmp.data.shards import ShardError
-    from neural_rmp.deploy.onnx_export import ExportError
     from neural_rmp.eval.report import ReportError
     from neural_rmp.models.checkpoint import CheckpointError
     from neural_rmp.models.module import NonFiniteLossError
+    from neural_rmp.runtime.model_file import ExportError
     from neural_rmp.sim.floorplan import FloorplanError
     from neural_rmp.sim.planner import NoPathError
 

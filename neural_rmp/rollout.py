@@ -20,6 +20,7 @@ from neural_rmp.config import ConfigError
 from neural_rmp.rmp.ackermann import CarState, integrate
 from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.sim.collision import FootprintChecker
+from neural_rmp.sim.episodes import EpisodeSpec
 from neural_rmp.sim.planner import Planner
 from neural_rmp.sim.sensors import Camera, Laser
 from neural_rmp.threads import compiled_threads
@@ -61,19 +62,6 @@ class RolloutObserver(Protocol):
     def step(self, step: int, obs: Observation, controls: np.ndarray) -> None: ...
 
     def finish(self, episodes: np.ndarray, outcomes: list[str]) -> None: ...
-
-
-@dataclass(frozen=True)
-class EpisodeSpec:
-    """Start pose (x, y, θ), goal (x, y) and the planned path (N, 2), world frame."""
-
-    start: tuple[float, float, float]
-    goal: tuple[float, float]
-    path: np.ndarray
-
-    @property
-    def path_length(self) -> float:
-        return float(np.hypot(*np.diff(self.path, axis=0).T).sum())
 
 
 @dataclass

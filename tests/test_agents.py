@@ -16,10 +16,11 @@ from omegaconf import open_dict
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.agents.learned import LearnedAgent
 from neural_rmp.config import ConfigError, compose
-from neural_rmp.data.labels import pack_rmp
 from neural_rmp.eval.closed_loop import evaluate
 from neural_rmp.models.checkpoint import CheckpointError, load_network
+from neural_rmp.models.predictor import TorchPredictor
 from neural_rmp.rmp import Expert
+from neural_rmp.rmp.packed import pack_rmp
 from neural_rmp.rollout import Rollout, RolloutParams
 from neural_rmp.sim.episodes import sample_episodes
 from neural_rmp.sim.planner import Planner
@@ -77,7 +78,8 @@ def drive(head_or_agent, checkpoint: Path | None, steps: int = 40):
         if checkpoint is None:
             agent = head_or_agent(expert, world)
         else:
-            agent = LearnedAgent(load_network(checkpoint).net, expert, laser.params.angles,
+            net = load_network(checkpoint).net
+            agent = LearnedAgent(TorchPredictor(net), net.head, expert, laser.params.angles,
                                  expert.vehicle.laser_mount)
         return rollout.run(agent, episodes), agent
 
@@ -99,7 +101,7 @@ class ExpertLabelsAgent(LearnedAgent):
         params = LaserParams()
         self.teacher = ExpertAgent(expert, world, RolloutParams().dt, params.fov_min,
                                    params.fov_step, params.beams)
-        self.net, self.predictor, self.head, self.metric = None, None, "rmp", "raw"
+        self.predictor, self.head, self.metric = None, "rmp", "raw"
         self.expert = expert
         self._cos = self._sin = self.mount = None  # no scan: the rmp head
         self.expert_controls: list[np.ndarray] = []
@@ -129,7 +131,7 @@ def test_rmp_agent_fed_the_experts_labels_reproduces_its_controls():
 
 
 def test_psd_metric_projection_of_the_rmp_head(rng):
-    from neural_rmp.agents.learned import controls_from_prediction
+    from neural_rmp.agents.heads import controls_from_prediction
     from neural_rmp.rmp.algebra import project_psd
 
     expert = Expert.from_config(compose("evaluate"))
@@ -233,8 +235,8 @@ def test_learned_agent_escape_hands_the_network_the_escape_waypoint():
         return np.zeros((len(batch["waypoint"]), 2))  # a controls head that never moves
 
     params = LaserParams()
-    agent = LearnedAgent(None, expert, params.angles, expert.vehicle.laser_mount,
-                         predictor=predictor, head="controls")
+    agent = LearnedAgent(predictor, "controls", expert, params.angles,
+                         expert.vehicle.laser_mount)
     agent.use_escape(ExpertAgent(expert, None, 0.1, params.fov_min, params.fov_step,
                                  params.beams))
     agent.reset(1)

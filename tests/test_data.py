@@ -21,7 +21,6 @@ from neural_rmp.config import ConfigError, compose
 from neural_rmp.data.augment import AugmentParams
 from neural_rmp.data.dataset import ShardDataset, collate, dataset_from_config
 from neural_rmp.data.generate import ensure_shards, generate
-from neural_rmp.data.labels import pack_rmp, unpack_rmp
 from neural_rmp.data.shards import (
     FRAME_DATASETS,
     MANIFEST,
@@ -31,8 +30,9 @@ from neural_rmp.data.shards import (
     read_manifest,
     shard_name,
 )
+from neural_rmp.geometry2d import beam_end_points
 from neural_rmp.rmp import Expert
-from neural_rmp.sim.sensors import beam_end_points
+from neural_rmp.rmp.packed import pack_rmp, unpack_rmp
 
 ROOT = Path(__file__).resolve().parents[1]
 ARRAYS = (*FRAME_DATASETS, "episodes/start", "episodes/goal", "episodes/frames", "laser/angles")

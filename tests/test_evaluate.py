@@ -12,7 +12,8 @@ import pytest
 
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.eval.metrics import wilson_interval
-from neural_rmp.rollout import EpisodeSpec, Rollout, RolloutParams
+from neural_rmp.rollout import Rollout, RolloutParams
+from neural_rmp.sim.episodes import EpisodeSpec
 from neural_rmp.sim.floorplan import FREE, OCCUPIED, Floorplan
 from neural_rmp.sim.layout import Box, Layout
 from neural_rmp.sim.planner import Planner, PlannerParams

@@ -13,7 +13,7 @@ from omegaconf import open_dict
 
 from neural_rmp.config import compose
 from neural_rmp.deploy.export import export
-from neural_rmp.deploy.onnx_export import ExportError, load_onnx, onnx_session, read_metadata
+from neural_rmp.runtime.model_file import ExportError, load_onnx, onnx_session, read_metadata
 
 ROOT = Path(__file__).resolve().parents[1]
 HEADS = ("rmp", "depth", "controls")
@@ -103,8 +103,8 @@ def test_exported_model_closed_loop_equals_torch(checkpoints, tmp_path):
 def test_runtime_controller_drives_a_smoke_episode(checkpoints, tmp_path):
     """The controller alone closes the loop: camera → ONNX → solve → speed/steering commands,
     which the car tracks (speed and steering set to the commands each period)."""
-    from neural_rmp.deploy.controller import Controller
     from neural_rmp.rmp import CarState
+    from neural_rmp.runtime.controller import Controller
     from neural_rmp.sim.sensors import Camera, CameraParams
     from neural_rmp.sim.spaces import registry
     from neural_rmp.sim.world import World
@@ -141,7 +141,7 @@ def test_runtime_controller_drives_a_smoke_episode(checkpoints, tmp_path):
 
 
 def test_controller_bad_files(tmp_path):
-    from neural_rmp.deploy.controller import Controller
+    from neural_rmp.runtime.controller import Controller
 
     with pytest.raises(ExportError, match="does not exist"):
         Controller.from_file(tmp_path / "none.onnx")

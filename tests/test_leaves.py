@@ -1,4 +1,5 @@
-"""Leaf RMPs: the goal, obstacle and heading formulas of REFERENCE.md §3, and extra RMPs."""
+"""Leaf RMPs: the goal, obstacle and heading formulas (docs/reference.md §3), the fast obstacle
+sums held to the plain formula, and extra RMPs."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from neural_rmp.rmp.leaves import (
     obstacle_metric_weight,
     obstacle_rmp,
 )
+from neural_rmp.rmp.obstacle_sums import obstacle_sums_buffered, obstacle_sums_compiled
 
 ALPHA, BETA, EPS = 0.18, 0.2, 0.01
 OBSTACLE = ObstacleParams()  # the authors' minirccar values
@@ -130,8 +132,12 @@ def test_keep_right_and_damping_rmps():
     np.testing.assert_allclose(np.linalg.solve(metric[0], force[0]), -2.0 * vel[0])
 
 
+FAST_FORMS = {"buffered": obstacle_sums_buffered, "compiled": obstacle_sums_compiled}
+
+
+@pytest.mark.parametrize("form", sorted(FAST_FORMS))
 @pytest.mark.parametrize("with_mask", [False, True])
-def test_numba_backend_equals_numpy(rng, with_mask):
+def test_fast_obstacle_sums_equal_the_plain_formula(rng, with_mask, form):
     points = rng.uniform(-0.2, 0.2, size=(9, 2))
     velocities = rng.normal(size=(4, 3, 9, 2))
     obstacles = rng.uniform(-3, 3, size=(4, 3, 50, 2))
@@ -139,12 +145,10 @@ def test_numba_backend_equals_numpy(rng, with_mask):
     mask = rng.uniform(size=(4, 3, 50)) < 0.7 if with_mask else None
     gains = rng.uniform(0.5, 25.0, size=9)
     args = (points, velocities, obstacles, gains, mask, OBSTACLE)
-    f_np, m_np = obstacle_rmp(*args, backend="numpy")
-    f_nb, m_nb = obstacle_rmp(*args, backend="numba")
-    np.testing.assert_allclose(f_nb, f_np, rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(m_nb, m_np, rtol=1e-12, atol=1e-15)
-    with pytest.raises(ValueError, match="unknown obstacle RMP backend"):
-        obstacle_rmp(*args, backend="cuda")
+    f_plain, m_plain = obstacle_rmp(*args)
+    f_fast, m_fast = FAST_FORMS[form](*args)
+    np.testing.assert_allclose(f_fast, f_plain, rtol=1e-11, atol=1e-14)
+    np.testing.assert_allclose(m_fast, m_plain, rtol=1e-11, atol=1e-14)
 
 
 def test_obstacle_cutoff_leaves_out_exactly_the_far_points(rng):
@@ -155,16 +159,14 @@ def test_obstacle_cutoff_leaves_out_exactly_the_far_points(rng):
     obstacles = rng.uniform(-4, 4, size=(3, 40, 2))
     gains = rng.uniform(0.5, 5.0, size=6)
     cut = replace(OBSTACLE, cutoff=2.0)
-    for backend in ("numpy", "numba"):
-        f_cut, m_cut = obstacle_rmp(points, velocities, obstacles, gains, None, cut,
-                                    backend=backend)
+    for form in (obstacle_rmp, obstacle_sums_buffered, obstacle_sums_compiled):
+        f_cut, m_cut = form(points, velocities, obstacles, gains, None, cut)
         # The same sums point by point over only the obstacles within 2 m.
         for i in range(6):
             near = np.hypot(*(obstacles - points[i]).transpose(2, 0, 1)) <= 2.0
             f_near, m_near = obstacle_rmp(points[i:i + 1], velocities[:, i:i + 1], obstacles,
-                                          gains[i:i + 1], near, OBSTACLE, backend="numpy")
+                                          gains[i:i + 1], near, OBSTACLE)
             np.testing.assert_allclose(f_cut[:, i], f_near[:, 0], rtol=1e-12, atol=1e-15)
             np.testing.assert_allclose(m_cut[:, i], m_near[:, 0], rtol=1e-12, atol=1e-15)
-        f_all, _ = obstacle_rmp(points, velocities, obstacles, gains, None, OBSTACLE,
-                                backend=backend)
+        f_all, _ = form(points, velocities, obstacles, gains, None, OBSTACLE)
         assert not np.allclose(f_cut, f_all, rtol=1e-14, atol=0)  # something was left out

@@ -11,7 +11,8 @@ from neural_rmp.config import compose
 from neural_rmp.eval.closed_loop import evaluate
 from neural_rmp.eval.report import ReportError, build_report, main
 from neural_rmp.eval.trajectories import load_results, save_results
-from neural_rmp.rollout import EpisodeResult, EpisodeSpec
+from neural_rmp.rollout import EpisodeResult
+from neural_rmp.sim.episodes import EpisodeSpec
 
 
 def run(tmp_path, name: str, *overrides: str):

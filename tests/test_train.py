@@ -18,10 +18,11 @@ from neural_rmp.config import ConfigError, compose
 from neural_rmp.data.dataset import ShardDataset
 from neural_rmp.data.generate import generate
 from neural_rmp.data.shards import read_manifest
+from neural_rmp.models.build import build_net
 from neural_rmp.models.module import NonFiniteLossError
 from neural_rmp.rmp import Expert
 from neural_rmp.training.dagger import Schedule, rounds_within_cap
-from neural_rmp.training.run import build_net, train
+from neural_rmp.training.run import train
 
 ROOT = Path(__file__).resolve().parents[1]
 EXPERIMENTS = ("smoke", "demo", "cpu", "paper")

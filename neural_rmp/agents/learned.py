@@ -1,10 +1,10 @@
 """Learned agents: a network's prediction turned into controls through the expert's own solver
-(the three heads share one solver and one rollout, DESIGN.md §1).
+(the three heads share one solver and one rollout; :mod:`neural_rmp.agents.heads`).
 
-- ``rmp``: predicted per-point RMPs (+ the expert config's extra RMPs, if any, added at run
-  time) → the expert's pull-back and resolve → [v̇, ψ̇];
-- ``depth``: the predicted scan → the expert (its obstacle points), waypoint from the planner;
-- ``controls``: the prediction is the command (ψ̇ clipped to the limit).
+The network is any *predictor*: a callable from a numpy batch (``image`` (B, H, W, 3) uint8 and
+the odometry inputs, robot frame) to predictions in label units — a torch network
+(:class:`neural_rmp.models.predictor.TorchPredictor`) or an exported file
+(:class:`neural_rmp.runtime.predictors.OnnxPredictor`).
 
 ``MixedAgent`` is DAgger's driver: per car and step the expert's command with probability β
 (or when an obstacle is closer than ``takeover_distance``), the learner's otherwise; it keeps
@@ -13,46 +13,17 @@ the expert's inputs and command of every step for the labels.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
-import torch
 
 from neural_rmp.agents.expert_agent import ExpertAgent
-from neural_rmp.data.labels import unpack_rmp
-from neural_rmp.models.network import NavigationNet
-from neural_rmp.rmp.algebra import project_psd
+from neural_rmp.agents.heads import METRIC_MODES, controls_from_prediction
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.rollout import Observation
-from neural_rmp.sim.sensors import beam_end_points
 
-METRIC_MODES = ("raw", "psd")  # the rmp head's predicted metrics: as they are | PSD-projected
-
-
-def controls_from_prediction(head: str, expert: Expert, predicted: np.ndarray,
-                             steering: np.ndarray, yaw_rate: np.ndarray,
-                             local_velocity: np.ndarray, waypoint: np.ndarray,
-                             laser: tuple[np.ndarray, np.ndarray, np.ndarray],
-                             metric: str = "raw") -> np.ndarray:
-    """[v̇ m/s², ψ̇ rad/s] (B, 2) from a head's prediction in label units (B, ...); robot frame
-    odometry; ``laser`` = (cos, sin of the beam angles, mount (x, y) m) for the depth head.
-    ``metric`` (rmp head): ``raw`` uses the predicted metrics as they are (the paper),
-    ``psd`` projects each onto the positive semi-definite cone first.
-    The one place where each head's output becomes a command (agents, export parity)."""
-    if head == "rmp":
-        accel, metrics = unpack_rmp(predicted)
-        if metric == "psd":
-            metrics = project_psd(metrics)
-        accel, metrics = expert.add_extra_rmps(accel, metrics, yaw_rate, local_velocity,
-                                               waypoint)
-        return expert.controls_from_rmps(accel, metrics, steering, yaw_rate, local_velocity)[0]
-    if head == "depth":
-        cos, sin, mount = laser
-        points = beam_end_points(np.clip(predicted, 0.0, None), cos, sin, mount)
-        return expert.solve(steering, yaw_rate, local_velocity, points, waypoint).controls
-    limit = expert.vehicle.steering_rate_limit
-    controls = np.stack((predicted[:, 0], np.clip(predicted[:, 1], -limit, limit)), -1)
-    return expert.limit_controls(controls, local_velocity[..., 0], yaw_rate)
+Predictor = Callable[[dict[str, np.ndarray]], np.ndarray]
 
 
 class LearnedAgent:
@@ -60,19 +31,14 @@ class LearnedAgent:
 
     needs_images = True
 
-    def __init__(self, net: NavigationNet | None, expert: Expert, laser_angles: np.ndarray,
-                 laser_mount, device: str | torch.device = "cpu", predictor=None,
-                 head: str | None = None, metric: str = "raw") -> None:
-        """``net`` (torch), or ``predictor`` (a callable: numpy batch → predictions in label
-        units, e.g. an exported ONNX model) with its ``head``; ``metric``: see
-        :func:`controls_from_prediction`."""
-        if (net is None) == (predictor is None):
-            raise ValueError("give either net or predictor")
-        self.net = None if net is None else net.eval()
+    def __init__(self, predictor: Predictor, head: str, expert: Expert,
+                 laser_angles: np.ndarray, laser_mount, metric: str = "raw") -> None:
+        """``predictor``: numpy batch → predictions of ``head`` in label units; ``laser_angles``
+        (beams,) rad and ``laser_mount`` (x, y) m: the depth head's beams; ``metric``: see
+        :func:`neural_rmp.agents.heads.controls_from_prediction`."""
         self.predictor = predictor
-        self.head = net.head if net is not None else str(head)
+        self.head = str(head)
         self.expert = expert
-        self.device = torch.device(device)
         angles = np.asarray(laser_angles, dtype=float)
         self._cos, self._sin = np.cos(angles), np.sin(angles)
         self.mount = np.asarray(laser_mount, dtype=float)
@@ -89,21 +55,10 @@ class LearnedAgent:
     def predict(self, obs: Observation) -> np.ndarray:
         """The network's prediction in label units, (B, *label_shape)."""
         s = obs.state
-        if self.predictor is not None:
-            out = np.asarray(self.predictor({
-                "image": obs.images, "waypoint": obs.waypoint,
-                "local_velocity": s.local_velocity, "yaw_rate": np.asarray(s.yaw_rate, float),
-                "steering": np.asarray(s.steering, float)}), dtype=np.float64)
-        else:
-            batch = {"image": torch.from_numpy(np.ascontiguousarray(
-                         obs.images.transpose(0, 3, 1, 2))),
-                     "waypoint": torch.from_numpy(obs.waypoint),
-                     "local_velocity": torch.from_numpy(s.local_velocity),
-                     "yaw_rate": torch.from_numpy(np.asarray(s.yaw_rate, float)),
-                     "steering": torch.from_numpy(np.asarray(s.steering, float))}
-            with torch.inference_mode():
-                batch = {k: v.to(self.device) for k, v in batch.items()}
-                out = self.net.physical(self.net(batch)).double().cpu().numpy()
+        out = np.asarray(self.predictor({
+            "image": obs.images, "waypoint": obs.waypoint,
+            "local_velocity": s.local_velocity, "yaw_rate": np.asarray(s.yaw_rate, float),
+            "steering": np.asarray(s.steering, float)}), dtype=np.float64)
         if not np.all(np.isfinite(out)):
             raise FloatingPointError("the network predicted NaN or infinite values")
         return out

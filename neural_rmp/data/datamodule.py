@@ -11,7 +11,9 @@ how new DAgger shards join training.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Protocol
 
 import lightning as L
 import numpy as np
@@ -67,16 +69,37 @@ def validation_mask(dataset: ShardDataset, fraction: float, seed: int) -> np.nda
     return mask
 
 
-class ShardDataModule(L.LightningDataModule):
-    """cfg: a composed config with ``data`` (incl. ``data.loader``), ``vehicle``, ``expert``;
-    ``dagger``: DAgger parameters (None or disabled: expert data only). Before each epoch that
-    DAgger covers, the current network (the trainer's LightningModule ``net``) drives the
-    round's rollouts on rank 0."""
+class EpochPlan(Protocol):
+    """What each epoch trains on beyond the expert's round 0, and what happens before it
+    (DAgger: :class:`neural_rmp.training.dagger.DaggerPlan` collects a round)."""
 
-    def __init__(self, cfg, dagger=None) -> None:
+    run: str
+
+    def rounds(self, directory: Path, epoch: int) -> list[int]:
+        """The DAgger rounds (≥ 1) of ``run`` that epoch ``epoch`` trains on."""
+        ...
+
+    def share(self, epoch: int) -> float:
+        """The fraction of epoch ``epoch``'s samples drawn from those rounds."""
+        ...
+
+    def before_epoch(self, epoch: int, trainer) -> None:
+        """Called before epoch ``epoch``'s data is read (on every rank)."""
+        ...
+
+
+class ShardDataModule(L.LightningDataModule):
+    """Reads shards for training. cfg: a composed config with ``data`` (incl. ``data.loader``),
+    ``vehicle``, ``expert``; ``plan``: the epochs' DAgger rounds (None: expert data only);
+    ``prepare``: called once on rank 0 before the shards are read (e.g. to generate the
+    missing ones)."""
+
+    def __init__(self, cfg, plan: EpochPlan | None = None,
+                 prepare: Callable[[], object] | None = None) -> None:
         super().__init__()
         self.cfg = cfg
-        self.dagger = dagger  # training.dagger.DaggerParams or None
+        self.plan = plan
+        self.prepare = prepare
         loader = cfg.data.loader
         self.batch_size = int(loader.batch_size)
         self.num_workers = int(loader.num_workers)
@@ -88,28 +111,16 @@ class ShardDataModule(L.LightningDataModule):
         self.last_sampler: EpochSampler | None = None
 
     def setup(self, stage: str | None = None) -> None:
-        from neural_rmp.data.generate import ensure_shards
-        from neural_rmp.data.logs import check_imported
-
-        if self.trainer is None or self.trainer.is_global_zero:
-            if str(self.cfg.data.get("source", "expert")) == "logs":
-                check_imported(self.cfg)
-            else:
-                ensure_shards(self.cfg)
+        if self.prepare is not None and (self.trainer is None or self.trainer.is_global_zero):
+            self.prepare()
         if self.trainer is not None:
             self.trainer.strategy.barrier("shards")
         self._load(0)
 
-    def _dagger_on(self) -> bool:
-        return self.dagger is not None and self.dagger.enabled
-
     def _load(self, epoch: int) -> None:
-        rounds = [0]
-        if self._dagger_on():
-            from neural_rmp.training.dagger import dagger_rounds
-
-            rounds += dagger_rounds(self.cfg.data.dir, self.dagger, epoch)
-        run = self.dagger.run if self._dagger_on() else None
+        directory = Path(str(self.cfg.data.dir))
+        rounds = [0] if self.plan is None else [0, *self.plan.rounds(directory, epoch)]
+        run = None if self.plan is None else self.plan.run
         self.train_set = dataset_from_config(self.cfg, augment=True, rounds=rounds, run=run)
         self.val_set = dataset_from_config(self.cfg, augment=False, rounds=rounds, run=run)
         rounds = np.zeros(len(self.train_set), np.int64)  # per frame; validation: round 0 only
@@ -125,25 +136,10 @@ class ShardDataModule(L.LightningDataModule):
     def _epoch(self) -> int:
         return 0 if self.trainer is None else int(self.trainer.current_epoch)
 
-    def collect_dagger(self, epoch: int) -> None:
-        """Write the DAgger round of ``epoch`` (rank 0; complete shards are skipped)."""
-        from neural_rmp.training.dagger import collect_round
-
-        round_ = self.dagger.round_for_epoch(epoch)
-        if round_ == 0:
-            return
-        if self.trainer is None or self.trainer.is_global_zero:
-            net = self.trainer.lightning_module.net if self.trainer is not None else None
-            if net is None:
-                raise RuntimeError("DAgger needs the trainer's network")
-            collect_round(self.cfg, self.dagger, net, round_)
-        if self.trainer is not None:
-            self.trainer.strategy.barrier("dagger")
-
     def train_dataloader(self) -> DataLoader:
         epoch = self._epoch()
-        if self._dagger_on() and self.dagger.round_for_epoch(epoch) > 0:
-            self.collect_dagger(epoch)
+        if self.plan is not None:
+            self.plan.before_epoch(epoch, self.trainer)
         if epoch > 0:
             self._load(epoch)  # DAgger may have added shards
         self.train_set.set_epoch(epoch)
@@ -157,7 +153,7 @@ class ShardDataModule(L.LightningDataModule):
         return self._loader(self.train_set, self.last_sampler)
 
     def dagger_share(self, epoch: int) -> float:
-        return self.dagger.share_for_epoch(epoch) if self._dagger_on() else 0.0
+        return 0.0 if self.plan is None else self.plan.share(epoch)
 
     def val_dataloader(self) -> DataLoader:
         rank, world = ((self.trainer.global_rank, self.trainer.world_size) if self.trainer

@@ -42,17 +42,15 @@ from neural_rmp.data.shards import (
     sha256,
     shard_name,
 )
-from neural_rmp.eval.closed_loop import planner_params
 from neural_rmp.io import atomic_path
 from neural_rmp.rmp import Expert
-from neural_rmp.rollout import Rollout, RolloutParams
-from neural_rmp.sim.episodes import HEADINGS, sample_episodes
+from neural_rmp.scene import OpenWorld, Scene
+from neural_rmp.sim.episodes import HEADINGS
 from neural_rmp.sim.floorplan import FloorplanError
 from neural_rmp.sim.generator import stable_seed
-from neural_rmp.sim.planner import NoPathError, Planner
-from neural_rmp.sim.sensors import Camera, CameraParams, Laser, LaserParams, Lighting
+from neural_rmp.sim.planner import NoPathError
+from neural_rmp.sim.sensors import CameraParams, Lighting
 from neural_rmp.sim.spaces import Space, resolve_spaces
-from neural_rmp.sim.world import World
 
 COMPRESSIONS = (None, "lzf", "gzip")
 
@@ -132,17 +130,17 @@ def check_looks(path: Path, looks: int) -> None:
                          f"data.looks={looks}; give such data its own data.dir")
 
 
-def expert_driver(expert: Expert, world: World, laser: LaserParams, dt: float) -> ExpertAgent:
+def expert_driver(world: OpenWorld) -> ExpertAgent:
     """The default driver of generation: the expert itself."""
-    return ExpertAgent(expert, world, dt, laser.fov_min, laser.fov_step, laser.beams)
+    return world.expert_agent()
 
 
 def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
-                   driver: Callable[..., Any] = expert_driver) -> ShardRecord | None:
+                   driver: Callable[[OpenWorld], Any] = expert_driver) -> ShardRecord | None:
     """Write this worker's shard of one space; None when it was already complete.
 
-    ``driver(expert, world, laser_params, dt)`` makes the agent that drives (DAgger: a mixture
-    of learner and expert); the labels are always the expert's.
+    ``driver(world)`` makes the agent that drives in an open world of the scene (DAgger: a
+    mixture of learner and expert); the labels are always the expert's.
     """
     gen = GenerationParams.from_config(cfg.data)
     name = shard_name(space.name, gen.round, gen.worker, gen.workers, gen.run)
@@ -150,18 +148,15 @@ def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
         check_looks(gen.directory / name, gen.looks)
         return None
     remove_stale_temporaries(gen.directory, name)
-    expert = Expert.from_config(cfg)
-    planner = Planner(space.floorplan, planner_params(cfg.planner))
+    scene = Scene.from_config(cfg, space, max_steps=gen.max_steps, record=False)
+    expert, params, laser_params = scene.expert, scene.rollout_params, scene.laser_params
     seed = gen.seed + 1_000_003 * gen.round
-    everything = sample_episodes(space.name, planner, gen.episodes_per_space, seed,
-                                 expert.vehicle.radius + 0.05, gen.min_path_length,
-                                 gen.start_heading)
+    everything = scene.episodes(gen.episodes_per_space, seed, gen.min_path_length,
+                                gen.start_heading)
     episodes = everything[gen.worker::gen.workers]
     rng = np.random.default_rng([gen.seed, gen.round, gen.worker, stable_seed(space.name) % 2**32])
     lights = ([Lighting.random(rng, gen.ambient, gen.diffuse, gen.tint) for _ in episodes]
               if gen.randomise_lighting else None)
-    params = RolloutParams.from_config(cfg.rollout, max_steps=gen.max_steps, record=False)
-    laser_params = LaserParams(**cfg.laser)
     cam = gen.camera
     outcomes: dict[str, int] = {}
     dropped: dict[str, int] = {}
@@ -171,13 +166,10 @@ def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
         for look in range(gen.looks):  # episodes look, look + looks, ... in that look
             chosen = episodes[look::gen.looks]
             style = None if look == 0 else f"r{gen.round}w{gen.worker}l{look}"
-            with World.from_space(space, style) as world:
-                laser = Laser(world, expert.vehicle.laser_mount, laser_params,
-                              rng=np.random.default_rng([gen.seed, gen.round, gen.worker, 7]
-                                                        + ([look] if look else [])))
-                rollout = Rollout(world, planner, expert.vehicle, laser, params,
-                                  Camera(world, cam))
-                agent = driver(expert, world, laser_params, params.dt)
+            laser_rng = np.random.default_rng([gen.seed, gen.round, gen.worker, 7]
+                                              + ([look] if look else []))
+            with scene.open(style, cam, laser_rng) as world:
+                agent = driver(world)
                 if writer is None:
                     labeller = agent if isinstance(agent, ExpertAgent) else agent.expert
                     writer = ShardWriter(tmp, (cam.height, cam.width, 3), laser_params.beams,
@@ -191,8 +183,8 @@ def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
 
                 recorder = EpisodeRecorder(agent, chosen, gen.min_steps, gen.drop_outcomes, keep)
                 chosen_lights = None if lights is None else lights[look::gen.looks]
-                for r in rollout.run(agent, chosen, bar, recorder, chosen_lights,
-                                     max_active=gen.cars):
+                for r in world.rollout.run(agent, chosen, bar, recorder, chosen_lights,
+                                           max_active=gen.cars):
                     outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
                 for key, value in recorder.dropped.items():
                     dropped[key] = dropped.get(key, 0) + value

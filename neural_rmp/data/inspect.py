@@ -17,9 +17,9 @@ import numpy as np
 
 from neural_rmp.config import ConfigError, compose
 from neural_rmp.data.dataset import ShardDataset
-from neural_rmp.data.labels import unpack_rmp
 from neural_rmp.data.shards import ShardError, read_manifest
 from neural_rmp.rmp import Expert
+from neural_rmp.rmp.packed import unpack_rmp
 
 
 def shard_table(directory: Path) -> list[str]:
@@ -116,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
         print("\n".join(label_ranges(dataset.batch(stats, augment=False))))
         picked = np.sort(rng.choice(len(dataset), min(len(dataset), args.samples),
                                     replace=False))
-        from neural_rmp.viz.trajectories import save_figure
+        from neural_rmp.io import save_figure
 
         png = save_figure(samples_figure(dataset, dataset.batch(picked, augment=False)),
                           args.png or args.directory / "samples.png")

@@ -13,24 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from neural_rmp.geometry2d import beam_end_points
 from neural_rmp.rmp.expert import Expert, ExpertOutput
-from neural_rmp.sim.sensors import beam_end_points
-
-RMP_FIELDS = ("accel_x", "accel_y", "m11", "m12", "m22")
-
-
-def pack_rmp(accel: np.ndarray, metric: np.ndarray) -> np.ndarray:
-    """(..., P, 2) accelerations and (..., P, 2, 2) metrics → (..., P, 5)."""
-    return np.concatenate((accel, metric[..., 0, 0:1], metric[..., 0, 1:2], metric[..., 1, 1:2]),
-                          axis=-1)
-
-
-def unpack_rmp(packed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(..., P, 5) → accelerations (..., P, 2) and symmetric metrics (..., P, 2, 2)."""
-    accel = packed[..., 0:2]
-    m11, m12, m22 = packed[..., 2], packed[..., 3], packed[..., 4]
-    metric = np.stack((np.stack((m11, m12), -1), np.stack((m12, m22), -1)), -2)
-    return accel, metric
+from neural_rmp.rmp.packed import pack_rmp
 
 
 class Labeller:

@@ -34,10 +34,11 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.data.recorder import EpisodeRecorder
 from neural_rmp.data.shards import ShardRecord, ShardWriter, add_to_manifest, shard_name
+from neural_rmp.geometry2d import beam_end_points
 from neural_rmp.io import atomic_path
 from neural_rmp.rmp import CarState, Expert
-from neural_rmp.rollout import EpisodeSpec, Observation
-from neural_rmp.sim.sensors import beam_end_points
+from neural_rmp.rollout import Observation
+from neural_rmp.sim.episodes import EpisodeSpec
 
 REQUIRED = {"images": 4, "scan": 2, "speed": 1, "steering": 1, "yaw_rate": 1, "waypoint": 2}
 
@@ -186,29 +187,19 @@ def record_log(space_name: str, cfg: DictConfig, path: str | Path, episodes: int
                seed: int = 0, style: str | None = None, max_steps: int = 400) -> Path:
     """Drive the configured expert in a simulated space (``style``: another visual style of it)
     and write what a car would record as a log file."""
-    from neural_rmp.eval.closed_loop import planner_params
-    from neural_rmp.rollout import Rollout, RolloutParams
-    from neural_rmp.sim.episodes import sample_episodes
-    from neural_rmp.sim.planner import Planner
-    from neural_rmp.sim.sensors import Camera, CameraParams, Laser, LaserParams
+    from neural_rmp.scene import Scene
+    from neural_rmp.sim.sensors import CameraParams
     from neural_rmp.sim.spaces import resolve_spaces
-    from neural_rmp.sim.world import World
 
     space = resolve_spaces([space_name])[0]
-    expert = Expert.from_config(cfg)
-    planner = Planner(space.floorplan, planner_params(cfg.planner))
-    specs = sample_episodes(space.name, planner, episodes, seed, expert.vehicle.radius + 0.05)
+    scene = Scene.from_config(cfg, space, max_steps=max_steps)
+    specs = scene.episodes(episodes, seed)
     frames: list[dict] = []
-    laser_params = LaserParams(**cfg.laser)
-    with World.from_space(space, style=style) as world:
-        laser = Laser(world, expert.vehicle.laser_mount, laser_params)
-        params = RolloutParams.from_config(cfg.rollout, max_steps=max_steps)
-        rollout = Rollout(world, planner, expert.vehicle, laser, params,
-                          Camera(world, CameraParams(**cfg.data.camera)))
-        agent = ExpertAgent(expert, world, params.dt, laser_params.fov_min,
-                            laser_params.fov_step, laser_params.beams)
+    with scene.open(style, CameraParams(**cfg.data.camera)) as world:
+        agent = world.expert_agent()
         recorder = EpisodeRecorder(agent, specs, 1, (), lambda k, f, o: frames.append(f))
-        rollout.run(agent, specs, observer=recorder)
+        world.rollout.run(agent, specs, observer=recorder)
+    laser_params, params, expert = scene.laser_params, scene.rollout_params, scene.expert
     log = {name: np.concatenate([f[name] for f in frames])
            for name in ("images", "scan", "speed", "steering", "yaw_rate", "pose")}
     log["waypoint"] = np.concatenate([f["path_waypoint"] for f in frames])

@@ -9,7 +9,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from neural_rmp.config import ConfigError
-from neural_rmp.deploy.onnx_export import ExportError, export_onnx, parity
+from neural_rmp.deploy.onnx_export import export_onnx, parity
 from neural_rmp.deploy.tensorrt import (
     EngineSpec,
     backend,
@@ -19,6 +19,7 @@ from neural_rmp.deploy.tensorrt import (
 )
 from neural_rmp.io import write_json
 from neural_rmp.models.checkpoint import LoadedNetwork, load_network
+from neural_rmp.runtime.model_file import ExportError
 
 
 def onnx_path(cfg: DictConfig, loaded: LoadedNetwork) -> Path:

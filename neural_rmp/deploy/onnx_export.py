@@ -5,7 +5,7 @@ trained with (float32: ``waypoint`` (B, 2) m, ``local_velocity`` (B, 2) m/s, ``y
 rad/s, optionally ``steering`` (B,) rad; robot frame) and returns ``prediction`` in label
 units (input and label normalisation are inside the graph). The batch is dynamic. The
 pull-back solve stays outside the graph
-(:func:`neural_rmp.agents.learned.controls_from_prediction`).
+(:func:`neural_rmp.agents.heads.controls_from_prediction`).
 The legacy TorchScript exporter is used so that older TensorRT versions (Jetson) parse it.
 """
 
@@ -24,13 +24,13 @@ from torch import nn
 from neural_rmp.io import atomic_path
 from neural_rmp.models.checkpoint import LoadedNetwork
 from neural_rmp.models.network import NavigationNet
-
-OUTPUT = "prediction"
-META_PREFIX = "neural_rmp."
-
-
-class ExportError(ValueError):
-    """An ONNX file or engine that cannot be used; the message names the file."""
+from neural_rmp.runtime.model_file import (
+    META_PREFIX,
+    OUTPUT,
+    ExportError,
+    feeds,
+    onnx_session,
+)
 
 
 class ExportedNetwork(nn.Module):
@@ -117,45 +117,6 @@ def export_onnx(loaded: LoadedNetwork, path: str | Path, opset: int = 17,
     return path
 
 
-def read_metadata(path: str | Path) -> dict[str, str]:
-    """The ``neural_rmp.*`` metadata of an exported file (prefix removed)."""
-    model = load_onnx(path)
-    return {p.key[len(META_PREFIX):]: p.value for p in model.metadata_props
-            if p.key.startswith(META_PREFIX)}
-
-
-def load_onnx(path: str | Path):
-    """The checked ONNX model at ``path``; a missing, damaged or foreign file is one
-    ExportError naming it."""
-    import onnx
-
-    path = Path(path)
-    if not path.is_file():
-        raise ExportError(f"{path}: ONNX file does not exist")
-    try:
-        model = onnx.load(str(path))
-        onnx.checker.check_model(model)
-    except Exception as exc:
-        raise ExportError(f"{path}: not a valid ONNX model ({type(exc).__name__}: "
-                          f"{str(exc).strip().splitlines()[0] if str(exc).strip() else ''})"
-                          ) from None
-    if not any(p.key == META_PREFIX + "head" for p in model.metadata_props):
-        raise ExportError(f"{path}: an ONNX model without neural_rmp metadata (not exported by "
-                          "export_tensorrt.py)")
-    return model
-
-
-def onnx_session(path: str | Path, threads: int = 1):
-    """An onnxruntime CPU session for an exported file (checked first)."""
-    import onnxruntime as ort
-
-    load_onnx(path)
-    options = ort.SessionOptions()
-    options.intra_op_num_threads = int(threads)
-    options.inter_op_num_threads = 1
-    return ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
-
-
 @dataclass
 class Parity:
     """Largest differences between onnxruntime and torch on the same frames; ``within``:
@@ -175,28 +136,11 @@ class Parity:
         return self.within and self.controls_max_abs <= self.controls_tolerance
 
 
-def feeds(batch: dict[str, np.ndarray], session) -> dict[str, np.ndarray]:
-    """onnxruntime inputs from a batch (images uint8 (B, H, W, 3) or (B, 3, H, W)), in the
-    dtypes the session's inputs declare."""
-    out = {}
-    for spec in session.get_inputs():
-        name = spec.name
-        if name == "image":
-            image = batch["images"] if "images" in batch else batch["image"]
-            if image.shape[-1] == 3:
-                image = image.transpose(0, 3, 1, 2)
-            dtype = np.uint8 if spec.type == "tensor(uint8)" else np.float32
-            out[name] = np.ascontiguousarray(image).astype(dtype)
-        else:
-            out[name] = np.ascontiguousarray(batch[name], dtype=np.float32)
-    return out
-
-
 def parity(path: str | Path, loaded: LoadedNetwork, batch: dict[str, np.ndarray],
            tolerance_abs: float, tolerance_rel: float, controls_tolerance: float) -> Parity:
     """Run the ONNX file and the torch network on ``batch`` (dataset frames) and compare the
     predictions (label units) and the controls after the solve (m/s², rad/s)."""
-    from neural_rmp.agents.learned import controls_from_prediction
+    from neural_rmp.agents.heads import controls_from_prediction
     from neural_rmp.rmp.expert import Expert
     from neural_rmp.sim.sensors import LaserParams
 

@@ -11,19 +11,21 @@ from joblib import Parallel, delayed
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from neural_rmp.agents.expert_agent import ExpertAgent
-from neural_rmp.agents.learned import METRIC_MODES
+from neural_rmp.agents.heads import METRIC_MODES
+from neural_rmp.agents.learned import LearnedAgent
 from neural_rmp.config import ConfigError
 from neural_rmp.eval.metrics import aggregate_runs, mean_over_spaces, summarise, table1_markdown
 from neural_rmp.eval.trajectories import save_results
-from neural_rmp.io import write_json, write_text
+from neural_rmp.io import save_figure, write_json, write_text
+from neural_rmp.models.checkpoint import CheckpointError, LoadedNetwork, load_network
+from neural_rmp.models.predictor import TorchPredictor
 from neural_rmp.rmp import Expert
-from neural_rmp.rollout import Rollout, RolloutParams
-from neural_rmp.sim.episodes import HEADINGS, sample_episodes
-from neural_rmp.sim.planner import Planner, PlannerParams
-from neural_rmp.sim.sensors import Camera, CameraParams, Laser, LaserParams
+from neural_rmp.runtime.model_file import ExportError, read_metadata
+from neural_rmp.runtime.predictors import OnnxPredictor
+from neural_rmp.scene import OpenWorld, Scene
+from neural_rmp.sim.episodes import HEADINGS
+from neural_rmp.sim.sensors import CameraParams, LaserParams
 from neural_rmp.sim.spaces import Space, resolve_spaces
-from neural_rmp.sim.world import World
 
 AGENTS = ("expert", "rmp", "depth", "controls")
 LEARNED = ("rmp", "depth", "controls")
@@ -45,20 +47,15 @@ class LoadedOnnx:
 
     head: str
     cfg: DictConfig          # the training config from the file's metadata
-    predictor: object
+    predictor: OnnxPredictor
     path: Path
 
 
-def load_learned(cfg: DictConfig, source: str):
+def load_learned(cfg: DictConfig, source: str) -> LoadedNetwork | LoadedOnnx:
     """The network of a checkpoint or an exported ``.onnx`` file, checked against ``agent``
     (its head) and the laser."""
-    from neural_rmp.deploy.onnx_export import ExportError, read_metadata
-    from neural_rmp.models.checkpoint import CheckpointError, load_network
-
     try:
         if source.endswith(".onnx"):
-            from neural_rmp.deploy.controller import OnnxPredictor
-
             meta = read_metadata(source)
             loaded = LoadedOnnx(meta["head"], OmegaConf.create(meta["config"]),
                                 OnnxPredictor(Path(source), int(cfg.torch_threads)),
@@ -78,80 +75,67 @@ def load_learned(cfg: DictConfig, source: str):
     return loaded
 
 
-def make_agent(cfg: DictConfig, expert: Expert, world: World, loaded=None):
-    """The agent ``cfg.agent`` (learned ones from ``loaded``, see :func:`load_learned`)."""
-    laser = cfg.laser
-    if cfg.agent == "expert":
-        return ExpertAgent(expert, world, float(cfg.rollout.dt), float(laser.fov_min),
-                           float(laser.fov_step), int(laser.beams))
-    if cfg.agent in LEARNED:
-        from neural_rmp.agents.learned import LearnedAgent
-
-        angles = LaserParams(**loaded.cfg.laser).angles
-        if isinstance(loaded, LoadedOnnx):
-            agent = LearnedAgent(None, expert, angles, expert.vehicle.laser_mount,
-                                 predictor=loaded.predictor, head=loaded.head,
-                                 metric=str(cfg.rmp_metric))
-        else:
-            agent = LearnedAgent(loaded.net, expert, angles, expert.vehicle.laser_mount,
-                                 str(cfg.device), metric=str(cfg.rmp_metric))
-        if bool(cfg.learned_escape):
-            agent.use_escape(ExpertAgent(expert, world, float(cfg.rollout.dt),
-                                         float(laser.fov_min), float(laser.fov_step),
-                                         int(laser.beams)))
-        return agent
-    raise ConfigError(f"config key agent must be one of {', '.join(AGENTS)}; got {cfg.agent!r}")
+def learned_agent(cfg: DictConfig, world: OpenWorld,
+                  loaded: LoadedNetwork | LoadedOnnx) -> LearnedAgent:
+    """The learned agent of ``loaded`` driving in ``world`` (with the expert's escape when
+    ``learned_escape``)."""
+    expert = world.expert
+    angles = LaserParams(**loaded.cfg.laser).angles
+    if isinstance(loaded, LoadedOnnx):
+        predictor, head = loaded.predictor, loaded.head
+    else:
+        predictor, head = TorchPredictor(loaded.net, str(cfg.device)), loaded.net.head
+    agent = LearnedAgent(predictor, head, expert, angles, expert.vehicle.laser_mount,
+                         metric=str(cfg.rmp_metric))
+    if bool(cfg.learned_escape):
+        agent.use_escape(world.expert_agent())
+    return agent
 
 
-def planner_params(node) -> PlannerParams:
-    """Planner parameters from a ``planner`` config node (its ``name`` is a label only)."""
-    values = {k: v for k, v in node.items() if k != "name"}
-    try:
-        return PlannerParams(**values)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"config group planner: {exc}") from None
+def check_agent(cfg: DictConfig) -> None:
+    """``agent`` names one of AGENTS."""
+    if cfg.agent not in AGENTS:
+        raise ConfigError(f"config key agent must be one of {', '.join(AGENTS)}; "
+                          f"got {cfg.agent!r}")
 
 
 def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_progress: bool,
                    ckpt: str | None = None):
     """Run cfg.episodes episodes of the agent (learned: from ``ckpt``) in one space; returns
     its summary and writes its trajectory figure into ``out_dir``."""
-    expert = Expert.from_config(cfg)
+    scene = Scene.from_config(cfg, space)
+    expert = scene.expert
     loaded = load_learned(cfg, ckpt) if cfg.agent in LEARNED else None
     if loaded is not None:
         torch.set_num_threads(int(cfg.torch_threads))  # also onnxruntime's (load_learned)
-    planner = Planner(space.floorplan, planner_params(cfg.planner))
-    clearance = cfg.start_clearance
-    clearance = expert.vehicle.radius + 0.05 if clearance is None else float(clearance)
     if cfg.start_heading not in HEADINGS:
         raise ConfigError(f"config key start_heading must be one of {', '.join(HEADINGS)}; "
                           f"got {cfg.start_heading!r}")
-    episodes = sample_episodes(space.name, planner, int(cfg.episodes), int(cfg.seed), clearance,
-                               float(cfg.min_path_length), str(cfg.start_heading))
-    params = RolloutParams.from_config(cfg.rollout)
-    with World.from_space(space) as world:
-        laser = Laser(world, expert.vehicle.laser_mount, LaserParams(**cfg.laser))
-        filmed = min(int(cfg.video_episodes), len(episodes)) if out_dir is not None else 0
-        camera_params = (CameraParams(**loaded.cfg.data.camera) if loaded is not None
-                         else CameraParams())  # the camera the network was trained with
-        camera = Camera(world, camera_params) if loaded is not None or filmed else None
-        rollout = Rollout(world, planner, expert.vehicle, laser, params, camera)
-        agent = make_agent(cfg, expert, world, loaded)
+    clearance = None if cfg.start_clearance is None else float(cfg.start_clearance)
+    episodes = scene.episodes(int(cfg.episodes), int(cfg.seed), float(cfg.min_path_length),
+                              str(cfg.start_heading), clearance)
+    params = scene.rollout_params
+    filmed = min(int(cfg.video_episodes), len(episodes)) if out_dir is not None else 0
+    camera_params = (CameraParams(**loaded.cfg.data.camera) if loaded is not None
+                     else CameraParams())  # the camera the network was trained with
+    needs_camera = loaded is not None or filmed
+    with scene.open(camera=camera_params if needs_camera else None) as world:
+        agent = (world.expert_agent() if loaded is None
+                 else learned_agent(cfg, world, loaded))
         film = None
         if filmed:
             from neural_rmp.viz.film import EpisodeFilm
 
-            film = EpisodeFilm(agent, range(filmed), make_agent(
-                OmegaConf.merge(cfg, {"agent": "expert"}), expert, world))
+            film = EpisodeFilm(agent, range(filmed), world.expert_agent())
         bar = tqdm(total=len(episodes), desc=space.name, unit="episode", disable=not show_progress)
-        results = rollout.run(agent, episodes, progress=bar, observer=film)
+        results = world.rollout.run(agent, episodes, progress=bar, observer=film)
         bar.close()
     if film is not None:
         write_films(film, space, results, expert, camera_params, params.dt, out_dir,
                     str(cfg.agent))
     summary = summarise(results, params.dt)
     if out_dir is not None and cfg.plot_episodes > 0:
-        from neural_rmp.viz.trajectories import episodes_figure, save_figure
+        from neural_rmp.viz.trajectories import episodes_figure
 
         title = (f"{cfg.agent} ({expert.params.name} expert) in {space.name}" if loaded is None
                  else f"{cfg.agent} agent in {space.name}")
@@ -166,8 +150,8 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
 def write_films(film, space: Space, results, expert: Expert, camera: CameraParams, dt: float,
                 out_dir: Path, agent: str) -> None:
     """film_SPACE_K.mp4 per filmed episode and rmps_SPACE.png (Fig. 10) of the first."""
+    from neural_rmp.io import save_figure
     from neural_rmp.viz.film import rmp_figure, write_film
-    from neural_rmp.viz.trajectories import save_figure
 
     points = expert.vehicle.points
     for k, frames in film.frames.items():
@@ -216,8 +200,7 @@ def evaluate(cfg: DictConfig) -> dict:
     Expert.from_config(cfg)  # fail on a bad config before any work
     if str(cfg.rmp_metric) not in METRIC_MODES:
         raise ConfigError(f"config key rmp_metric must be raw or psd; got {cfg.rmp_metric!r}")
-    if cfg.agent not in AGENTS:
-        make_agent(cfg, None, None)
+    check_agent(cfg)
     ckpts = checkpoint_list(cfg)
     if cfg.agent == "expert":
         if ckpts:

@@ -98,9 +98,10 @@ def build_report(runs: dict[str, Path | list[Path]], out: Path, max_episodes: in
     """Write table.md, report.json and one comparison figure per space into ``out``; a label
     with a list of runs gets their mean ± std (see :func:`read_runs`)."""
     from neural_rmp.config import compose
+    from neural_rmp.io import save_figure
     from neural_rmp.rmp.vehicle import Vehicle
     from neural_rmp.sim.spaces import registry
-    from neural_rmp.viz.trajectories import comparison_figure, save_figure
+    from neural_rmp.viz.trajectories import comparison_figure
 
     runs = {label: [Path(p) for p in (run if isinstance(run, list | tuple) else [run])]
             for label, run in runs.items()}

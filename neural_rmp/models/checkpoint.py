@@ -15,6 +15,7 @@ from pathlib import Path
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from neural_rmp.models.build import build_net
 from neural_rmp.models.network import NavigationNet
 
 CONFIG_KEY = "neural_rmp_config"
@@ -44,8 +45,6 @@ def _run_config(path: Path, checkpoint: dict) -> DictConfig:
 
 def load_network(path: str | Path, device: str | torch.device = "cpu") -> LoadedNetwork:
     """The trained network of checkpoint ``path`` in eval mode on ``device``."""
-    from neural_rmp.training.run import build_net
-
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path}: checkpoint does not exist")

@@ -1,6 +1,6 @@
 """The expert RMP controller: obstacle points + waypoint + odometry → per-point RMPs → controls.
 
-Pipeline (the paper's section III, REFERENCE.md §3–4), vectorised over cars (...):
+Pipeline (the paper's section III, docs/reference.md §3–4), vectorised over cars (...):
 1. leaf RMPs on the 12 control points (goal, obstacle, heading, plus any extra RMPs);
 2. combine per point: A_i = Σ M_j, ẍ_i = A_i⁺ Σ M_j a_j, times the point's combined gain —
    these (ẍ_i, A_i) are the labels of the network's RMP head;
@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
+import neural_rmp.rmp.algebra as algebra
 from neural_rmp.config import Checker, ConfigError, group_file
-from neural_rmp.rmp import algebra
 from neural_rmp.rmp.ackermann import (
     JACOBIAN_MODES,
     CarState,
@@ -29,15 +29,9 @@ from neural_rmp.rmp.ackermann import (
     point_velocities,
     velocity_bias,
 )
-from neural_rmp.rmp.leaves import (
-    ExtraRMP,
-    LeafInputs,
-    ObstacleParams,
-    Workspace,
-    goal_rmp,
-    heading_rmp,
-    obstacle_rmp,
-)
+from neural_rmp.rmp.decision import decide, pack_decision
+from neural_rmp.rmp.leaves import ExtraRMP, LeafInputs, ObstacleParams, goal_rmp, heading_rmp
+from neural_rmp.rmp.obstacle_sums import Workspace, obstacle_sums_buffered, obstacle_sums_compiled
 from neural_rmp.rmp.vehicle import Vehicle
 
 BACKENDS = ("numba", "numpy", "fused")
@@ -54,7 +48,7 @@ class ExpertParams:
     obstacle metric w(d) = scale · exp(−decay (d − offset)), decay in 1/m, offset in m;
     obstacle_cutoff (m or None): obstacle points further from a control point are left out;
     rcond: relative pseudo-inverse cut-off; backend: ``fused`` (the whole decision compiled per
-    car, ``rmp.fused``; with extra_rmps, Python leaves, it falls back to ``numba``), ``numba``
+    car, ``rmp.decision``; with extra_rmps, Python leaves, it falls back to ``numba``), ``numba``
     (array form, compiled obstacle sums) or ``numpy`` (all arrays): equal to rounding;
     extra_rmps: leaves added from
     config. Improvements over the authors' expert (off in ``reference``), used by the
@@ -200,8 +194,6 @@ class Expert:
         gain = np.where(vehicle.obstacle_mask, vehicle.obstacle_gain,
                         self.params.rear_obstacle_gain)
         self._obstacle_gain = gain[self._obstacle_index]
-        self._avoid = avoid
-        self._fused_gain = np.where(avoid, gain, 0.0).astype(np.float64)
         self._workspace = Workspace()
         self._head_damping = (vehicle.head_damping if self.params.head_damping is None
                               else self.params.head_damping)
@@ -210,6 +202,9 @@ class Expert:
             vehicle.obstacle_repel_gain, p.obstacle_damping, p.obstacle_offset, p.obstacle_epsilon,
             p.obstacle_metric_scale, p.obstacle_metric_decay, p.obstacle_metric_offset,
             math.inf if p.obstacle_cutoff is None else float(p.obstacle_cutoff))
+        self._decision = pack_decision(vehicle, p, self._obstacle_params, self._head_damping,
+                                       self._goal_weight, avoid,
+                                       np.where(avoid, gain, 0.0).astype(np.float64))
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> Expert:
@@ -239,10 +234,11 @@ class Expert:
                                  p.goal_attraction_gain, p.goal_damping, p.goal_epsilon)
         if obstacles is not None and obstacles.shape[-2] > 0 and self._obstacle_index.size:
             idx = self._obstacle_index
-            f_obs, m_obs = obstacle_rmp(
-                self._obstacle_points, velocities[..., idx, :], np.asarray(obstacles, dtype=float),
-                self._obstacle_gain, obstacle_mask, self._obstacle_params, self._workspace,
-                "numba" if p.backend == "fused" else p.backend)
+            args = (self._obstacle_points, velocities[..., idx, :],
+                    np.asarray(obstacles, dtype=float), self._obstacle_gain, obstacle_mask,
+                    self._obstacle_params)
+            f_obs, m_obs = (obstacle_sums_buffered(*args, self._workspace)
+                            if p.backend == "numpy" else obstacle_sums_compiled(*args))
             force[..., idx, :] += f_obs
             metric[..., idx, :, :] += m_obs
         head_accel, head_weight = heading_rmp(goal[..., 1], yaw_rate, goal_on, v.head_gain,
@@ -341,11 +337,10 @@ class Expert:
         steering = np.asarray(steering, dtype=float)
         local_velocity = np.asarray(local_velocity, dtype=float)
         if self.params.backend == "fused" and not self.params.extra_rmps:
-            from neural_rmp.rmp.fused import solve_fused
-
             goal, goal_on = _goal(waypoint, has_goal, np.shape(yaw_rate))
-            accel, metric, controls, raw = solve_fused(self, steering, yaw_rate, local_velocity,
-                                                       obstacles, goal, goal_on, obstacle_mask)
+            accel, metric, controls, raw = decide(*self._decision, steering, yaw_rate,
+                                                  local_velocity, obstacles, goal, goal_on,
+                                                  obstacle_mask)
             controls = self.limit_controls(controls, local_velocity[..., 0], yaw_rate)
             return ExpertOutput(accel, metric, controls, raw)
         accel, metric = self.point_rmps(steering, yaw_rate, local_velocity, obstacles, waypoint,

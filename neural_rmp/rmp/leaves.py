@@ -2,10 +2,12 @@
 
 All inputs are in the robot frame (x forward, y left, metres, seconds). Points (P, 2) are the
 control point positions, velocities (..., P, 2) their velocities; outputs are per point:
-force (..., P, 2) in m/s² × metric and metric (..., P, 2, 2). Formulas: REFERENCE.md §3.
+force (..., P, 2) in m/s² × metric and metric (..., P, 2, 2). Formulas: docs/reference.md §3.
 
-The three leaves of the paper (goal, obstacle, heading) are functions; extra leaves that a user
-adds from YAML (``expert.extra_rmps``) are classes deriving from :class:`ExtraRMP`.
+The three leaves of the paper (goal, obstacle, heading) are functions, each its formula in plain
+numpy; extra leaves that a user adds from YAML (``expert.extra_rmps``) are classes deriving from
+:class:`ExtraRMP`. The fast forms the expert runs live beside them
+(:mod:`neural_rmp.rmp.obstacle_sums`, :mod:`neural_rmp.rmp.decision`).
 """
 
 from __future__ import annotations
@@ -52,23 +54,6 @@ def obstacle_metric_weight(
     return scale * np.exp(-decay * (distance - offset))
 
 
-class Workspace:
-    """Reusable scratch arrays for the obstacle kernel (one per Expert; not thread-safe).
-
-    Allocating fresh (cars × points × obstacles) arrays costs more than the arithmetic on them
-    (page faults on every call), so the kernel writes into buffers kept here between calls.
-    """
-
-    def __init__(self) -> None:
-        self._buffers: dict[str, np.ndarray] = {}
-
-    def get(self, name: str, shape: tuple[int, ...]) -> np.ndarray:
-        buf = self._buffers.get(name)
-        if buf is None or buf.shape != shape:
-            buf = self._buffers[name] = np.empty(shape)
-        return buf
-
-
 @dataclass(frozen=True)
 class ObstacleParams:
     """Obstacle RMP constants: k = repel_gain, η = damping (s/m), γ = offset, ε = epsilon (m),
@@ -97,69 +82,37 @@ def obstacle_rmp(
     point_gain: np.ndarray,
     obstacle_mask: np.ndarray | None,
     params: ObstacleParams,
-    workspace: Workspace | None = None,
-    backend: str = "numpy",
 ) -> tuple[np.ndarray, np.ndarray]:
     """Sum over obstacle points o of the obstacle RMP on each of K control points.
 
     d = ‖o − x‖, u = (o − x)/(d + ε), a = −k/(d + ε k) (γ + η u·ẋ) u · gain_p, metric
-    w(d) h hᵀ with h the unit direction of a (±(o − x)/d; zero when d = 0). points (K, 2) are the
-    points that carry obstacle RMPs, velocities (..., K, 2) theirs, point_gain (K,) the per-point
-    obstacle acceleration gain; obstacles (..., M, 2); obstacle_mask (..., M) marks valid points
-    (None: all). Since h ∥ u, the natural force M a = w a. Returns force (..., K, 2) and metric
-    (..., K, 2, 2). ``backend``: ``numpy`` (this function: every (..., K, M) operation writes into
-    a reused buffer) or ``numba`` (the same sums as one compiled loop, ``rmp.compiled``).
-    """
-    if backend == "numba":
-        from neural_rmp.rmp.compiled import obstacle_sums
+    w(d) h hᵀ with h the unit direction of a (±(o − x)/d; zero when d = 0), w = 0 beyond the
+    cutoff or for masked points. points (K, 2) carry obstacle RMPs, velocities (..., K, 2)
+    theirs, point_gain (K,) the per-point obstacle acceleration gain; obstacles (..., M, 2);
+    obstacle_mask (..., M) marks valid points (None: all). Since h ∥ u, the natural force is
+    M a = w a. Returns force (..., K, 2) and metric (..., K, 2, 2).
 
-        return obstacle_sums(points, velocities, obstacles, point_gain, obstacle_mask, params)
-    if backend != "numpy":
-        raise ValueError(f"unknown obstacle RMP backend {backend!r}; expected numpy or numba")
-    repel_gain, damping, offset, epsilon = (params.repel_gain, params.damping, params.offset,
-                                            params.epsilon)
-    w_const = params.weight_constant  # w(d) = w_const · e^{−c d}: the constant goes last
-    ws = workspace or Workspace()
-    batch = np.broadcast_shapes(obstacles.shape[:-2], velocities.shape[:-2])
-    shape = (*batch, points.shape[0], obstacles.shape[-2])
-    diff = ws.get("diff", (*shape[:-1], 2, shape[-1]))  # (..., K, 2, M): o − x
-    dx = np.subtract(obstacles[..., None, :, 0], points[:, 0, None], out=diff[..., 0, :])
-    dy = np.subtract(obstacles[..., None, :, 1], points[:, 1, None], out=diff[..., 1, :])
-    dist2 = np.multiply(dx, dx, out=ws.get("dist2", shape))
-    buf = np.multiply(dy, dy, out=ws.get("buf", shape))
-    dist2 += buf
-    dist = np.sqrt(dist2, out=ws.get("dist", shape))
-    inv = np.add(dist, epsilon, out=ws.get("inv", shape))
-    np.reciprocal(inv, out=inv)  # 1 / (d + ε)
-    damped = damping * velocities  # η ẋ, small
-    closing = np.multiply(dy, damped[..., :, 1, None], out=ws.get("closing", shape))
-    np.multiply(dx, damped[..., :, 0, None], out=buf)
-    closing += buf
-    closing *= inv
-    closing += offset  # γ + η u·ẋ
-    np.add(dist, epsilon * repel_gain, out=buf)
-    np.divide((-repel_gain * w_const * point_gain)[:, None], buf, out=buf)
-    buf *= closing  # signed |a| / e^{−c d}
-    weight = np.multiply(dist, -params.metric_decay, out=dist)
-    np.exp(weight, out=weight)  # w(d) / w_const
+    The plain statement of the formula; the expert runs the equal fast forms of
+    :mod:`neural_rmp.rmp.obstacle_sums`.
+    """
+    p = params
+    delta = obstacles[..., None, :, :] - points[:, None, :]                # (..., K, M, 2)
+    d = np.hypot(delta[..., 0], delta[..., 1])                               # (..., K, M)
+    u = delta / (d + p.epsilon)[..., None]
+    closing = p.offset + p.damping * np.einsum("...kmj,...kj->...km", u, velocities)
+    a = (-p.repel_gain / (d + p.epsilon * p.repel_gain) * closing
+         * point_gain[:, None])[..., None] * u                               # (..., K, M, 2)
+    w = obstacle_metric_weight(d, p.metric_scale, p.metric_decay, p.metric_offset)
     if obstacle_mask is not None:
-        weight *= obstacle_mask[..., None, :]
-    if math.isfinite(params.cutoff):
-        weight[dist2 > params.cutoff * params.cutoff] = 0.0
-    buf *= weight
-    buf *= inv  # w |a| / (d + ε): multiplies (o − x) to give the force
-    force = np.einsum("...im,...m->...i", diff, buf)
-    np.maximum(dist2, _TINY_DIST2, out=dist2)
-    np.divide(weight, dist2, out=weight)  # w / d² (over w_const): w h hᵀ = w (o − x)(o − x)ᵀ / d²
-    m11 = np.einsum("...m,...m,...m->...", weight, dx, dx)
-    m12 = np.einsum("...m,...m,...m->...", weight, dx, dy)
-    m22 = np.einsum("...m,...m,...m->...", weight, dy, dy)
-    metric = np.stack((np.stack((m11, m12), -1), np.stack((m12, m22), -1)), axis=-2)
-    metric *= w_const
+        w = w * obstacle_mask[..., None, :]
+    w = np.where(d > p.cutoff, 0.0, w)
+    h = delta / np.maximum(d, TINY_DISTANCE)[..., None]
+    force = np.einsum("...km,...kmj->...kj", w, a)
+    metric = np.einsum("...km,...kmi,...kmj->...kij", w, h, h)
     return force, metric
 
 
-_TINY_DIST2 = 1e-300  # m²: an obstacle exactly on a control point has no direction, metric 0
+TINY_DISTANCE = 1e-150  # m: an obstacle exactly on a control point has no direction, metric 0
 
 
 def heading_rmp(

@@ -4,13 +4,27 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from neural_rmp.rollout import EpisodeSpec
 from neural_rmp.sim.generator import stable_seed
 from neural_rmp.sim.planner import NoPathError, Planner
 
 HEADINGS = ("uniform", "path")
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """Start pose (x, y, θ), goal (x, y) and the planned path (N, 2), world frame."""
+
+    start: tuple[float, float, float]
+    goal: tuple[float, float]
+    path: np.ndarray
+
+    @property
+    def path_length(self) -> float:
+        return float(np.hypot(*np.diff(self.path, axis=0).T).sum())
 
 
 def sample_episodes(name: str, planner: Planner, count: int, seed: int, clearance: float,

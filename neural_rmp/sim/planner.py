@@ -26,6 +26,7 @@ import cv2
 import numba
 import numpy as np
 
+from neural_rmp.config import ConfigError
 from neural_rmp.sim.floorplan import FREE, Floorplan
 from neural_rmp.threads import pick
 
@@ -54,6 +55,16 @@ class PlannerParams:
         if int(self.waypoint_stride) != self.waypoint_stride or self.waypoint_stride < 1:
             raise ValueError(f"planner.waypoint_stride must be an integer ≥ 1, got "
                              f"{self.waypoint_stride!r}")
+
+    @classmethod
+    def from_config(cls, node) -> PlannerParams:
+        """From a ``planner`` config node (its ``name`` is a label only); a bad key or value is
+        one ConfigError naming the group."""
+        values = {k: v for k, v in node.items() if k != "name"}
+        try:
+            return cls(**values)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"config group planner: {exc}") from None
 
 
 @numba.njit(cache=True, nogil=True)

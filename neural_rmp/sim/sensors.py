@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
+from neural_rmp.geometry2d import beam_end_points
 from neural_rmp.rmp.ackermann import CarState
 
 RAY_BATCH = pb.MAX_RAY_INTERSECTION_BATCH_SIZE if hasattr(
@@ -99,13 +100,6 @@ class Laser:
     def points(self, ranges: np.ndarray) -> np.ndarray:
         """Beam end points (B, beams, 2) in the robot frame, m (the obstacle RMP's input)."""
         return beam_end_points(ranges, self._cos, self._sin, self.mount)
-
-
-def beam_end_points(ranges: np.ndarray, cos: np.ndarray, sin: np.ndarray,
-                    mount: np.ndarray) -> np.ndarray:
-    """End points (..., beams, 2), robot frame, m, of beams with ranges (..., beams) m, whose
-    angles have cosines ``cos`` and sines ``sin``, cast from the laser ``mount`` (x, y) m."""
-    return np.stack((mount[0] + ranges * cos, mount[1] + ranges * sin), axis=-1)
 
 
 @dataclass(frozen=True)

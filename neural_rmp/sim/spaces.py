@@ -127,9 +127,8 @@ def space_stats(space: Space) -> dict:
 
 
 def main(argv: list[str] | None = None) -> None:
-    from neural_rmp.io import write_json
-    from neural_rmp.viz.atlas import atlas_figure
-    from neural_rmp.viz.trajectories import save_figure
+    from neural_rmp.io import save_figure, write_json
+    from neural_rmp.sim.atlas import atlas_figure
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--split", default="all", help="all | train | holdout | names | maps")

@@ -22,8 +22,13 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from neural_rmp.agents.learned import LearnedAgent, MixedAgent
 from neural_rmp.config import Checker, ConfigError, group_file
+from neural_rmp.data.generate import generate_shard
 from neural_rmp.data.shards import ShardRecord, read_manifest
+from neural_rmp.models.predictor import TorchPredictor
+from neural_rmp.scene import OpenWorld
+from neural_rmp.sim.spaces import resolve_spaces
 
 SCHEDULES = ("constant", "linear", "exponential", "growing")
 
@@ -119,11 +124,6 @@ def rounds_within_cap(manifest: dict[str, ShardRecord], cap: int | None, upto: i
 def collect_round(cfg: DictConfig, params: DaggerParams, net, round_: int,
                   show_progress: bool = False) -> list[tuple[str, ShardRecord | None]]:
     """Round ``round_``'s shards: the learner ``net`` mixed with the expert, expert labels."""
-    from neural_rmp.agents.expert_agent import ExpertAgent
-    from neural_rmp.agents.learned import LearnedAgent, MixedAgent
-    from neural_rmp.data.generate import generate_shard
-    from neural_rmp.sim.spaces import resolve_spaces
-
     part = cfg.copy()
     OmegaConf.set_struct(part, False)
     part.data.update(round=round_, episodes_per_space=params.episodes_per_space, workers=1,
@@ -134,11 +134,12 @@ def collect_round(cfg: DictConfig, params: DaggerParams, net, round_: int,
     device = next(net.parameters()).device
     was_training = net.training
 
-    def driver(expert, world, laser, dt):
+    def driver(world: OpenWorld) -> MixedAgent:
         rng = np.random.default_rng([params.seed, round_, 17])
-        learner = LearnedAgent(net, expert, laser.angles, expert.vehicle.laser_mount, device)
-        mixed = ExpertAgent(expert, world, dt, laser.fov_min, laser.fov_step, laser.beams)
-        return MixedAgent(learner, mixed, beta, rng, params.takeover_distance)
+        expert = world.expert
+        learner = LearnedAgent(TorchPredictor(net, device), net.head, expert,
+                               world.laser_params.angles, expert.vehicle.laser_mount)
+        return MixedAgent(learner, world.expert_agent(), beta, rng, params.takeover_distance)
 
     try:
         spaces = resolve_spaces(params.spaces)
@@ -152,6 +153,35 @@ def dagger_rounds(directory, params: DaggerParams, epoch: int) -> list[int]:
     """Rounds an epoch trains on, per the cap."""
     return rounds_within_cap(read_manifest(directory), params.cap_frames,
                              params.round_for_epoch(epoch), params.run)
+
+
+class DaggerPlan:
+    """The DataModule's epoch plan under DAgger: before each epoch that DAgger covers, rank 0
+    lets the trainer's current network drive that epoch's round (complete shards are
+    skipped), then every rank reads the rounds within the cap."""
+
+    def __init__(self, cfg: DictConfig, params: DaggerParams) -> None:
+        self.cfg = cfg
+        self.params = params
+        self.run = params.run
+
+    def rounds(self, directory, epoch: int) -> list[int]:
+        return dagger_rounds(directory, self.params, epoch)
+
+    def share(self, epoch: int) -> float:
+        return self.params.share_for_epoch(epoch)
+
+    def before_epoch(self, epoch: int, trainer) -> None:
+        round_ = self.params.round_for_epoch(epoch)
+        if round_ == 0:
+            return
+        if trainer is None or trainer.is_global_zero:
+            net = trainer.lightning_module.net if trainer is not None else None
+            if net is None:
+                raise RuntimeError("DAgger needs the trainer's network")
+            collect_round(self.cfg, self.params, net, round_)
+        if trainer is not None:
+            trainer.strategy.barrier("dagger")
 
 
 def check_dagger(node) -> DaggerParams:

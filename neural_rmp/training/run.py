@@ -16,9 +16,11 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from neural_rmp.config import ConfigError
 from neural_rmp.data.datamodule import ShardDataModule
+from neural_rmp.data.generate import ensure_shards
+from neural_rmp.data.logs import check_imported
 from neural_rmp.io import write_json
-from neural_rmp.rmp.vehicle import Vehicle
-from neural_rmp.training.dagger import check_dagger
+from neural_rmp.models.build import build_net
+from neural_rmp.training.dagger import DaggerPlan, check_dagger
 
 
 def resolve_checkpoint(cfg: DictConfig) -> str | None:
@@ -41,14 +43,13 @@ def resolve_checkpoint(cfg: DictConfig) -> str | None:
     return str(path)
 
 
-def build_net(cfg: DictConfig):
-    vehicle = Vehicle.from_config(cfg.vehicle)
-    try:
-        return instantiate(cfg.model.net, points=vehicle.num_points,
-                           inputs=tuple(cfg.model.net.inputs), widths=tuple(cfg.model.net.widths))
-    except Exception as exc:
-        cause = exc.__cause__ or exc
-        raise ConfigError(f"config group model ({cfg.model.name}): {cause}") from None
+def prepare_shards(cfg: DictConfig) -> None:
+    """Before training reads them: generate the configured data's missing shards, or check
+    that recorded logs were imported (``data.source=logs``)."""
+    if str(cfg.data.get("source", "expert")) == "logs":
+        check_imported(cfg)
+    else:
+        ensure_shards(cfg)
 
 
 def initial_network(cfg: DictConfig):
@@ -71,7 +72,8 @@ def train(cfg: DictConfig, extra_callbacks: Sequence[L.Callback] = ()) -> tuple[
     L.seed_everything(int(cfg.seed), workers=True)
     checkpoint = resolve_checkpoint(cfg)
     dagger = check_dagger(cfg.dagger)
-    datamodule = ShardDataModule(cfg, dagger)
+    plan = DaggerPlan(cfg, dagger) if dagger.enabled else None
+    datamodule = ShardDataModule(cfg, plan, lambda: prepare_shards(cfg))
     if cfg.get("init_from"):
         net = initial_network(cfg)
     else:

@@ -13,7 +13,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from neural_rmp.data.labels import unpack_rmp
+from neural_rmp.rmp.packed import unpack_rmp
 from neural_rmp.rmp.vehicle import Vehicle
 
 

@@ -7,7 +7,6 @@ steps; star: goal; cross: first collision. World frame, metres.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from pathlib import Path
 
 import matplotlib
 
@@ -15,8 +14,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Circle, FancyArrow, Polygon
-
-from neural_rmp.io import atomic_path
 
 OUTCOME_COLOURS = {"reached": "tab:green", "collision": "tab:red", "timeout": "tab:orange",
                    "stuck": "tab:orange"}
@@ -48,15 +45,6 @@ def draw_run(ax: plt.Axes, poses: np.ndarray, outline: np.ndarray, goal: np.ndar
     ax.plot(*goal, marker="*", color="gold", markersize=14, markeredgecolor="black")
     if collision_at is not None:
         ax.plot(*collision_at, marker="x", color="red", markersize=14, mew=3)
-
-
-def save_figure(fig: plt.Figure, path: str | Path, dpi: int = 110) -> Path:
-    """Write a figure atomically (PNG)."""
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
-    plt.close(fig)
-    return path
 
 
 def scenario_figure(runs: Sequence, outline: np.ndarray, title: str) -> plt.Figure:
@@ -99,7 +87,7 @@ def draw_episodes(ax: plt.Axes, floorplan, results: Sequence, outline: np.ndarra
                   max_episodes: int = 12) -> None:
     """Sampled trajectories on the floorplan (one panel of Fig. 8): planned path dotted, start
     arrow, collision cross, goal star; colour by outcome; outcome counts in the title."""
-    from neural_rmp.viz.atlas import draw_floorplan
+    from neural_rmp.sim.atlas import draw_floorplan
 
     draw_floorplan(ax, floorplan)
     for r in list(results)[:max_episodes]:

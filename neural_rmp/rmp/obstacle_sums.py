@@ -1,0 +1,173 @@
+"""The obstacle RMP sum, the expert's hot path, in its two fast forms.
+
+Both compute :func:`neural_rmp.rmp.leaves.obstacle_rmp` (the plain formula; tests hold these to
+it): :func:`obstacle_sums_buffered` in numpy, writing every (cars × points × obstacles) pass
+into reused buffers (allocating fresh ones costs more than the arithmetic), and
+:func:`obstacle_sums_compiled`, one numba loop per (car, control point) that accumulates the
+natural force Σ w a and the metric Σ w h hᵀ in registers. :func:`point_obstacle_sums` is that
+loop's body, shared with the per-car decision (:mod:`neural_rmp.rmp.decision`). IEEE
+arithmetic (no fastmath), compiled on first use and cached on disk. Robot frame, metres.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from neural_rmp.rmp.leaves import ObstacleParams
+
+TINY_DIST2 = 1e-300  # m²: an obstacle exactly on a control point has no direction, metric 0
+
+
+class Workspace:
+    """Reusable scratch arrays for the obstacle kernel (one per Expert; not thread-safe).
+
+    Allocating fresh (cars × points × obstacles) arrays costs more than the arithmetic on them
+    (page faults on every call), so the kernel writes into buffers kept here between calls.
+    """
+
+    def __init__(self) -> None:
+        self._buffers: dict[str, np.ndarray] = {}
+
+    def get(self, name: str, shape: tuple[int, ...]) -> np.ndarray:
+        buf = self._buffers.get(name)
+        if buf is None or buf.shape != shape:
+            buf = self._buffers[name] = np.empty(shape)
+        return buf
+
+
+def obstacle_sums_buffered(
+    points: np.ndarray,
+    velocities: np.ndarray,
+    obstacles: np.ndarray,
+    point_gain: np.ndarray,
+    obstacle_mask: np.ndarray | None,
+    params: ObstacleParams,
+    workspace: Workspace | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`neural_rmp.rmp.leaves.obstacle_rmp` with every (..., K, M) operation writing into
+    a reused buffer of ``workspace`` (arguments and results as there; ``expert.backend=numpy``)."""
+    repel_gain, damping, offset, epsilon = (params.repel_gain, params.damping, params.offset,
+                                            params.epsilon)
+    w_const = params.weight_constant  # w(d) = w_const · e^{−c d}: the constant goes last
+    ws = workspace or Workspace()
+    batch = np.broadcast_shapes(obstacles.shape[:-2], velocities.shape[:-2])
+    shape = (*batch, points.shape[0], obstacles.shape[-2])
+    diff = ws.get("diff", (*shape[:-1], 2, shape[-1]))  # (..., K, 2, M): o − x
+    dx = np.subtract(obstacles[..., None, :, 0], points[:, 0, None], out=diff[..., 0, :])
+    dy = np.subtract(obstacles[..., None, :, 1], points[:, 1, None], out=diff[..., 1, :])
+    dist2 = np.multiply(dx, dx, out=ws.get("dist2", shape))
+    buf = np.multiply(dy, dy, out=ws.get("buf", shape))
+    dist2 += buf
+    dist = np.sqrt(dist2, out=ws.get("dist", shape))
+    inv = np.add(dist, epsilon, out=ws.get("inv", shape))
+    np.reciprocal(inv, out=inv)  # 1 / (d + ε)
+    damped = damping * velocities  # η ẋ, small
+    closing = np.multiply(dy, damped[..., :, 1, None], out=ws.get("closing", shape))
+    np.multiply(dx, damped[..., :, 0, None], out=buf)
+    closing += buf
+    closing *= inv
+    closing += offset  # γ + η u·ẋ
+    np.add(dist, epsilon * repel_gain, out=buf)
+    np.divide((-repel_gain * w_const * point_gain)[:, None], buf, out=buf)
+    buf *= closing  # signed |a| / e^{−c d}
+    weight = np.multiply(dist, -params.metric_decay, out=dist)
+    np.exp(weight, out=weight)  # w(d) / w_const
+    if obstacle_mask is not None:
+        weight *= obstacle_mask[..., None, :]
+    if math.isfinite(params.cutoff):
+        weight[dist2 > params.cutoff * params.cutoff] = 0.0
+    buf *= weight
+    buf *= inv  # w |a| / (d + ε): multiplies (o − x) to give the force
+    force = np.einsum("...im,...m->...i", diff, buf)
+    np.maximum(dist2, TINY_DIST2, out=dist2)
+    np.divide(weight, dist2, out=weight)  # w / d² (over w_const): w h hᵀ = w (o − x)(o − x)ᵀ / d²
+    m11 = np.einsum("...m,...m,...m->...", weight, dx, dx)
+    m12 = np.einsum("...m,...m,...m->...", weight, dx, dy)
+    m22 = np.einsum("...m,...m,...m->...", weight, dy, dy)
+    metric = np.stack((np.stack((m11, m12), -1), np.stack((m12, m22), -1)), axis=-2)
+    metric *= w_const
+    return force, metric
+
+
+@numba.njit(cache=True, nogil=True, fastmath=False)
+def point_obstacle_sums(obstacles, mask, has_mask, b, px, py, vx, vy, numerator, repel_gain,
+                        offset, epsilon, decay, cutoff2):  # pragma: no cover - compiled
+    """For car b and one control point at (px, py) moving at η·(vx, vy): Σ over the obstacle
+    points within the cutoff of the force (fx, fy) and of the metric's (m11, m12, m22) over
+    w_const (``numerator`` = −k · w_const · point gain); shared by :mod:`neural_rmp.rmp.decision`.
+    """
+    fx = 0.0
+    fy = 0.0
+    m11 = 0.0
+    m12 = 0.0
+    m22 = 0.0
+    for j in range(obstacles.shape[1]):
+        dx = obstacles[b, j, 0] - px
+        dy = obstacles[b, j, 1] - py
+        dist2 = dx * dx + dy * dy
+        if dist2 > cutoff2:  # beyond the cutoff: w = 0, no contribution
+            continue
+        dist = math.sqrt(dist2)
+        inv = 1.0 / (dist + epsilon)
+        closing = (dx * vx + dy * vy) * inv + offset
+        weight = math.exp(-decay * dist)
+        if has_mask:
+            weight = weight * mask[b, j]
+        scale = numerator / (dist + epsilon * repel_gain) * closing * weight * inv
+        fx += scale * dx
+        fy += scale * dy
+        q = weight / max(dist2, TINY_DIST2)
+        m11 += q * dx * dx
+        m12 += q * dx * dy
+        m22 += q * dy * dy
+    return fx, fy, m11, m12, m22
+
+
+@numba.njit(cache=True, nogil=True, fastmath=False)
+def _obstacle_sums(points, velocities, obstacles, mask, gain, repel_gain, damping, offset,
+                   epsilon, w_const, decay, cutoff2, force, metric):  # pragma: no cover
+    for b in range(obstacles.shape[0]):
+        for i in range(points.shape[0]):
+            fx, fy, m11, m12, m22 = point_obstacle_sums(
+                obstacles, mask, True, b, points[i, 0], points[i, 1],
+                damping * velocities[b, i, 0], damping * velocities[b, i, 1],
+                -repel_gain * w_const * gain[i], repel_gain, offset, epsilon, decay, cutoff2)
+            force[b, i, 0] = fx
+            force[b, i, 1] = fy
+            metric[b, i, 0, 0] = m11 * w_const
+            metric[b, i, 0, 1] = m12 * w_const
+            metric[b, i, 1, 0] = m12 * w_const
+            metric[b, i, 1, 1] = m22 * w_const
+
+
+def obstacle_sums_compiled(
+    points: np.ndarray,
+    velocities: np.ndarray,
+    obstacles: np.ndarray,
+    point_gain: np.ndarray,
+    obstacle_mask: np.ndarray | None,
+    params: ObstacleParams,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`neural_rmp.rmp.leaves.obstacle_rmp` as one compiled loop (``expert.backend=numba``);
+    arguments and results as there."""
+    batch = obstacles.shape[:-2]
+    k, m = points.shape[0], obstacles.shape[-2]
+    if velocities.shape[:-2] != batch:
+        batch = np.broadcast_shapes(batch, velocities.shape[:-2])
+        obstacles = np.broadcast_to(obstacles, (*batch, m, 2))
+    cars = int(np.prod(batch, dtype=np.int64))
+    if obstacle_mask is None:
+        mask = np.ones((cars, m))
+    else:
+        mask = np.broadcast_to(obstacle_mask, (*batch, m)).reshape(cars, m).astype(np.float64)
+    force = np.empty((cars, k, 2))
+    metric = np.empty((cars, k, 2, 2))
+    _obstacle_sums(points, np.broadcast_to(velocities, (*batch, k, 2)).reshape(cars, k, 2),
+                   obstacles.reshape(cars, m, 2), mask, point_gain, float(params.repel_gain),
+                   float(params.damping), float(params.offset), float(params.epsilon),
+                   params.weight_constant, float(params.metric_decay), float(params.cutoff) ** 2,
+                   force, metric)
+    return force.reshape(*batch, k, 2), metric.reshape(*batch, k, 2, 2)
