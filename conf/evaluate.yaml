@@ -1,4 +1,4 @@
-# Closed-loop evaluation (python evaluate.py): the paper's protocol (REFERENCE.md §7).
+# Closed-loop evaluation (python evaluate.py): the paper's protocol (docs/reference.md §7).
 defaults:
   - vehicle: minirccar
   - expert: default

@@ -1,4 +1,4 @@
-"""Configs: every REFERENCE.md parameter is a key with its value; bad values fail at load."""
+"""Configs: every docs/reference.md parameter is a key with its value; bad values fail at load."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Labels computed by the expert at load time (DESIGN.md §2), vectorised over a batch.
+"""Labels computed by the expert at load time (docs/reference.md §8), vectorised over a batch.
 
 From the stored scan, the expert's extra obstacle points, the (augmented) odometry and the
 (augmented) waypoint, the expert gives the three heads' targets:

@@ -1,4 +1,4 @@
-"""The navigation network (REFERENCE.md §8, the paper's section IV), readable top to bottom.
+"""The navigation network (docs/reference.md §8, the paper's section IV), readable top to bottom.
 
 image (B, 3, H, W) uint8 ─► /255, ImageNet normalisation ─► backbone ─► linear to 512
 waypoint (B, 2) m, local velocity (B, 2) m/s, yaw rate (B, 1) rad/s (+ optional steering) ─►

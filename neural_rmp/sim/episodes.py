@@ -1,4 +1,4 @@
-"""Episode sampling (REFERENCE.md §7): start and goal are distinct reachable cells at least
+"""Episode sampling (docs/reference.md §7): start and goal are distinct reachable cells at least
 ``min_path_length`` m apart along the planned path; the heading is uniform in [0, 2π)
 (``heading="uniform"``, the paper's protocol) or along the path's first 0.5 m (``"path"``)."""
 
