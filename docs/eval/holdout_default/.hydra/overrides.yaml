@@ -1,3 +1,0 @@
-- n_jobs=2
-- expert=default
-- planner=default

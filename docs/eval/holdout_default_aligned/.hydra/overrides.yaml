@@ -1,5 +1,0 @@
-- n_jobs=2
-- expert=default
-- planner=default
-- start_heading=path
-- plot_episodes=0

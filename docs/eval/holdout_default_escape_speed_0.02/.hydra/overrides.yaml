@@ -1,5 +1,0 @@
-- n_jobs=2
-- expert=default
-- planner=default
-- expert.escape_speed=0.02
-- plot_episodes=0

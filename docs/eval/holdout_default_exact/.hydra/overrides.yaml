@@ -1,5 +1,0 @@
-- n_jobs=2
-- expert=default
-- planner=default
-- expert.jacobian=exact
-- plot_episodes=0

@@ -1,4 +1,0 @@
-- n_jobs=2
-- expert=default
-- planner=reference
-- plot_episodes=0

@@ -1,5 +1,0 @@
-- n_jobs=2
-- expert=default
-- planner=default
-- seed=1
-- plot_episodes=0

@@ -1,3 +1,0 @@
-- start_heading=path
-- plot_episodes=0
-- n_jobs=2

@@ -1,3 +1,0 @@
-- planner.clearance_at_robot=true
-- plot_episodes=0
-- n_jobs=2

@@ -1,4 +1,0 @@
-- planner.clearance_at_robot=true
-- seed=1
-- plot_episodes=0
-- n_jobs=2

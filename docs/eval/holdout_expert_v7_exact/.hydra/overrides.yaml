@@ -1,3 +1,0 @@
-- expert.jacobian=exact
-- plot_episodes=0
-- n_jobs=2

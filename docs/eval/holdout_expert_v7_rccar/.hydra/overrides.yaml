@@ -1,3 +1,0 @@
-- vehicle=rccar
-- plot_episodes=0
-- n_jobs=2

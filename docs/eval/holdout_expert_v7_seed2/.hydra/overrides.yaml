@@ -1,3 +1,0 @@
-- seed=2
-- plot_episodes=0
-- n_jobs=2

@@ -1,2 +1,0 @@
-- expert=reference
-- planner=reference

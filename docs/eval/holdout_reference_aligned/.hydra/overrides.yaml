@@ -1,4 +1,0 @@
-- expert=reference
-- planner=reference
-- start_heading=path
-- plot_episodes=0

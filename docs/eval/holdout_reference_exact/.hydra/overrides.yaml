@@ -1,4 +1,0 @@
-- expert=reference
-- planner=reference
-- expert.jacobian=exact
-- plot_episodes=0

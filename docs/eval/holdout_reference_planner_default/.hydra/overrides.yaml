@@ -1,3 +1,0 @@
-- expert=reference
-- planner=default
-- plot_episodes=0

@@ -1,4 +1,0 @@
-- expert=reference
-- planner=reference
-- vehicle=rccar
-- plot_episodes=0

@@ -1,3 +1,0 @@
-- spaces=train
-- plot_episodes=0
-- n_jobs=2

@@ -1,4 +1,0 @@
-- planner.clearance_at_robot=true
-- spaces=train
-- plot_episodes=0
-- n_jobs=2

@@ -1,4 +1,0 @@
-- expert=reference
-- planner=reference
-- spaces=train
-- plot_episodes=0
