@@ -198,3 +198,38 @@ def test_train_cli_reports_errors_in_one_line(tmp_path):
                             cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert result.returncode == 2
     assert result.stderr.strip().splitlines()[-1].startswith("error: config key ckpt_path=last")
+
+
+def test_lightning_events_print_once_and_without_vendor_tips():
+    """Under a root handler (Hydra's job logging) a Lightning record prints once; tips never."""
+    import io
+    import logging
+
+    from lightning.pytorch.utilities.rank_zero import rank_zero_info
+
+    from neural_rmp.training.console import LIGHTNING_LOGGERS, quiet_lightning_logging
+
+    saved = {n: (logging.getLogger(n).handlers[:], logging.getLogger(n).propagate)
+             for n in LIGHTNING_LOGGERS}
+    stream = io.StringIO()
+    handler = logging.StreamHandler(stream)
+    root = logging.getLogger()
+    root.addHandler(handler)
+    level = root.level
+    root.setLevel(logging.INFO)
+    try:
+        quiet_lightning_logging()
+        rank_zero_info("GPU available: False, used: False")
+        rank_zero_info("💡 Tip: For seamless cloud logging, try installing a product")
+        logging.getLogger("lightning.pytorch.callbacks").info("`Trainer.fit` stopped")
+    finally:
+        root.removeHandler(handler)
+        root.setLevel(level)
+        for name, (handlers, propagate) in saved.items():
+            log = logging.getLogger(name)
+            log.handlers[:] = handlers
+            log.propagate = propagate
+    lines = stream.getvalue().splitlines()
+    assert lines.count("GPU available: False, used: False") == 1
+    assert lines.count("`Trainer.fit` stopped") == 1
+    assert not any("Tip" in line for line in lines)
