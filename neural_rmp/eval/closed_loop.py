@@ -150,7 +150,6 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
 def write_films(film, space: Space, results, expert: Expert, camera: CameraParams, dt: float,
                 out_dir: Path, agent: str) -> None:
     """film_SPACE_K.mp4 per filmed episode and rmps_SPACE.png (Fig. 10) of the first."""
-    from neural_rmp.io import save_figure
     from neural_rmp.viz.film import rmp_figure, write_film
 
     points = expert.vehicle.points

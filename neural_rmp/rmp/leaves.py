@@ -75,6 +75,9 @@ class ObstacleParams:
         return self.metric_scale * float(np.exp(self.metric_decay * self.metric_offset))
 
 
+TINY_DISTANCE = 1e-150  # m: an obstacle exactly on a control point has no direction, metric 0
+
+
 def obstacle_rmp(
     points: np.ndarray,
     velocities: np.ndarray,
@@ -110,9 +113,6 @@ def obstacle_rmp(
     force = np.einsum("...km,...kmj->...kj", w, a)
     metric = np.einsum("...km,...kmi,...kmj->...kij", w, h, h)
     return force, metric
-
-
-TINY_DISTANCE = 1e-150  # m: an obstacle exactly on a control point has no direction, metric 0
 
 
 def heading_rmp(
