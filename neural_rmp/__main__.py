@@ -21,6 +21,7 @@ from tqdm import tqdm
 
 from neural_rmp.config import ConfigError, config_dir
 from neural_rmp.io import write_json
+from neural_rmp.ranges import check_ranges
 from neural_rmp.rmp import Expert
 from neural_rmp.scripted import builtin_scenarios, run_scenario
 
@@ -29,6 +30,7 @@ def run(cfg: DictConfig) -> dict:
     """The configured stages; returns the summary that is also written to disk."""
     from neural_rmp.pipeline import PipelineState, check_stages, run_stages, where_lines
 
+    check_ranges(cfg, "main")
     OmegaConf.resolve(cfg)  # the run directory is fixed before the stages compose their configs
     stages = check_stages(cfg)
     out_dir = Path(cfg.output_dir)

@@ -23,6 +23,14 @@ def config_dir() -> Path:
     return _PACKAGE_DIR.parent / "conf"
 
 
+def human(value: Any) -> str:
+    """A value as a person writes it: numbers to 10 significant digits (0.23, not
+    0.22999999999999998), integers as integers, anything else as its repr."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return repr(value)
+    return str(value) if isinstance(value, int) else f"{value:.10g}"
+
+
 class ConfigError(ValueError):
     """A config value is missing or invalid; the message names the key and the file."""
 
@@ -64,14 +72,14 @@ class Checker:
     def number(self, key: str, *, positive: bool = False, nonnegative: bool = False) -> float:
         value = self.get(key)
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.fail(key, f"must be a number, got {value!r}")
+            raise self.fail(key, f"must be a number, got {human(value)}")
         value = float(value)
         if value != value or value in (float("inf"), float("-inf")):
-            raise self.fail(key, f"must be finite, got {value!r}")
+            raise self.fail(key, f"must be finite, got {human(value)}")
         if positive and value <= 0:
-            raise self.fail(key, f"must be > 0, got {value!r}")
+            raise self.fail(key, f"must be > 0, got {human(value)}")
         if nonnegative and value < 0:
-            raise self.fail(key, f"must be >= 0, got {value!r}")
+            raise self.fail(key, f"must be >= 0, got {human(value)}")
         return value
 
     def optional_number(self, key: str, *, positive: bool = False) -> float | None:
@@ -83,7 +91,7 @@ class Checker:
         value = self.get(key)
         options = tuple(options)
         if value not in options:
-            raise self.fail(key, f"must be one of {', '.join(options)}; got {value!r}")
+            raise self.fail(key, f"must be one of {', '.join(options)}; got {human(value)}")
         return str(value)
 
     def vector(self, key: str, length: int) -> tuple[float, ...]:
@@ -91,7 +99,8 @@ class Checker:
         try:
             items = [float(v) for v in value]
         except (TypeError, ValueError):
-            raise self.fail(key, f"must be a list of {length} numbers, got {value!r}") from None
+            raise self.fail(key, f"must be a list of {length} numbers, "
+                            f"got {human(value)}") from None
         if len(items) != length:
             raise self.fail(key, f"must have {length} numbers, got {len(items)}")
         return tuple(items)

@@ -75,6 +75,7 @@ class EpisodeResult:
     poses: np.ndarray
     collision_at: tuple[float, float] | None = None
     min_speed: float = 0.0
+    guarded_steps: int = 0  # steps a learned agent gave the safe command (agents.failsafe)
 
     @property
     def spl(self) -> float:
@@ -92,7 +93,7 @@ class EpisodeResult:
                 "goal": [round(v, 3) for v in self.spec.goal],
                 "collision_at": None if self.collision_at is None else
                 [round(v, 3) for v in self.collision_at],
-                "min_speed": round(self.min_speed, 3)}
+                "min_speed": round(self.min_speed, 3), "guarded_steps": self.guarded_steps}
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from neural_rmp.agents.expert_agent import ExpertAgent
+from neural_rmp.config import ConfigError, group_file
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.rollout import Rollout, RolloutParams
 from neural_rmp.sim.episodes import EpisodeSpec, sample_episodes
@@ -68,7 +69,12 @@ class Scene:
         (e.g. ``max_steps``, ``record``)."""
         expert = Expert.from_config(cfg) if expert is None else expert
         planner = Planner(space.floorplan, PlannerParams.from_config(cfg.planner))
-        return cls(space, expert, planner, LaserParams(**cfg.laser),
+        try:
+            laser = LaserParams(**cfg.laser)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"config group laser: {exc} (in {group_file('laser', 'default')}"
+                              " or its overrides)") from None
+        return cls(space, expert, planner, laser,
                    RolloutParams.from_config(cfg.rollout, **rollout_overrides))
 
     def episodes(self, count: int, seed: int, min_path_length: float = 3.0,

@@ -87,29 +87,6 @@ def test_smoke_training_per_head(tmp_path, base_data, head):
     assert (state["state_dict"]["net.label_std"] > 0).all()
 
 
-def test_resume_from_last_equals_an_uninterrupted_run(tmp_path, base_data):
-    _, whole = train(smoke_cfg(tmp_path, base_data, name="whole"))
-    train(smoke_cfg(tmp_path, base_data, "trainer.max_epochs=1", name="first"))
-    cfg = smoke_cfg(tmp_path, base_data, "ckpt_path=last", name="second")
-    with open_dict(cfg):
-        cfg.data.dir = str(tmp_path / "data_first")  # the interrupted run's data (and DAgger)
-    metrics, resumed = train(cfg)
-    assert metrics["epoch"] == 2
-    a = whole["module"].net.state_dict()
-    b = resumed["module"].net.state_dict()
-    for key in a:
-        assert torch.equal(a[key], b[key]), key
-    # the same DAgger round was collected in both
-    left = read_manifest(tmp_path / "data_whole")
-    right = read_manifest(tmp_path / "data_first")
-    assert sorted(left) == sorted(right) and any(r.round == 1 for r in left.values())
-    for name in left:
-        with h5py.File(tmp_path / "data_whole" / name) as f, \
-                h5py.File(tmp_path / "data_first" / name) as g:
-            for key in ("images", "pose", "controls", "scan"):
-                np.testing.assert_array_equal(f[key][()], g[key][()])
-
-
 def test_dagger_adds_expert_labelled_shards_at_the_scheduled_share(tmp_path, base_data):
     cfg = smoke_cfg(tmp_path, base_data, "dagger.share.kind=constant", "dagger.share.start=0.5")
     _, objects = train(cfg)

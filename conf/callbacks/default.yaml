@@ -5,8 +5,16 @@ model_checkpoint:
   monitor: val/loss
   mode: min
   save_top_k: 1
-  save_last: true           # checkpoints/last.ckpt: resume with ckpt_path=last
+  save_last: false          # last.ckpt is its own callback: Lightning >= 2.6 writes save_last
+                            # only on epochs that also saved a best checkpoint
   auto_insert_metric_name: false
+last_checkpoint:            # checkpoints/last.ckpt after every epoch: resume with ckpt_path=last
+  _target_: lightning.pytorch.callbacks.ModelCheckpoint
+  dirpath: ${output_dir}/checkpoints
+  filename: last
+  monitor: null
+  save_top_k: 1
+  enable_version_counter: false
 lr_monitor:
   _target_: lightning.pytorch.callbacks.LearningRateMonitor
   logging_interval: epoch

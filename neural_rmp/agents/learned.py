@@ -6,6 +6,10 @@ the odometry inputs, robot frame) to predictions in label units — a torch netw
 (:class:`neural_rmp.models.predictor.TorchPredictor`) or an exported file
 (:class:`neural_rmp.runtime.predictors.OnnxPredictor`).
 
+A prediction (or the command solved from it) that holds a NaN or infinite value is not used:
+that car gets the safe command (:mod:`neural_rmp.agents.failsafe`: brake toward rest, steering
+held) for the step, and ``guarded`` counts such steps per episode.
+
 ``MixedAgent`` is DAgger's driver: per car and step the expert's command with probability β
 (or when an obstacle is closer than ``takeover_distance``), the learner's otherwise; it keeps
 the expert's inputs and command of every step for the labels.
@@ -19,6 +23,7 @@ from dataclasses import replace
 import numpy as np
 
 from neural_rmp.agents.expert_agent import ExpertAgent
+from neural_rmp.agents.failsafe import BRAKE_DECEL, brake_controls, untrusted_rows
 from neural_rmp.agents.heads import METRIC_MODES, controls_from_prediction
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.rollout import Observation
@@ -32,10 +37,12 @@ class LearnedAgent:
     needs_images = True
 
     def __init__(self, predictor: Predictor, head: str, expert: Expert,
-                 laser_angles: np.ndarray, laser_mount, metric: str = "raw") -> None:
+                 laser_angles: np.ndarray, laser_mount, metric: str = "raw", dt: float = 0.1,
+                 brake_decel: float = BRAKE_DECEL) -> None:
         """``predictor``: numpy batch → predictions of ``head`` in label units; ``laser_angles``
         (beams,) rad and ``laser_mount`` (x, y) m: the depth head's beams; ``metric``: see
-        :func:`neural_rmp.agents.heads.controls_from_prediction`."""
+        :func:`neural_rmp.agents.heads.controls_from_prediction`; ``dt`` s and ``brake_decel``
+        m/s²: the safe command of a guarded step."""
         self.predictor = predictor
         self.head = str(head)
         self.expert = expert
@@ -46,22 +53,22 @@ class LearnedAgent:
         if metric not in METRIC_MODES:
             raise ValueError(f"metric must be one of {METRIC_MODES}, got {metric!r}")
         self.metric = metric
+        self.dt, self.brake_decel = float(dt), float(brake_decel)
+        self.guarded = np.zeros(0, dtype=int)  # per episode: steps given the safe command
 
     def reset(self, cars: int) -> None:
         self.last_prediction = None
+        self.guarded = np.zeros(cars, dtype=int)
         if getattr(self, "escape", None) is not None:
             self.escape.reset(cars)
 
     def predict(self, obs: Observation) -> np.ndarray:
-        """The network's prediction in label units, (B, *label_shape)."""
+        """The network's prediction in label units, (B, *label_shape) (unchecked)."""
         s = obs.state
-        out = np.asarray(self.predictor({
+        return np.asarray(self.predictor({
             "image": obs.images, "waypoint": obs.waypoint,
             "local_velocity": s.local_velocity, "yaw_rate": np.asarray(s.yaw_rate, float),
             "steering": np.asarray(s.steering, float)}), dtype=np.float64)
-        if not np.all(np.isfinite(out)):
-            raise FloatingPointError("the network predicted NaN or infinite values")
-        return out
 
     def controls_from_prediction(self, obs: Observation, predicted: np.ndarray) -> np.ndarray:
         s = obs.state
@@ -81,8 +88,21 @@ class LearnedAgent:
         escape = getattr(self, "escape", None)
         if escape is not None:
             obs = replace(obs, waypoint=escape.waypoints(obs, None))
-        self.last_prediction = self.predict(obs)  # label units, for pictures and films
-        return self.controls_from_prediction(obs, self.last_prediction)
+        predicted = self.predict(obs)
+        self.last_prediction = predicted  # label units, for pictures and films
+        bad = untrusted_rows(predicted)
+        if bad.any():  # the solve sees zeros there; those cars get the safe command below
+            predicted = np.where(bad.reshape((-1,) + (1,) * (predicted.ndim - 1)), 0.0,
+                                 predicted)
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            controls = np.array(self.controls_from_prediction(obs, predicted), dtype=float)
+        bad |= untrusted_rows(controls)
+        if bad.any():
+            controls[bad] = brake_controls(np.asarray(obs.state.speed, float)[bad], self.dt,
+                                           self.brake_decel)
+            if self.guarded.size:
+                np.add.at(self.guarded, obs.car_index[bad], 1)
+        return controls
 
 
 class MixedAgent:

@@ -41,8 +41,10 @@ from neural_rmp.data.shards import (
     remove_stale_temporaries,
     sha256,
     shard_name,
+    writing,
 )
 from neural_rmp.io import atomic_path
+from neural_rmp.ranges import check_ranges
 from neural_rmp.rmp import Expert
 from neural_rmp.scene import OpenWorld, Scene
 from neural_rmp.sim.episodes import HEADINGS
@@ -144,10 +146,22 @@ def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
     """
     gen = GenerationParams.from_config(cfg.data)
     name = shard_name(space.name, gen.round, gen.worker, gen.workers, gen.run)
-    if is_complete(gen.directory, name):
-        check_looks(gen.directory / name, gen.looks)
-        return None
-    remove_stale_temporaries(gen.directory, name)
+
+    def waiting() -> None:
+        tqdm.write(f"{name}: another process is writing it; waiting for it to finish")
+
+    with writing(gen.directory, name, waiting):
+        if is_complete(gen.directory, name):
+            check_looks(gen.directory / name, gen.looks)
+            return None
+        remove_stale_temporaries(gen.directory, name)
+        return _write_shard(space, cfg, gen, name, show_progress, driver)
+
+
+def _write_shard(space: Space, cfg: DictConfig, gen: GenerationParams, name: str,
+                 show_progress: bool, driver: Callable[[OpenWorld], Any]) -> ShardRecord:
+    """Drive this worker's episodes of ``space`` and write them as shard ``name`` (atomically),
+    then list it in the manifest."""
     scene = Scene.from_config(cfg, space, max_steps=gen.max_steps, record=False)
     expert, params, laser_params = scene.expert, scene.rollout_params, scene.laser_params
     seed = gen.seed + 1_000_003 * gen.round
@@ -208,6 +222,7 @@ def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
 
 def generate(cfg: DictConfig) -> list[tuple[str, ShardRecord | None]]:
     """This worker's shards for every configured space: (space, record or None if skipped)."""
+    check_ranges(cfg, "generate")
     gen = GenerationParams.from_config(cfg.data)
     Expert.from_config(cfg)  # a bad config fails before any work
     spaces = resolve_spaces(OmegaConf.to_object(cfg.data.spaces)

@@ -38,8 +38,8 @@ import fcntl
 import hashlib
 import json
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager, contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -198,14 +198,33 @@ def check_shard(path: Path, record: ShardRecord | None = None, verify: str = "si
 
 
 @contextmanager
-def _locked(directory: Path) -> Iterator[None]:
-    directory.mkdir(parents=True, exist_ok=True)
-    with open(directory / ".manifest.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
+def _flock(path: Path, on_wait: Callable[[], None] | None = None) -> Iterator[None]:
+    """Hold an exclusive ``flock`` on ``path`` (created if missing); ``on_wait()`` is called
+    once when another process holds it. The kernel releases the lock of a killed process."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            if on_wait is not None:
+                on_wait()
+            fcntl.flock(lock, fcntl.LOCK_EX)
         try:
             yield
         finally:
             fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def _locked(directory: Path) -> AbstractContextManager[None]:
+    return _flock(Path(directory) / ".manifest.lock")
+
+
+def writing(directory: Path, name: str,
+            on_wait: Callable[[], None] | None = None) -> AbstractContextManager[None]:
+    """The writer's lock of shard ``name``: one process at a time writes it. A second writer
+    waits here until the first has finished (and then finds the shard complete) or died; only
+    the holder may delete a dead writer's temporary files."""
+    return _flock(Path(directory) / f".{name}.lock", on_wait)
 
 
 def read_manifest(directory: Path) -> dict[str, ShardRecord]:
@@ -257,7 +276,8 @@ def is_complete(directory: Path, name: str) -> bool:
 
 
 def remove_stale_temporaries(directory: Path, name: str) -> list[Path]:
-    """Delete temporary files a killed writer of shard ``name`` left behind."""
+    """Delete temporary files a killed writer of shard ``name`` left behind (call while holding
+    :func:`writing`, so that no live writer's file is taken for a dead one's)."""
     stale = sorted(Path(directory).glob(f".{name}.*.tmp"))
     for path in stale:
         path.unlink(missing_ok=True)

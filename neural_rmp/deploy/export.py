@@ -19,6 +19,7 @@ from neural_rmp.deploy.tensorrt import (
 )
 from neural_rmp.io import write_json
 from neural_rmp.models.checkpoint import LoadedNetwork, load_network
+from neural_rmp.ranges import check_ranges
 from neural_rmp.runtime.model_file import ExportError
 
 
@@ -58,6 +59,7 @@ def engine_spec(cfg: DictConfig, loaded: LoadedNetwork) -> EngineSpec:
 
 
 def export(cfg: DictConfig) -> dict:
+    check_ranges(cfg, "export")
     if cfg.ckpt is None:
         raise ConfigError("config key ckpt: give the checkpoint to export (ckpt=PATH)")
     loaded = load_network(str(cfg.ckpt))

@@ -19,6 +19,7 @@ from neural_rmp.eval.trajectories import save_results
 from neural_rmp.io import save_figure, write_json, write_text
 from neural_rmp.models.checkpoint import CheckpointError, LoadedNetwork, load_network
 from neural_rmp.models.predictor import TorchPredictor
+from neural_rmp.ranges import check_ranges
 from neural_rmp.rmp import Expert
 from neural_rmp.runtime.model_file import ExportError, read_metadata
 from neural_rmp.runtime.predictors import OnnxPredictor
@@ -86,7 +87,7 @@ def learned_agent(cfg: DictConfig, world: OpenWorld,
     else:
         predictor, head = TorchPredictor(loaded.net, str(cfg.device)), loaded.net.head
     agent = LearnedAgent(predictor, head, expert, angles, expert.vehicle.laser_mount,
-                         metric=str(cfg.rmp_metric))
+                         metric=str(cfg.rmp_metric), dt=world.rollout.params.dt)
     if bool(cfg.learned_escape):
         agent.use_escape(world.expert_agent())
     return agent
@@ -130,6 +131,8 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
         bar = tqdm(total=len(episodes), desc=space.name, unit="episode", disable=not show_progress)
         results = world.rollout.run(agent, episodes, progress=bar, observer=film)
         bar.close()
+        for result, guarded in zip(results, getattr(agent, "guarded", ()), strict=False):
+            result.guarded_steps = int(guarded)
     if film is not None:
         write_films(film, space, results, expert, camera_params, params.dt, out_dir,
                     str(cfg.agent))
@@ -193,6 +196,7 @@ def evaluate(cfg: DictConfig) -> dict:
     """Evaluate; writes metrics.json, table.md and one trajectory figure per space. With
     several checkpoints each gets its own ``ckpt_K/`` directory and the top-level metrics.json
     holds their mean ± std (see :func:`neural_rmp.eval.metrics.aggregate_runs`)."""
+    check_ranges(cfg, "evaluate")
     out_dir = Path(cfg.output_dir)
     spaces = resolve_spaces(OmegaConf.to_object(cfg.spaces) if not isinstance(cfg.spaces, str)
                             else cfg.spaces)

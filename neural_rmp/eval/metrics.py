@@ -22,7 +22,8 @@ def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[f
 
 
 def summarise(results: Sequence[EpisodeResult], dt: float) -> dict:
-    """Per-space summary: episodes, fraction and interval of each outcome, SPL, rows."""
+    """Per-space summary: episodes, fraction and interval of each outcome, SPL, guarded steps
+    (a learned agent's safe commands), rows."""
     n = len(results)
     out: dict = {"episodes": n}
     for outcome in OUTCOMES:
@@ -32,6 +33,7 @@ def summarise(results: Sequence[EpisodeResult], dt: float) -> dict:
     out["spl"] = float(np.mean([r.spl for r in results])) if n else 0.0
     reached = [r.steps * dt for r in results if r.outcome == "reached"]
     out["time_to_goal_s"] = float(np.mean(reached)) if reached else None
+    out["guarded_steps"] = int(sum(r.guarded_steps for r in results))
     out["rows"] = [r.row(dt) for r in results]
     return out
 
@@ -42,6 +44,7 @@ def mean_over_spaces(spaces: dict[str, dict]) -> dict:
     mean: dict = {k: float(np.mean([s[k] for s in spaces.values()])) for k in (*OUTCOMES, "spl")}
     total = sum(s["episodes"] for s in spaces.values())
     mean["episodes"] = total
+    mean["guarded_steps"] = int(sum(s.get("guarded_steps", 0) for s in spaces.values()))
     for outcome in OUTCOMES:
         k = sum(round(s[outcome] * s["episodes"]) for s in spaces.values())
         mean[f"{outcome}_ci95"] = list(wilson_interval(k, total))

@@ -2,15 +2,22 @@
 
     from neural_rmp.runtime.controller import Controller
     ctl = Controller.from_file("rmp.onnx")             # or a TensorRT .engine on the Jetson
-    speed_cmd, steering_cmd = ctl.step(image, speed, steering, yaw_rate, waypoint)
+    command = ctl.step(image, speed, steering, yaw_rate, waypoint, image_time=stamp)
+    speed_cmd, steering_cmd = command             # command.reason: None, or why it braked
 
 ``step`` takes the camera image (H, W, 3) uint8 RGB, the car's speed m/s, steering angle ψ rad,
 yaw rate rad/s and the waypoint (x, y) m in the robot frame (x forward, y left), runs the
 network, turns its prediction into [v̇, ψ̇] with the expert of the training config (rmp: the
 pull-back solve; depth: the expert on the predicted scan; controls: direct), and integrates
 them over one control period into the speed and steering commands the car's low-level
-controller tracks. Timing statistics (network, solve, whole step) are kept; a step slower than
-the period warns (once per ``warn_every`` misses).
+controller tracks. Timing statistics (network, solve, whole step) are kept.
+
+The controller fails safe: a missing, malformed or NaN input, an out-of-range speed, steering,
+yaw rate or waypoint, a camera frame older than ``Guard.max_frame_age``, a network output or
+command that is not finite, any exception of the network or the solve, or a step over
+``Guard.deadline`` gives the safe command instead (brake toward rest at ``Guard.brake_decel``,
+hold the steering) with the reason in ``Command.reason``; ``step`` itself never raises.
+``faults`` counts the reasons by kind; one warning per ``warn_every`` faults.
 """
 
 from __future__ import annotations
@@ -18,13 +25,17 @@ from __future__ import annotations
 import json
 import time
 import warnings
+from collections import Counter
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from omegaconf import OmegaConf
 
+from neural_rmp.agents.failsafe import BRAKE_DECEL, brake_controls
 from neural_rmp.agents.heads import controls_from_prediction
+from neural_rmp.config import human
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.runtime.model_file import ExportError, read_metadata
 from neural_rmp.runtime.predictors import OnnxPredictor, TensorRTPredictor
@@ -55,11 +66,55 @@ class Timing:
         return out
 
 
+@dataclass(frozen=True)
+class Guard:
+    """When the controller stops trusting a step (seconds, metres, radians)."""
+
+    max_frame_age: float = 0.2          # s between the image's capture and the step
+    deadline: float | None = None       # s a step may take (None: the control period)
+    brake_decel: float = BRAKE_DECEL    # m/s² of the safe command
+    max_speed: float = 5.0              # |speed| m/s accepted as a measurement
+    max_yaw_rate: float = 10.0          # |yaw rate| rad/s accepted
+    steering_margin: float = 0.05       # rad a measured |ψ| may exceed the steering limit
+    max_waypoint_distance: float = 50.0  # m
+
+    def __post_init__(self) -> None:
+        for name in ("max_frame_age", "brake_decel", "max_speed", "max_yaw_rate",
+                     "max_waypoint_distance"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"Guard.{name} must be a finite number > 0, got {value!r}")
+        if not np.isfinite(self.steering_margin) or self.steering_margin < 0:
+            raise ValueError(f"Guard.steering_margin must be >= 0, got {self.steering_margin!r}")
+        if self.deadline is not None and not (np.isfinite(self.deadline) and self.deadline > 0):
+            raise ValueError(f"Guard.deadline must be None or > 0, got {self.deadline!r}")
+
+
+@dataclass(frozen=True)
+class Command:
+    """What the car's low-level controller tracks next period; unpacks as (speed, steering)."""
+
+    speed: float                 # m/s, signed (x forward)
+    steering: float              # rad
+    reason: str | None = None    # why the safe command replaced the network's (None: it did not)
+
+    def __iter__(self) -> Iterator[float]:
+        yield self.speed
+        yield self.steering
+
+    @property
+    def safe(self) -> bool:
+        """Whether this is the safe command (brake, steering held)."""
+        return self.reason is not None
+
+
 class Controller:
-    """Network + solve at a fixed control rate (``rate_hz``, the paper: 25 Hz)."""
+    """Network + solve at a fixed control rate (``rate_hz``, the paper: 25 Hz), failing safe."""
 
     def __init__(self, predictor, meta: dict[str, str], rate_hz: float = 25.0,
-                 warn_every: int = 25) -> None:
+                 warn_every: int = 25, guard: Guard | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        """``clock``: the time base of ``step``'s ``image_time`` (s)."""
         self.predict = predictor
         self.head = meta["head"]
         self.inputs = json.loads(meta["inputs"])
@@ -70,13 +125,21 @@ class Controller:
         self.laser = (np.cos(angles), np.sin(angles),
                       np.asarray(self.vehicle.laser_mount, dtype=float))
         self.camera = json.loads(meta["camera"])
+        if not (np.isfinite(rate_hz) and rate_hz > 0):
+            raise ValueError(f"rate_hz must be a finite number > 0, got {rate_hz!r}")
         self.period = 1.0 / float(rate_hz)
+        self.guard = guard or Guard()
+        self.deadline = self.guard.deadline or self.period
+        self.clock = clock
         self.warn_every = int(warn_every)
         self.timing = Timing()
+        self.faults: Counter[str] = Counter()
+        self.last_steering = 0.0  # rad, the last steering command
 
     @classmethod
     def from_file(cls, path: str | Path, rate_hz: float = 25.0, threads: int = 1,
-                  onnx_for_metadata: str | Path | None = None) -> Controller:
+                  onnx_for_metadata: str | Path | None = None,
+                  guard: Guard | None = None) -> Controller:
         """From an ONNX file, or a TensorRT ``.engine`` (its metadata from the ONNX file it was
         built from: ``onnx_for_metadata``, default the same name with ``.onnx``)."""
         path = Path(path)
@@ -84,12 +147,13 @@ class Controller:
             source = Path(onnx_for_metadata) if onnx_for_metadata else path.with_suffix(".onnx")
             if not path.is_file():
                 raise ExportError(f"{path}: TensorRT engine does not exist")
-            return cls(TensorRTPredictor(path), read_metadata(source), rate_hz)
-        return cls(OnnxPredictor(path, threads), read_metadata(path), rate_hz)
+            return cls(TensorRTPredictor(path), read_metadata(source), rate_hz, guard=guard)
+        return cls(OnnxPredictor(path, threads), read_metadata(path), rate_hz, guard=guard)
 
     def predict_batch(self, images: np.ndarray, speed, steering, yaw_rate, waypoint
                       ) -> np.ndarray:
-        """Predictions (B, ...) in label units for B cars (images (B, H, W, 3) uint8)."""
+        """Predictions (B, ...) in label units for B cars (images (B, H, W, 3) uint8);
+        FloatingPointError when one is NaN or infinite."""
         speed = np.atleast_1d(np.asarray(speed, float))
         batch = {"image": np.asarray(images), "waypoint": np.asarray(waypoint, float
                                                                       ).reshape(-1, 2),
@@ -111,31 +175,131 @@ class Controller:
                                         np.atleast_1d(np.asarray(yaw_rate, float)), velocity,
                                         np.asarray(waypoint, float).reshape(-1, 2), self.laser)
 
-    def step(self, image: np.ndarray, speed: float, steering: float, yaw_rate: float,
-             waypoint) -> tuple[float, float]:
-        """(speed command m/s, steering command rad) for the next control period."""
+    def check_inputs(self, image, speed, steering, yaw_rate, waypoint,
+                     image_time: float | None, now: float) -> str | None:
+        """Why these inputs cannot be trusted (one line), or None."""
+        g = self.guard
+        shape = (int(self.camera["height"]), int(self.camera["width"]), 3)
+        if image is None:
+            return "input: no camera image"
+        image = np.asarray(image)
+        if image.shape != shape or image.dtype != np.uint8:
+            return (f"input: camera image is {image.dtype}{list(image.shape)}, expected "
+                    f"uint8{list(shape)}")
+        values = {"speed": speed, "steering": steering, "yaw_rate": yaw_rate}
+        for name, value in values.items():
+            if not _is_finite_scalar(value):
+                return f"input: {name} is {value!r}, not a finite number"
+        w = np.asarray(waypoint, dtype=float) if _numeric(waypoint) else None
+        if w is None or w.shape != (2,) or not np.all(np.isfinite(w)):
+            return f"input: waypoint is {waypoint!r}, not two finite numbers (m)"
+        limit = self.vehicle.steering_limit + g.steering_margin
+        if abs(float(speed)) > g.max_speed:
+            return f"input: |speed| {human(float(speed))} m/s > {human(g.max_speed)} m/s"
+        if abs(float(steering)) > limit:
+            return f"input: |steering| {human(float(steering))} rad > {human(limit)} rad"
+        if abs(float(yaw_rate)) > g.max_yaw_rate:
+            return (f"input: |yaw rate| {human(float(yaw_rate))} rad/s > "
+                    f"{human(g.max_yaw_rate)} rad/s")
+        if float(np.hypot(*w)) > g.max_waypoint_distance:
+            return (f"input: waypoint {human(float(np.hypot(*w)))} m away > "
+                    f"{human(g.max_waypoint_distance)} m")
+        if image_time is not None:
+            if not _is_finite_scalar(image_time):
+                return f"input: image_time is {image_time!r}, not a finite number"
+            age = now - float(image_time)
+            if age > g.max_frame_age:
+                return (f"stale frame: the image is {1e3 * age:.0f} ms old > "
+                        f"{1e3 * g.max_frame_age:.0f} ms")
+        return None
+
+    def safe_command(self, speed, steering) -> tuple[float, float]:
+        """Brake toward rest at the guard's deceleration; hold the steering (the measured
+        angle when it is finite and within the limit, else the last command)."""
+        v = float(speed) if _is_finite_scalar(speed) else float("nan")
+        if np.isfinite(v) and abs(v) <= self.guard.max_speed:
+            accel = brake_controls(np.array([v]), self.period, self.guard.brake_decel)[0, 0]
+            speed_cmd = v + float(accel) * self.period
+        else:
+            speed_cmd = 0.0
+        limit = self.vehicle.steering_limit
+        hold = (float(steering) if _is_finite_scalar(steering)
+                and abs(float(steering)) <= limit + self.guard.steering_margin
+                else self.last_steering)
+        return speed_cmd, float(np.clip(hold, -limit, limit))
+
+    def step(self, image: np.ndarray | None, speed: float, steering: float, yaw_rate: float,
+             waypoint, image_time: float | None = None) -> Command:
+        """The command for the next control period. ``image_time``: when the image was
+        captured, on this controller's ``clock`` (s; None: not checked)."""
         start = time.perf_counter()
-        predicted = self.predict_batch(np.asarray(image)[None], speed, steering, yaw_rate,
-                                       waypoint)
-        mid = time.perf_counter()
-        accel, steer_rate = self.controls(predicted, speed, steering, yaw_rate, waypoint)[0]
+        reason = self.check_inputs(image, speed, steering, yaw_rate, waypoint, image_time,
+                                   self.clock())
+        mid = start
+        command = None
+        if reason is None:
+            try:
+                predicted = self.predict_batch(np.asarray(image)[None], speed, steering,
+                                               yaw_rate, waypoint)
+                mid = time.perf_counter()
+                with np.errstate(all="ignore"):
+                    accel, steer_rate = self.controls(predicted, speed, steering, yaw_rate,
+                                                      waypoint)[0]
+                if not (np.isfinite(accel) and np.isfinite(steer_rate)):
+                    raise FloatingPointError("the solve gave a NaN or infinite command")
+                command = self._integrate(float(accel), float(steer_rate), speed, steering)
+            except FloatingPointError as exc:
+                reason = f"not finite: {exc}"
+            except Exception as exc:  # the control loop never raises
+                reason = f"error: {type(exc).__name__}: {exc}"
+        end = time.perf_counter()
+        if reason is None and end - start > self.deadline:
+            reason = (f"deadline: the step took {1e3 * (end - start):.1f} ms > "
+                      f"{1e3 * self.deadline:.1f} ms")
+        if reason is not None:
+            command = self.safe_command(speed, steering)
+            self._fault(reason)
+        t = self.timing
+        t.add("step", end - start)
+        if mid > start:
+            t.add("network", mid - start)
+            t.add("solve", end - mid)
+        t.steps += 1
+        if end - start > self.period:
+            t.missed += 1
+        self.last_steering = command[1]
+        return Command(command[0], command[1], reason)
+
+    def _integrate(self, accel: float, steer_rate: float, speed, steering) -> tuple[float, float]:
+        """[v̇, ψ̇] over one period → (speed, steering) commands within the vehicle's limits."""
         v = self.vehicle
         steer_rate = float(np.clip(steer_rate, -v.steering_rate_limit, v.steering_rate_limit))
-        speed_cmd = float(speed) + float(accel) * self.period
+        speed_cmd = float(speed) + accel * self.period
         if v.speed_cap is not None:
             speed_cmd = float(np.clip(speed_cmd, -v.speed_cap, v.speed_cap))
         steering_cmd = float(np.clip(float(steering) + steer_rate * self.period,
                                      -v.steering_limit, v.steering_limit))
-        end = time.perf_counter()
-        t = self.timing
-        t.add("network", mid - start)
-        t.add("solve", end - mid)
-        t.add("step", end - start)
-        t.steps += 1
-        if end - start > self.period:
-            t.missed += 1
-            if t.missed % self.warn_every == 1:
-                warnings.warn(f"control step took {1e3 * (end - start):.1f} ms, over the "
-                              f"{1e3 * self.period:.1f} ms period ({t.missed} of {t.steps} "
-                              "steps missed)", RuntimeWarning, stacklevel=2)
         return speed_cmd, steering_cmd
+
+    def _fault(self, reason: str) -> None:
+        kind = reason.split(":", 1)[0]
+        self.faults[kind] += 1
+        total = sum(self.faults.values())
+        if total % self.warn_every == 1 or self.warn_every == 1:
+            warnings.warn(f"safe command (brake, steering held): {reason} ({total} of "
+                          f"{self.timing.steps + 1} steps)", RuntimeWarning, stacklevel=3)
+
+
+def _numeric(value) -> bool:
+    try:
+        np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def _is_finite_scalar(value) -> bool:
+    if isinstance(value, bool) or not _numeric(value):
+        return False
+    a = np.asarray(value, dtype=float)
+    return a.shape == () and bool(np.isfinite(a))

@@ -20,6 +20,7 @@ from neural_rmp.data.generate import ensure_shards
 from neural_rmp.data.logs import check_imported
 from neural_rmp.io import write_json
 from neural_rmp.models.build import build_net
+from neural_rmp.ranges import check_ranges
 from neural_rmp.training.console import quiet_lightning_logging
 from neural_rmp.training.dagger import DaggerPlan, check_dagger
 
@@ -70,6 +71,7 @@ def initial_network(cfg: DictConfig):
 
 def train(cfg: DictConfig, extra_callbacks: Sequence[L.Callback] = ()) -> tuple[dict, dict]:
     """Fit one head; returns (final metrics, {trainer, module, datamodule, checkpoint dir})."""
+    check_ranges(cfg, "train")
     quiet_lightning_logging()
     L.seed_everything(int(cfg.seed), workers=True)
     checkpoint = resolve_checkpoint(cfg)
