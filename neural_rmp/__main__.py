@@ -19,7 +19,7 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from neural_rmp.config import ConfigError, config_dir
+from neural_rmp.config import ConfigError, config_dir, one_line
 from neural_rmp.io import write_json
 from neural_rmp.ranges import check_ranges
 from neural_rmp.rmp import Expert
@@ -98,7 +98,7 @@ def _hydra_main(cfg: DictConfig) -> None:
     try:
         run(cfg)
     except pipeline_errors() as exc:  # one clear line, no traceback
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {one_line(exc)}", file=sys.stderr)
         sys.exit(2)
     print(f"done in {time.perf_counter() - started:.1f} s")
 

@@ -31,14 +31,51 @@ def human(value: Any) -> str:
     return str(value) if isinstance(value, int) else f"{value:.10g}"
 
 
+def one_line(error: BaseException | str) -> str:
+    """An error message on one line (line breaks and runs of spaces become one space)."""
+    return " ".join(str(error).split())
+
+
 class ConfigError(ValueError):
     """A config value is missing or invalid; the message names the key and the file."""
 
 
+def search_path() -> list[Path]:
+    """The directories configs are read from: this run's Hydra search path (``--config-dir``
+    included) when a Hydra app is running, else the package's config directory."""
+    dirs = [config_dir()]
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        if HydraConfig.initialized():
+            for source in HydraConfig.get().runtime.config_sources:
+                if source.schema == "file":
+                    dirs.append(Path(source.path))
+    except (ImportError, ValueError, AttributeError):
+        pass
+    return dirs
+
+
+def chosen_option(group: str) -> str | None:
+    """The option of config group ``group`` this Hydra run chose (None outside a Hydra app)."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        if HydraConfig.initialized():
+            choice = HydraConfig.get().runtime.choices.get(group)
+            return None if choice is None else str(choice)
+    except (ImportError, ValueError, AttributeError):
+        pass
+    return None
+
+
 def group_file(group: str, name: str) -> str:
     """Path of the YAML that defines option ``name`` of config group ``group`` (for messages)."""
-    path = config_dir() / group / f"{name}.yaml"
-    return str(path) if path.is_file() else f"{group}={name} (no file {path})"
+    for directory in search_path():
+        path = directory / group / f"{name}.yaml"
+        if path.is_file():
+            return str(path)
+    return f"{group}={name} (no file {config_dir() / group / f'{name}.yaml'})"
 
 
 def compose(config_name: str = "main", overrides: Sequence[str] = ()) -> DictConfig:

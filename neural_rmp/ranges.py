@@ -19,7 +19,7 @@ from typing import Any
 
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
-from neural_rmp.config import ConfigError, config_dir, group_file, human
+from neural_rmp.config import ConfigError, chosen_option, config_dir, group_file, human
 
 GROUPS = ("callbacks", "dagger", "data", "debug", "expert", "laser", "logger", "model", "paths",
           "planner", "rollout", "trainer", "vehicle")
@@ -313,6 +313,7 @@ def origin_of(key: str, cfg: Mapping[str, Any], entry: str) -> str:
     if "." in key and head in GROUPS:
         node = cfg.get(head)
         name = node.get("name") if isinstance(node, Mapping | DictConfig) else None
+        name = chosen_option(head) or name
         if name:
             return group_file(head, str(name))
         default = config_dir() / head / "default.yaml"

@@ -16,7 +16,7 @@ import sys
 import hydra
 from omegaconf import DictConfig
 
-from neural_rmp.config import ConfigError, config_dir
+from neural_rmp.config import ConfigError, config_dir, one_line
 from neural_rmp.sim.floorplan import FloorplanError
 from neural_rmp.sim.planner import NoPathError
 
@@ -28,7 +28,7 @@ def main(cfg: DictConfig) -> None:
     try:
         metrics = evaluate(cfg)
     except (ConfigError, FloorplanError, NoPathError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {one_line(exc)}", file=sys.stderr)
         sys.exit(2)
     for name, s in metrics["spaces"].items():
         print(f"{name:<12} reached {100 * s['reached']:5.1f} %  collision "

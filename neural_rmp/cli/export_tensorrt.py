@@ -18,7 +18,7 @@ import sys
 import hydra
 from omegaconf import DictConfig
 
-from neural_rmp.config import config_dir
+from neural_rmp.config import config_dir, one_line
 
 
 @hydra.main(config_path=str(config_dir()), config_name="export", version_base="1.3")
@@ -31,7 +31,7 @@ def main(cfg: DictConfig) -> None:
     try:
         summary = export(cfg)
     except (ConfigError, CheckpointError, ExportError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {one_line(exc)}", file=sys.stderr)
         sys.exit(2)
     if not summary["parity_ok"]:
         sys.exit(1)

@@ -15,7 +15,7 @@ import sys
 import hydra
 from omegaconf import DictConfig
 
-from neural_rmp.config import ConfigError, config_dir
+from neural_rmp.config import ConfigError, config_dir, one_line
 from neural_rmp.data.shards import ShardError
 from neural_rmp.models.module import NonFiniteLossError
 
@@ -27,7 +27,7 @@ def main(cfg: DictConfig) -> None:
     try:
         metrics, _ = train(cfg)
     except (ConfigError, ShardError, NonFiniteLossError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {one_line(exc)}", file=sys.stderr)
         sys.exit(2)
     shown = {k: round(v, 4) for k, v in metrics.items() if k.startswith("val/")}
     print(f"trained {cfg.name}: epoch {metrics['epoch']}, {shown}")

@@ -28,7 +28,7 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from neural_rmp.agents.expert_agent import ExpertAgent
-from neural_rmp.config import Checker, ConfigError, config_dir, group_file
+from neural_rmp.config import Checker, ConfigError, config_dir, group_file, one_line
 from neural_rmp.data.recorder import EpisodeRecorder
 from neural_rmp.data.shards import (
     ShardError,
@@ -265,7 +265,7 @@ def main(cfg: DictConfig) -> None:
     try:
         results = generate(cfg)
     except (ConfigError, FloorplanError, NoPathError, ShardError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {one_line(exc)}", file=sys.stderr)
         sys.exit(2)
     print("\n".join(summary_lines(results, Path(str(cfg.data.dir)))))
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from neural_rmp.config import ConfigError, compose
+from neural_rmp.config import ConfigError, compose, one_line
 from neural_rmp.data.dataset import ShardDataset
 from neural_rmp.data.shards import ShardError, read_manifest
 from neural_rmp.rmp import Expert
@@ -121,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
         png = save_figure(samples_figure(dataset, dataset.batch(picked, augment=False)),
                           args.png or args.directory / "samples.png")
     except (ShardError, ConfigError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {one_line(exc)}", file=sys.stderr)
         return 2
     print(f"\nsample grid: {png}")
     return 0

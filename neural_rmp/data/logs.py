@@ -32,6 +32,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from neural_rmp.agents.expert_agent import ExpertAgent
+from neural_rmp.config import one_line
 from neural_rmp.data.recorder import EpisodeRecorder
 from neural_rmp.data.shards import ShardRecord, ShardWriter, add_to_manifest, shard_name
 from neural_rmp.geometry2d import beam_end_points
@@ -236,7 +237,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{r.file}: {r.episodes} segments, {r.frames} frames")
             print(f"shards and manifest: {args.out / 'manifest.json'}")
     except (LogError, ConfigError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {one_line(exc)}", file=sys.stderr)
         return 2
     return 0
 

@@ -16,6 +16,7 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
+from neural_rmp.config import one_line
 from neural_rmp.data.shards import ShardError, ShardRecord, read_manifest, remove_from_manifest
 
 
@@ -64,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
         if not args.dry_run:
             remove_from_manifest(args.directory, [r.file for r in records])
     except ShardError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {one_line(exc)}", file=sys.stderr)
         return 2
     return 0
 

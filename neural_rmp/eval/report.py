@@ -19,6 +19,7 @@ import json
 import sys
 from pathlib import Path
 
+from neural_rmp.config import one_line
 from neural_rmp.eval.metrics import aggregate_runs, table1_markdown
 from neural_rmp.eval.trajectories import load_results
 from neural_rmp.io import write_json, write_text
@@ -156,7 +157,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         build_report(parse_runs(args.runs), args.out, args.episodes)
     except (ReportError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {one_line(exc)}", file=sys.stderr)
         return 2
     print((args.out / "table.md").read_text())
     print(f"report: {args.out}")

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from neural_rmp.config import human
 from neural_rmp.sim.generator import stable_seed
 from neural_rmp.sim.planner import NoPathError, Planner
 
@@ -37,17 +38,19 @@ def sample_episodes(name: str, planner: Planner, count: int, seed: int, clearanc
     if heading not in HEADINGS:
         raise ValueError(f"heading must be one of {HEADINGS}, got {heading!r}")
     rng = np.random.default_rng([seed, stable_seed(name) % 2**32])
+    plan = planner.floorplan
+    where = getattr(plan, "source", None) or name  # a map's file, else the space's name
     cells = np.argwhere(planner.clearance >= clearance)
     if len(cells) < 2:
-        raise NoPathError(f"{name}: no free cell has {clearance} m of clearance for a start")
-    plan = planner.floorplan
+        raise NoPathError(f"{where}: no free cell has {human(clearance)} m of clearance for a "
+                          "start (nothing drivable for this car at this resolution)")
     episodes: list[EpisodeSpec] = []
     attempts = 0
     while len(episodes) < count:
         attempts += 1
         if attempts > 100 * count + 100:
-            raise NoPathError(f"{name}: found only {len(episodes)} of {count} start/goal pairs "
-                              f"at least {min_path_length} m apart along a path")
+            raise NoPathError(f"{where}: found only {len(episodes)} of {count} start/goal "
+                              f"pairs at least {human(min_path_length)} m apart along a path")
         a, b = rng.integers(len(cells), size=2)
         if a == b:
             continue

@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 import yaml
 
+from neural_rmp.config import one_line
 from neural_rmp.io import atomic_path
 from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan, FloorplanError
 
@@ -38,7 +39,7 @@ def read_ros_map(yaml_path: str | Path, name: str | None = None) -> Floorplan:
     try:
         meta = yaml.safe_load(yaml_path.read_text())
     except yaml.YAMLError as exc:
-        raise FloorplanError(f"{yaml_path}: not valid YAML ({exc})") from None
+        raise FloorplanError(f"{yaml_path}: not valid YAML ({one_line(exc)})") from None
     if not isinstance(meta, dict):
         raise FloorplanError(f"{yaml_path}: expected a mapping of map_server keys")
     missing = [key for key in REQUIRED_KEYS if key not in meta]

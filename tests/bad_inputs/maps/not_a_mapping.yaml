@@ -1,0 +1,2 @@
+- image: room.pgm
+- resolution: 0.05
