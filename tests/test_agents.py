@@ -86,11 +86,26 @@ def drive(head_or_agent, checkpoint: Path | None, steps: int = 40):
 
 @pytest.mark.parametrize("head", HEADS)
 def test_each_agent_drives_a_smoke_checkpoint(checkpoints, head):
-    results, _ = drive(head, checkpoints[head])
-    assert len(results) == 3
-    for r in results:
-        assert r.outcome in ("reached", "collision", "stuck", "timeout")
-        assert 1 <= r.steps <= 40 and np.isfinite(r.poses).all()
+    """Each head's network closes the loop, deterministically, and each episode's outcome
+    matches where its trajectory ended."""
+    results, agent = drive(head, checkpoints[head])
+    again, _ = drive(head, checkpoints[head])
+    expert = agent.expert
+    assert len(results) == 3 and agent.guarded.sum() == 0  # no step needed the safe command
+    for r, s in zip(results, again, strict=True):
+        np.testing.assert_array_equal(r.poses, s.poses)  # the same network drives the same way
+        assert len(r.poses) == r.steps + 1
+        step = np.hypot(*np.diff(r.poses[:, :2], axis=0).T)
+        assert r.travelled == pytest.approx(step.sum())
+        end = r.poses[-1, :2]
+        at_goal = np.hypot(*(end - np.asarray(r.spec.goal))) < 1.5 * expert.vehicle.radius
+        assert (r.outcome == "reached") == at_goal
+        if r.outcome == "collision":
+            assert np.allclose(r.collision_at, end)
+        else:
+            assert r.collision_at is None
+        if r.outcome == "timeout":
+            assert r.steps == 40
     assert any(r.travelled > 0.0 for r in results)  # the predicted commands moved the cars
 
 

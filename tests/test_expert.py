@@ -167,17 +167,25 @@ def test_fused_backend_equals_the_array_form(overrides, rng):
                                rtol=1e-10)
 
 
-def test_fused_backend_with_extra_rmps_is_the_array_form(rng):
+def test_fused_backend_applies_extra_rmps_as_their_behaviour_says(rng):
+    """With a speed-limit leaf on the front points (0.3 m/s), the fused backend (which hands
+    extra RMPs to the array form) brakes cars driving at 0.8 m/s harder than the plain expert,
+    and leaves cars at 0.1 m/s (below the limit, the leaf switched off) as they were."""
     extra = ("+expert.extra_rmps.slow._target_=neural_rmp.rmp.leaves.SpeedLimitRMP",
              "+expert.extra_rmps.slow.points=[0,1,11]", "+expert.extra_rmps.slow.max_speed=0.3")
-    fused = make_expert("expert.backend=fused", *extra)
-    arrays = make_expert("expert.backend=numba", *extra)
+    limited = make_expert("expert.backend=fused", *extra)
     plain = make_expert("expert.backend=fused")
-    args = (rng.uniform(-0.3, 0.3, 6), rng.normal(0, 0.3, 6),
-            np.stack((rng.uniform(0.4, 0.9, 6), np.zeros(6)), -1), rng.uniform(-3, 3, (6, 50, 2)),
-            rng.uniform(1, 4, (6, 2)))
-    np.testing.assert_array_equal(fused.solve(*args).controls, arrays.solve(*args).controls)
-    assert not np.allclose(fused.solve(*args).controls, plain.solve(*args).controls)
+    n = 8
+    steering, yaw_rate = rng.uniform(-0.2, 0.2, n), rng.normal(0, 0.2, n)
+    obstacles, waypoint = rng.uniform(2, 4, (n, 50, 2)), rng.uniform(1, 4, (n, 2))
+    for speed in (0.8, 0.1):
+        velocity = np.stack((np.full(n, speed), np.zeros(n)), -1)
+        args = (steering, yaw_rate, velocity, obstacles, waypoint)
+        with_leaf, without = limited.solve(*args).controls, plain.solve(*args).controls
+        if speed > 0.3:
+            assert np.all(with_leaf[:, 0] < without[:, 0] - 0.05), (with_leaf, without)
+        else:
+            np.testing.assert_allclose(with_leaf, without, rtol=2e-3)  # sigmoid tail: 1e-4
 
 
 def test_fused_backend_obstacle_cutoff_equals_the_array_form(rng):

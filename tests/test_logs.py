@@ -98,10 +98,14 @@ def validation_loss(net, directory) -> float:
     return float(error.square().reshape(len(error), -1).sum(1).mean())
 
 
-def test_finetuning_lowers_the_loss_on_the_new_style_logs(base, logs, tmp_path):
-    # The loss on the logs it is tuned on; on the 3 held-out episodes the smoke net moves within
-    # noise (measured 40.1 -> 39.0 with session 6's expert labels, 40.0 -> 40.9 with session 7's).
+def test_finetuning_fits_the_new_style_logs_without_losing_held_out_ones(base, logs, tmp_path):
+    """The claim this smoke-sized run supports: fine-tuning lowers the loss on the logs it is
+    tuned on (by more than 3 %), and on held-out logs of the same style it does not get worse
+    by more than 10 % (it moves within noise there: measured 40.1 -> 39.0 and 40.0 -> 40.9
+    with two expert versions). A held-out gain needs a larger network and more data than a
+    test can train."""
     before = validation_loss(load_network(base).net, logs["train"])
+    held_before = validation_loss(load_network(base).net, logs["val"])
     cfg = compose("train", ["experiment=finetune", MEMORY, f"init_from={base}",
                             f"data.dir={logs['train']}", f"paths.runs_dir={tmp_path}",
                             "trainer.max_epochs=5", "data.loader.num_workers=0",
@@ -113,6 +117,8 @@ def test_finetuning_lowers_the_loss_on_the_new_style_logs(base, logs, tmp_path):
     assert cfg.model.name == "rmp" and tuned.stats_ready  # the checkpoint's normalisation
     after = validation_loss(tuned, logs["train"])
     assert after < 0.97 * before, (before, after)  # measured: 62.5 -> 56.6
+    held_after = validation_loss(tuned, logs["val"])
+    assert held_after < 1.10 * held_before, (held_before, held_after)
 
 
 def test_finetune_needs_imported_logs_and_a_checkpoint(tmp_path, checkpoints):

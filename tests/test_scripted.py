@@ -77,7 +77,10 @@ def test_main_job_writes_plot_and_summary(tmp_path):
     png = (out / "scenarios.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     assert not list(out.glob(".*.tmp"))  # atomic writes leave no temporary files
-    assert 0.0 <= summary["evaluation"]["expert"]["reached"] <= 1.0
+    metrics_path = out / "evaluation" / "expert" / "metrics.json"
+    reached = json.loads(metrics_path.read_text())["mean"]["reached"]
+    assert summary["evaluation"]["expert"]["reached"] == reached
+    assert reached >= 0.75  # the default expert in home_h1 (seed 0): 4 of 4 measured
     assert set(summary["seconds"]) == {"scenarios", "evaluate"}  # only the stages asked for
     metrics = json.loads((out / "evaluation" / "expert" / "metrics.json").read_text())
     assert metrics["spaces"]["home_h1"]["episodes"] == 4

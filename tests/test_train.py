@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 import sys
@@ -87,6 +88,28 @@ def test_smoke_training_per_head(tmp_path, base_data, head):
     assert (state["state_dict"]["net.label_std"] > 0).all()
 
 
+class EpochLosses(L.Callback):
+    """The mean training loss of each epoch."""
+
+    def __init__(self) -> None:
+        self.losses: list[float] = []
+
+    def on_train_epoch_end(self, trainer, pl_module) -> None:
+        self.losses.append(float(trainer.callback_metrics["train/loss"]))
+
+
+def test_training_lowers_the_loss_on_a_fixed_tiny_set(tmp_path, base_data):
+    """Overfitting three fixed batches (no augmentation, no DAgger): the loss falls to under
+    a fifth of the first epoch's (Adam at a constant 1e-3)."""
+    losses = EpochLosses()
+    train(smoke_cfg(tmp_path, base_data, "debug=overfit", "trainer.max_epochs=12",
+                    "trainer.limit_train_batches=null", "trainer.limit_val_batches=0",
+                    "model.module.lr=1e-3", "model.module.gamma=1.0"),
+          extra_callbacks=[losses])
+    assert len(losses.losses) == 12 and np.isfinite(losses.losses).all()
+    assert losses.losses[-1] < 0.2 * losses.losses[0], losses.losses
+
+
 def test_dagger_adds_expert_labelled_shards_at_the_scheduled_share(tmp_path, base_data):
     cfg = smoke_cfg(tmp_path, base_data, "dagger.share.kind=constant", "dagger.share.start=0.5")
     _, objects = train(cfg)
@@ -94,6 +117,12 @@ def test_dagger_adds_expert_labelled_shards_at_the_scheduled_share(tmp_path, bas
     manifest = read_manifest(Path(cfg.data.dir))
     dagger = [r for r in manifest.values() if r.round == 1]
     assert len(dagger) == 1 and dagger[0].frames > 0
+    # the learner drove a share of the car-steps close to 1 - beta (beta = 0.5 in round 1)
+    with h5py.File(Path(cfg.data.dir) / dagger[0].file) as f:
+        driven = json.loads(f.attrs["driven"])
+    steps = driven["learner"] + driven["expert"]
+    assert steps >= 100
+    assert abs(driven["learner"] / steps - 0.5) < 4 * np.sqrt(0.25 / steps)
     sampler = datamodule.last_sampler  # epoch 1
     assert sampler.dagger_fraction == pytest.approx(0.5, abs=0.01)
     picked = np.asarray(sampler.indices)

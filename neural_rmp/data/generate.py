@@ -174,6 +174,7 @@ def _write_shard(space: Space, cfg: DictConfig, gen: GenerationParams, name: str
     cam = gen.camera
     outcomes: dict[str, int] = {}
     dropped: dict[str, int] = {}
+    driven: dict[str, int] = {}
     writer: ShardWriter | None = None
     bar = tqdm(total=len(episodes), desc=name, unit="episode", disable=not show_progress)
     with atomic_path(gen.directory / name) as tmp:
@@ -200,6 +201,10 @@ def _write_shard(space: Space, cfg: DictConfig, gen: GenerationParams, name: str
                 for r in world.rollout.run(agent, chosen, bar, recorder, chosen_lights,
                                            max_active=gen.cars):
                     outcomes[r.outcome] = outcomes.get(r.outcome, 0) + 1
+                for who in ("learner", "expert"):  # DAgger: who drove how many car-steps
+                    steps = getattr(agent, f"{who}_steps", None)
+                    if steps is not None:
+                        driven[who] = driven.get(who, 0) + int(steps)
                 for key, value in recorder.dropped.items():
                     dropped[key] = dropped.get(key, 0) + value
         bar.close()
@@ -210,7 +215,7 @@ def _write_shard(space: Space, cfg: DictConfig, gen: GenerationParams, name: str
                  "space": space.name, "code_version": code_version(), "dt": params.dt,
                  "outcomes": json.dumps(outcomes), "dropped": json.dumps(dropped),
                  "expert": str(cfg.expert.name), "vehicle": str(cfg.vehicle.name),
-                 "looks": gen.looks}
+                 "looks": gen.looks, "driven": json.dumps(driven)}
         frames, kept = writer.frames, len(writer.episode_rows)
         writer.close(attrs, laser_params.angles, expert.vehicle.laser_mount)
         size, digest = tmp.stat().st_size, sha256(tmp)
