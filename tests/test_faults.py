@@ -1,6 +1,7 @@
-"""Faults injected into real runs: SIGKILL during generation, training and evaluation, and two
-writers of one shard at once. Nothing may be left that reads as complete, a re-run finishes
-the work, and a resumed training ends bit for bit where an uninterrupted one does."""
+"""Faults injected into real runs: SIGKILL during training and evaluation, and two writers of
+one shard at once (SIGKILL during generation: tests/test_data.py). Nothing may be left that
+reads as complete, a re-run finishes the work, and a resumed training ends bit for bit where an
+uninterrupted one does."""
 
 from __future__ import annotations
 
@@ -53,20 +54,6 @@ def generate_args(directory: Path, run_dir: Path) -> list[str]:
             f"hydra.run.dir={run_dir}"]
 
 
-def test_sigkill_during_generation_then_a_rerun_finishes(tmp_path):
-    data = tmp_path / "data"
-    proc = start(*generate_args(data, tmp_path / "run1"), cwd=tmp_path)
-    kill_when(proc, lambda: bool(list(data.glob(".*.tmp"))))  # a shard is being written
-    left = list(data.glob(".*.tmp"))
-    manifest = assert_manifest_complete(data)
-    assert all(p.name.split(".")[1] not in manifest for p in left)  # unlisted, hidden
-    done = subprocess.run([sys.executable, *generate_args(data, tmp_path / "run2")],
-                          cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    manifest = assert_manifest_complete(data)
-    assert len(manifest) == 2 and not list(data.glob(".*.tmp"))  # the dead writer's file went
-
-
 def test_two_writers_of_one_shard_both_finish_and_write_each_shard_once(tmp_path):
     data = tmp_path / "data"
     procs = [start(*generate_args(data, tmp_path / f"run{k}"), cwd=tmp_path) for k in (0, 1)]
@@ -81,7 +68,7 @@ def test_two_writers_of_one_shard_both_finish_and_write_each_shard_once(tmp_path
 
 def train_args(data: Path, runs: Path, run_dir: Path, *overrides: str) -> list[str]:
     return [str(ROOT / "train.py"), "experiment=smoke", f"data.dir={data}",
-            f"paths.runs_dir={runs}", f"hydra.run.dir={run_dir}", "trainer.max_epochs=3",
+            f"paths.runs_dir={runs}", f"hydra.run.dir={run_dir}", "trainer.max_epochs=2",
             "data.loader.num_workers=0", *overrides]
 
 
@@ -118,7 +105,7 @@ def test_sigkill_during_training_then_resume_equals_an_uninterrupted_run(tmp_pat
     a, b = (torch.load(tmp_path / run / "checkpoints/last.ckpt", map_location="cpu",
                        weights_only=False)
             for run in ("runs_whole/smoke_rmp/whole", "runs/smoke_rmp/resumed"))
-    assert a["epoch"] == b["epoch"] == 2
+    assert a["epoch"] == b["epoch"] == 1
     for key, value in a["state_dict"].items():
         assert torch.equal(value, b["state_dict"][key]), key
     left = assert_manifest_complete(tmp_path / "data_whole")

@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from neural_rmp.config import ConfigError, compose, config_dir
@@ -165,7 +165,7 @@ FUZZ = given(entry=st.sampled_from(["evaluate", "train"]), data=st.data(), value
 @FUZZ
 def test_fuzzed_numeric_overrides_build_or_give_one_config_error(entry, data, value):
     key = data.draw(st.sampled_from(EVALUATE_KEYS if entry == "evaluate" else TRAIN_KEYS))
-    fuzz_override(entry, key, value)
+    event(fuzz_override(entry, key, value))  # counted by --hypothesis-show-statistics
 
 
 @pytest.mark.slow
@@ -173,4 +173,4 @@ def test_fuzzed_numeric_overrides_build_or_give_one_config_error(entry, data, va
 @FUZZ
 def test_fuzzed_numeric_overrides_many(entry, data, value):
     key = data.draw(st.sampled_from(EVALUATE_KEYS if entry == "evaluate" else TRAIN_KEYS))
-    fuzz_override(entry, key, value)
+    event(fuzz_override(entry, key, value))  # counted by --hypothesis-show-statistics

@@ -92,7 +92,7 @@ def test_main_job_bad_config_is_one_clear_line(tmp_path):
          "vehicle.steering_limit=-1"], cwd=REPO, capture_output=True, text=True, timeout=300)
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
-    assert lines[-1].startswith("error: config key vehicle.steering_limit must be > 0")
+    assert lines[-1].startswith("error: config key vehicle.steering_limit must be a number > 0")
     assert "Traceback" not in result.stderr
     result = subprocess.run(
         [sys.executable, "-m", "neural_rmp", f"hydra.run.dir={tmp_path}", "scenarios=[nope]"],

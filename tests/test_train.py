@@ -26,7 +26,7 @@ from neural_rmp.training.dagger import Schedule, rounds_within_cap
 from neural_rmp.training.run import train
 
 ROOT = Path(__file__).resolve().parents[1]
-EXPERIMENTS = ("smoke", "demo", "cpu", "paper")
+EXPERIMENTS = ("smoke", "demo", "cpu", "cpu_faithful", "paper")
 HEADS = ("rmp", "depth", "controls")
 
 

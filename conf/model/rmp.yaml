@@ -6,7 +6,8 @@ net:
   backbone: small_cnn       # small_cnn (the authors' 64 x 64 scale) | resnet18 | resnet50 (paper)
   weights: null             # a local torchvision state-dict file for the backbone (no download)
   widths: [32, 64, 128, 256, 512]   # small_cnn channel widths
-  metric: raw               # raw (the paper) | cholesky (always positive semi-definite)
+  metric: raw               # raw (the paper's text) | cholesky (always positive semi-definite) |
+                            # log (the authors' released network: log-form targets)
   inputs: [waypoint, local_velocity, yaw_rate]   # (+ steering) odometry encoders, 256 each
   beams: ${laser.beams}
   image_features: 512

@@ -18,6 +18,7 @@ import numpy as np
 from neural_rmp.config import ConfigError, compose, one_line
 from neural_rmp.data.dataset import ShardDataset
 from neural_rmp.data.shards import ShardError, read_manifest
+from neural_rmp.ranges import check_ranges
 from neural_rmp.rmp import Expert
 from neural_rmp.rmp.packed import unpack_rmp
 
@@ -108,6 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         print("\n".join(shard_table(args.directory)))
         cfg = compose("generate", args.overrides)
+        check_ranges(cfg, "generate")
         dataset = ShardDataset(args.directory, Expert.from_config(cfg))
         rng = np.random.default_rng(args.seed)
         stats = np.sort(rng.choice(len(dataset), min(len(dataset), args.stats_samples),

@@ -211,6 +211,7 @@ def record_log(space_name: str, cfg: DictConfig, path: str | Path, episodes: int
 
 def main(argv: list[str] | None = None) -> int:
     from neural_rmp.config import ConfigError, compose
+    from neural_rmp.ranges import check_ranges
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -228,6 +229,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         cfg = compose("train", list(args.overrides))
+        check_ranges(cfg, "train")
         if args.command == "record":
             path = record_log(args.space, cfg, args.out, args.episodes, args.seed, args.style)
             print(f"log: {path}")

@@ -1,8 +1,11 @@
 """The three heads' output layouts and the RMP head's metric parametrisations.
 
 - ``rmp``: per control point 2 accelerations + 3 metric numbers (m11, m12, m22), (B, P, 5);
-  metric ``raw`` (the paper: the three numbers regressed directly, not guaranteed PSD) or
-  ``cholesky`` (M = L Lᵀ, L lower triangular with softplus diagonal: always PSD).
+  metric ``raw`` (the paper: the three numbers regressed directly, not guaranteed PSD),
+  ``cholesky`` (M = L Lᵀ, L lower triangular with softplus diagonal: always PSD) or ``log``
+  (the authors' released network: the target is the matrix log-form V diag(log(1 + λ)) Vᵀ of
+  M = V diag(λ) Vᵀ, decoded as V diag(e^μ − 1) Vᵀ, which tames the metrics' exponential growth
+  near obstacles).
 - ``depth``: the scan (B, beams), m.
 - ``controls``: [v̇ m/s², ψ̇ rad/s] (B, 2).
 
@@ -16,7 +19,7 @@ import torch
 from torch.nn import functional as F
 
 HEADS = ("rmp", "depth", "controls")
-METRICS = ("raw", "cholesky")
+METRICS = ("raw", "cholesky", "log")
 
 
 def head_sizes(head: str, points: int, beams: int) -> tuple[int, int]:
@@ -40,6 +43,33 @@ def cholesky_metric(raw: torch.Tensor) -> torch.Tensor:
     l21 = raw[..., 1]
     l22 = F.softplus(raw[..., 2])
     return torch.stack((l11 * l11, l11 * l21, l21 * l21 + l22 * l22), -1)
+
+
+def symmetric_function(m: torch.Tensor, f, slope_at) -> torch.Tensor:
+    """f applied to the eigenvalues of 2 × 2 symmetric matrices given as (..., 3) =
+    (m11, m12, m22), returned in the same layout: f(M) = f(λ₋) I + s (M − λ₋ I) with
+    s = (f(λ₊) − f(λ₋)) / (λ₊ − λ₋), and s = ``slope_at``(λ) = f′(λ) for (near-)equal
+    eigenvalues. Closed form, so it exports to ONNX."""
+    a, b, c = m[..., 0], m[..., 1], m[..., 2]
+    centre = 0.5 * (a + c)
+    radius = torch.sqrt(torch.clamp(0.25 * (a - c) ** 2 + b * b, min=1e-30))
+    low, high = centre - radius, centre + radius
+    close = radius < 1e-6 * (1.0 + centre.abs())
+    f_low = f(low)
+    chord = (f(high) - f_low) / torch.where(close, torch.ones_like(radius), 2.0 * radius)
+    slope = torch.where(close, slope_at(centre), chord)
+    return torch.stack((f_low + slope * (a - low), slope * b, f_low + slope * (c - low)), -1)
+
+
+def log_metric(m: torch.Tensor) -> torch.Tensor:
+    """(..., 3) metric → its log-form V diag(log(1 + λ)) Vᵀ (eigenvalues clamped above −1)."""
+    return symmetric_function(m, lambda x: torch.log(torch.clamp(1.0 + x, min=1e-12)),
+                              lambda x: 1.0 / torch.clamp(1.0 + x, min=1e-12))
+
+
+def exp_metric(m: torch.Tensor) -> torch.Tensor:
+    """Inverse of :func:`log_metric`: (..., 3) → V diag(e^μ − 1) Vᵀ."""
+    return symmetric_function(m, lambda x: torch.exp(x) - 1.0, torch.exp)
 
 
 def component_names(head: str) -> dict[str, slice]:

@@ -15,7 +15,14 @@ import torch
 from torch import nn
 
 from neural_rmp.models.backbones import build_backbone
-from neural_rmp.models.heads import METRICS, cholesky_metric, head_sizes, label_shape
+from neural_rmp.models.heads import (
+    METRICS,
+    cholesky_metric,
+    exp_metric,
+    head_sizes,
+    label_shape,
+    log_metric,
+)
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
@@ -33,7 +40,8 @@ def mlp(sizes: list[int], last_activation: bool = True) -> nn.Sequential:
 
 class NavigationNet(nn.Module):
     """One network of the paper's comparison. head: rmp | depth | controls; points: control
-    points P; beams of the scan; metric: raw | cholesky (rmp head)."""
+    points P; beams of the scan; metric: raw | cholesky | log (rmp head, see
+    :mod:`neural_rmp.models.heads`)."""
 
     def __init__(self, head: str = "rmp", backbone: str = "small_cnn", points: int = 12,
                  beams: int = 50, metric: str = "raw", inputs: tuple[str, ...] = (
@@ -74,8 +82,9 @@ class NavigationNet(nn.Module):
             x = inputs[name].reshape(len(labels), -1).double()
             getattr(self, f"{name}_mean").copy_(x.mean(0))
             getattr(self, f"{name}_std").copy_(x.std(0).clamp_min(1e-3))
-        self.label_mean.copy_(labels.double().mean(0))
-        self.label_std.copy_(labels.double().std(0).clamp_min(1e-6))
+        targets = self.encode(labels.double())
+        self.label_mean.copy_(targets.mean(0))
+        self.label_std.copy_(targets.std(0).clamp_min(1e-6))
         self.stats_ready.fill_(True)
 
     def features(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
@@ -102,9 +111,23 @@ class NavigationNet(nn.Module):
             metric = (physical - self.label_mean[:, 2:]) / self.label_std[:, 2:]
         return torch.cat((accel, metric), -1)
 
+    def encode(self, labels: torch.Tensor) -> torch.Tensor:
+        """Labels in the units the network regresses: as they are, except the rmp head's
+        metrics in log-form under ``metric=log``."""
+        if self.head != "rmp" or self.metric != "log":
+            return labels
+        return torch.cat((labels[..., :2], log_metric(labels[..., 2:])), -1)
+
+    def decode(self, targets: torch.Tensor) -> torch.Tensor:
+        """Inverse of :meth:`encode`: label units."""
+        if self.head != "rmp" or self.metric != "log":
+            return targets
+        return torch.cat((targets[..., :2], exp_metric(targets[..., 2:])), -1)
+
     def normalise(self, labels: torch.Tensor) -> torch.Tensor:
-        return (labels - self.label_mean) / self.label_std
+        """Labels (B, …) in label units → the normalised targets of the loss."""
+        return (self.encode(labels) - self.label_mean) / self.label_std
 
     def physical(self, normalised: torch.Tensor) -> torch.Tensor:
         """Predictions in label units (the rmp head: accelerations m/s², metric numbers)."""
-        return normalised * self.label_std + self.label_mean
+        return self.decode(normalised * self.label_std + self.label_mean)

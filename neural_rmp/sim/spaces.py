@@ -17,6 +17,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from neural_rmp.config import config_dir
+from neural_rmp.ranges import check_ranges
 from neural_rmp.sim.floorplan import Floorplan, FloorplanError
 from neural_rmp.sim.generator import clearance_map, connected_at, generate
 from neural_rmp.sim.layout import Layout
@@ -52,6 +53,7 @@ class Space:
 def registry() -> dict[str, Space]:
     """All named spaces, train first, in config order."""
     cfg = OmegaConf.load(config_dir() / "spaces.yaml")
+    check_ranges(cfg, "spaces")
     spaces = {}
     for split in SPLITS:
         for name, style in cfg[split].items():

@@ -1,0 +1,15 @@
+# @package _global_
+# The paper-faithful form of the cpu experiment: the cpu schedule and network, with what the
+# authors did where the cpu profile differs: the rmp head regresses the log-form of the metrics
+# (their released network; model.net.metric=log, ignored by the other heads) and the images
+# are randomised by lighting only (data.looks=1, its own data directory). One front camera and
+# the full per-point RMPs as the head's target, as in the paper.
+defaults:
+  - cpu
+name: cpu_faithful_${model.name}
+model:
+  net:
+    metric: log
+data:
+  looks: 1
+  dir: data/cpu_looks1
