@@ -236,3 +236,47 @@ def test_reverse_speed_limit_is_in_the_experts_command(backend, rng):
     np.testing.assert_array_equal(a.accel, b.accel)  # the RMPs (rmp labels) are untouched
     with pytest.raises(Exception, match="reverse_speed_limit"):
         make_expert("expert.reverse_speed_limit=-0.2")
+
+
+@pytest.mark.parametrize("overrides", [("expert=default", "expert.backend=fused"),
+                                       ("expert=default", "expert.backend=numba"),
+                                       ("expert=reference", "expert.jacobian=exact")])
+def test_structured_solve_fed_the_experts_obstacle_rmps_is_the_expert(rng, overrides):
+    """The task RMPs (goal, heading) computed in closed form plus the expert's own obstacle
+    RMPs (resolved form, as a network would predict them) give the expert's controls."""
+    expert = make_expert(*overrides)
+    n = 64
+    steering, yaw_rate = rng.uniform(-0.3, 0.3, n), rng.normal(0, 0.4, n)
+    velocity = np.stack((rng.uniform(-0.4, 1.0, n), np.zeros(n)), -1)
+    obstacles = rng.uniform(-2.5, 2.5, (n, 75, 2))
+    mask = rng.uniform(size=(n, 75)) < 0.8
+    waypoint = rng.uniform(-3, 3, (n, 2))
+    want = expert.solve(steering, yaw_rate, velocity, obstacles, waypoint, mask).controls
+    accel, metric = expert.obstacle_rmps(yaw_rate, velocity, obstacles, mask)
+    assert np.abs(metric).max() > 1.0  # the obstacles are felt
+    got = expert.controls_from_obstacle_rmps(accel, metric, steering, yaw_rate, velocity,
+                                             waypoint)
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
+    task_only = expert.controls_from_obstacle_rmps(np.zeros_like(accel), np.zeros_like(metric),
+                                                   steering, yaw_rate, velocity, waypoint)
+    assert not np.allclose(task_only, want)  # the obstacle part matters
+
+
+def test_labeller_obstacle_rmps_reproduce_the_labelled_controls(rng):
+    from neural_rmp.data.labels import Labeller
+    from neural_rmp.rmp.packed import unpack_rmp
+    from neural_rmp.sim.sensors import LaserParams
+
+    expert = make_expert("expert=default")
+    n, angles = 32, LaserParams().angles
+    batch = {"scan": rng.uniform(0.3, 4.0, (n, len(angles))),
+             "steering": rng.uniform(-0.3, 0.3, n), "yaw_rate": rng.normal(0, 0.4, n),
+             "local_velocity": np.stack((rng.uniform(-0.3, 0.9, n), np.zeros(n)), -1),
+             "waypoint": rng.uniform(-3, 3, (n, 2))}
+    labels = Labeller(expert, angles, expert.vehicle.laser_mount, obstacle_rmps=True)(batch)
+    accel, metric = unpack_rmp(labels["rmp_obstacle"])
+    got = expert.controls_from_obstacle_rmps(accel, metric, batch["steering"],
+                                             batch["yaw_rate"], batch["local_velocity"],
+                                             batch["waypoint"])
+    np.testing.assert_allclose(got, labels["controls"], rtol=1e-9, atol=1e-12)
+    assert "rmp_obstacle" not in Labeller(expert, angles, expert.vehicle.laser_mount)(batch)

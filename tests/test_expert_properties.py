@@ -7,6 +7,7 @@ point, obstacles exactly on control points or repeated, all-zero metrics. 10,000
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -27,13 +28,14 @@ waypoints = st.one_of(st.none(), point)
 obstacle_sets = st.one_of(st.none(), st.lists(point, min_size=0, max_size=60))
 
 
-@settings(max_examples=10_000, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-@given(mode=st.sampled_from(sorted(EXPERTS)), speed=speeds, lateral=st.one_of(st.just(0.0), finite),
-       steering=steerings, yaw_rate=yaw_rates, waypoint=waypoints, obstacles=obstacle_sets,
-       zero_metrics=st.booleans())
-def test_expert_outputs_are_finite(mode, speed, lateral, steering, yaw_rate, waypoint, obstacles,
-                                   zero_metrics):
+DRAWS = given(mode=st.sampled_from(sorted(EXPERTS)), speed=speeds,
+              lateral=st.one_of(st.just(0.0), finite), steering=steerings, yaw_rate=yaw_rates,
+              waypoint=waypoints, obstacles=obstacle_sets, zero_metrics=st.booleans())
+QUIET = [HealthCheck.too_slow, HealthCheck.data_too_large]
+
+
+def check_outputs_are_finite(mode, speed, lateral, steering, yaw_rate, waypoint, obstacles,
+                             zero_metrics):
     expert = EXPERTS[mode]
     velocity = np.array([speed, lateral])
     obs = None if obstacles is None else np.asarray(obstacles, dtype=float).reshape(-1, 2)
@@ -51,3 +53,16 @@ def test_expert_outputs_are_finite(mode, speed, lateral, steering, yaw_rate, way
             assert np.all(controls == 0) and np.all(raw == 0)
     limit = expert.vehicle.steering_rate_limit
     assert abs(decision.controls[1]) <= limit
+
+
+@settings(max_examples=1_500, deadline=None, derandomize=True, suppress_health_check=QUIET)
+@DRAWS
+def test_expert_outputs_are_finite(**draw):
+    check_outputs_are_finite(**draw)
+
+
+@pytest.mark.slow
+@settings(max_examples=20_000, deadline=None, derandomize=True, suppress_health_check=QUIET)
+@DRAWS
+def test_expert_outputs_are_finite_many(**draw):
+    check_outputs_are_finite(**draw)

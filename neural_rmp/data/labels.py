@@ -6,7 +6,9 @@ From the stored scan, the expert's extra obstacle points, the (augmented) odomet
 - ``rmp`` (B, P, 5): per control point the combined acceleration (ẍ, ÿ) m/s² and the metric's
   upper triangle (m11, m12, m22), robot frame — the paper's RMP head;
 - ``depth`` (B, beams): the scan, m;
-- ``controls`` (B, 2): the expert's command [v̇ m/s², ψ̇ rad/s] (ψ̇ clipped to the limit).
+- ``controls`` (B, 2): the expert's command [v̇ m/s², ψ̇ rad/s] (ψ̇ clipped to the limit);
+- ``rmp_obstacle`` (B, P, 5), on request: the obstacle RMPs alone in the same layout (their
+  resolved accelerations and metrics), the part of the expert's decision that needs vision.
 """
 
 from __future__ import annotations
@@ -22,8 +24,10 @@ class Labeller:
     """The expert applied to stored frames. ``angles`` (beams,) rad and ``mount`` (x, y) m are
     the laser geometry the scans were taken with."""
 
-    def __init__(self, expert: Expert, angles: np.ndarray, mount: np.ndarray) -> None:
+    def __init__(self, expert: Expert, angles: np.ndarray, mount: np.ndarray,
+                 obstacle_rmps: bool = False) -> None:
         self.expert = expert
+        self.obstacle_rmps = obstacle_rmps
         self.angles = np.asarray(angles, dtype=float)
         self.mount = np.asarray(mount, dtype=float)
         self._cos, self._sin = np.cos(self.angles), np.sin(self.angles)
@@ -48,5 +52,10 @@ class Labeller:
 
     def __call__(self, batch: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         out = self.decide(batch)
-        return {"rmp": pack_rmp(out.accel, out.metric), "depth": batch["scan"].copy(),
-                "controls": out.controls}
+        labels = {"rmp": pack_rmp(out.accel, out.metric), "depth": batch["scan"].copy(),
+                  "controls": out.controls}
+        if self.obstacle_rmps:
+            obstacles, mask = self.obstacles(batch)
+            labels["rmp_obstacle"] = pack_rmp(*self.expert.obstacle_rmps(
+                batch["yaw_rate"], batch["local_velocity"], obstacles, mask))
+        return labels

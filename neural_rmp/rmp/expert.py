@@ -223,24 +223,23 @@ class Expert:
         has_goal: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Combined per-point RMPs (accel (..., P, 2), metric (..., P, 2, 2)); see :meth:`solve`."""
+        force, metric = self.task_forms(yaw_rate, local_velocity, waypoint, has_goal)
+        f_obs, m_obs = self.obstacle_forms(yaw_rate, local_velocity, obstacles, obstacle_mask)
+        return self.resolve_points(force + f_obs, metric + m_obs)
+
+    def task_forms(self, yaw_rate: np.ndarray, local_velocity: np.ndarray,
+                   waypoint: np.ndarray | None, has_goal: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """The natural forms (force (..., P, 2), metric (..., P, 2, 2)) of the RMPs that need no
+        obstacles — goal, heading and the extra leaves — at every control point: closed-form
+        functions of the waypoint and odometry (robot frame)."""
         v, p = self.vehicle, self.params
         points = v.points
         yaw_rate = np.asarray(yaw_rate, dtype=float)
-        batch = yaw_rate.shape
         velocities = point_velocities(points, local_velocity, yaw_rate)
-        goal, goal_on = _goal(waypoint, has_goal, batch)
-
+        goal, goal_on = _goal(waypoint, has_goal, yaw_rate.shape)
         force, metric = goal_rmp(points, velocities, goal, goal_on[..., None] * self._goal_weight,
                                  p.goal_attraction_gain, p.goal_damping, p.goal_epsilon)
-        if obstacles is not None and obstacles.shape[-2] > 0 and self._obstacle_index.size:
-            idx = self._obstacle_index
-            args = (self._obstacle_points, velocities[..., idx, :],
-                    np.asarray(obstacles, dtype=float), self._obstacle_gain, obstacle_mask,
-                    self._obstacle_params)
-            f_obs, m_obs = (obstacle_sums_buffered(*args, self._workspace)
-                            if p.backend == "numpy" else obstacle_sums_compiled(*args))
-            force[..., idx, :] += f_obs
-            metric[..., idx, :, :] += m_obs
         head_accel, head_weight = heading_rmp(goal[..., 1], yaw_rate, goal_on, v.head_gain,
                                               self._head_damping, v.head_distance)
         force[..., v.head_index, 1] += head_accel  # metric I: the natural force is a
@@ -252,8 +251,58 @@ class Expert:
                 f_x, m_x = leaf(inputs)
                 force[..., leaf.points, :] += f_x
                 metric[..., leaf.points, :, :] += m_x
-        accel = algebra.solve_sym2(metric, force, p.rcond) * v.accel_gain[:, None]
-        return accel, metric
+        return force, metric
+
+    def obstacle_forms(self, yaw_rate: np.ndarray, local_velocity: np.ndarray,
+                       obstacles: np.ndarray | None, obstacle_mask: np.ndarray | None = None
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """The natural forms (force (..., P, 2), metric (..., P, 2, 2)) of the obstacle RMPs,
+        summed over the obstacle points, at every control point (zero at points without
+        obstacle RMPs): the part of the expert's decision that needs to see the obstacles."""
+        v, p = self.vehicle, self.params
+        yaw_rate = np.asarray(yaw_rate, dtype=float)
+        velocities = point_velocities(v.points, local_velocity, yaw_rate)
+        force = np.zeros((*yaw_rate.shape, v.num_points, 2))
+        metric = np.zeros((*yaw_rate.shape, v.num_points, 2, 2))
+        if obstacles is not None and obstacles.shape[-2] > 0 and self._obstacle_index.size:
+            idx = self._obstacle_index
+            args = (self._obstacle_points, velocities[..., idx, :],
+                    np.asarray(obstacles, dtype=float), self._obstacle_gain, obstacle_mask,
+                    self._obstacle_params)
+            f_obs, m_obs = (obstacle_sums_buffered(*args, self._workspace)
+                            if p.backend == "numpy" else obstacle_sums_compiled(*args))
+            force[..., idx, :] = f_obs
+            metric[..., idx, :, :] = m_obs
+        return force, metric
+
+    def obstacle_rmps(self, yaw_rate: np.ndarray, local_velocity: np.ndarray,
+                      obstacles: np.ndarray | None, obstacle_mask: np.ndarray | None = None
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """The obstacle RMPs in resolved form (accel a = M⁺ f (..., P, 2), metric M
+        (..., P, 2, 2)): the labels of a head that predicts only what needs vision."""
+        force, metric = self.obstacle_forms(yaw_rate, local_velocity, obstacles, obstacle_mask)
+        return algebra.solve_sym2(metric, force, self.params.rcond), metric
+
+    def resolve_points(self, force: np.ndarray, metric: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+        """Per-point RMPs (accel (..., P, 2) = M⁺ f times the point's acceleration gain,
+        metric) from summed natural forms."""
+        accel = algebra.solve_sym2(metric, force, self.params.rcond)
+        return accel * self.vehicle.accel_gain[:, None], metric
+
+    def controls_from_obstacle_rmps(self, obstacle_accel: np.ndarray,
+                                    obstacle_metric: np.ndarray, steering: np.ndarray,
+                                    yaw_rate: np.ndarray, local_velocity: np.ndarray,
+                                    waypoint: np.ndarray | None,
+                                    has_goal: np.ndarray | None = None) -> np.ndarray:
+        """[v̇, ψ̇] (..., 2) from per-point obstacle RMPs in resolved form (accel a = M⁺ f
+        (..., P, 2), metric M (..., P, 2, 2); e.g. a network's): their natural forms M a plus
+        the closed-form task RMPs (:meth:`task_forms`), resolved per point and pulled back
+        exactly as :meth:`solve` does."""
+        force, metric = self.task_forms(yaw_rate, local_velocity, waypoint, has_goal)
+        f_obs = np.einsum("...ij,...j->...i", obstacle_metric, obstacle_accel)
+        accel, combined = self.resolve_points(force + f_obs, metric + obstacle_metric)
+        return self.controls_from_rmps(accel, combined, steering, yaw_rate, local_velocity)[0]
 
     def add_extra_rmps(
         self,
