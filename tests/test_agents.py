@@ -116,7 +116,7 @@ class ExpertLabelsAgent(LearnedAgent):
         params = LaserParams()
         self.teacher = ExpertAgent(expert, world, RolloutParams().dt, params.fov_min,
                                    params.fov_step, params.beams)
-        self.predictor, self.head, self.metric = None, "rmp", "raw"
+        self.predictor, self.head, self.metric, self.rmp_form = None, "rmp", "raw", "full"
         self.expert = expert
         self._cos = self._sin = self.mount = None  # no scan: the rmp head
         self.expert_controls: list[np.ndarray] = []

@@ -92,6 +92,14 @@ def test_a_value_out_of_range_is_one_error_naming_key_and_file(entry, override, 
     assert message.format(conf=config_dir()) in text and "\n" not in text
 
 
+def test_keys_whose_range_depends_on_another_key_are_checked_by_their_consumer():
+    """Found by the fuzz: an obstacle-metric offset of 79 m overflowed e^(decay · offset)."""
+    from neural_rmp.rmp import Expert
+
+    with pytest.raises(ConfigError, match=r"overflows\), got 79 × 9 \(in .*default.yaml"):
+        Expert.from_config(compose("evaluate", ["expert.obstacle_metric_offset=79"]))
+
+
 def test_evaluate_with_no_episodes_exits_2_with_one_line(tmp_path):
     for value in ("0", "-3"):
         done = subprocess.run([sys.executable, str(ROOT / "evaluate.py"), f"episodes={value}",

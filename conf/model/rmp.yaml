@@ -8,6 +8,8 @@ net:
   widths: [32, 64, 128, 256, 512]   # small_cnn channel widths
   metric: raw               # raw (the paper's text) | cholesky (always positive semi-definite) |
                             # log (the authors' released network: log-form targets)
+  rmp_form: full            # full (the paper: every point's combined RMP) | obstacle (only the
+                            # obstacle RMPs; goal and heading RMPs added in closed form)
   inputs: [waypoint, local_velocity, yaw_rate]   # (+ steering) odometry encoders, 256 each
   beams: ${laser.beams}
   image_features: 512

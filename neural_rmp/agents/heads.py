@@ -2,7 +2,9 @@
 solver, shared by the learned agents, the export parity check and the car's controller:
 
 - ``rmp``: predicted per-point RMPs (+ the expert config's extra RMPs, if any, added at run
-  time) → the expert's pull-back and resolve;
+  time) → the expert's pull-back and resolve; with ``rmp_form="obstacle"`` the prediction is
+  the obstacle RMPs alone, combined with the goal and heading RMPs computed in closed form from
+  the waypoint and odometry, as the expert does;
 - ``depth``: the predicted scan → the expert (its obstacle points), waypoint from the planner;
 - ``controls``: the prediction is the command (ψ̇ clipped to the limit).
 """
@@ -23,7 +25,7 @@ def controls_from_prediction(head: str, expert: Expert, predicted: np.ndarray,
                              steering: np.ndarray, yaw_rate: np.ndarray,
                              local_velocity: np.ndarray, waypoint: np.ndarray,
                              laser: tuple[np.ndarray, np.ndarray, np.ndarray],
-                             metric: str = "raw") -> np.ndarray:
+                             metric: str = "raw", rmp_form: str = "full") -> np.ndarray:
     """[v̇ m/s², ψ̇ rad/s] (B, 2) from a head's prediction in label units (B, ...); robot frame
     odometry; ``laser`` = (cos, sin of the beam angles, mount (x, y) m) for the depth head.
     ``metric`` (rmp head): ``raw`` uses the predicted metrics as they are (the paper),
@@ -33,6 +35,9 @@ def controls_from_prediction(head: str, expert: Expert, predicted: np.ndarray,
         accel, metrics = unpack_rmp(predicted)
         if metric == "psd":
             metrics = project_psd(metrics)
+        if rmp_form == "obstacle":
+            return expert.controls_from_obstacle_rmps(accel, metrics, steering, yaw_rate,
+                                                      local_velocity, waypoint)
         accel, metrics = expert.add_extra_rmps(accel, metrics, yaw_rate, local_velocity,
                                                waypoint)
         return expert.controls_from_rmps(accel, metrics, steering, yaw_rate, local_velocity)[0]

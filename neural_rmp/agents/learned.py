@@ -38,11 +38,12 @@ class LearnedAgent:
 
     def __init__(self, predictor: Predictor, head: str, expert: Expert,
                  laser_angles: np.ndarray, laser_mount, metric: str = "raw", dt: float = 0.1,
-                 brake_decel: float = BRAKE_DECEL) -> None:
+                 brake_decel: float = BRAKE_DECEL, rmp_form: str = "full") -> None:
         """``predictor``: numpy batch → predictions of ``head`` in label units; ``laser_angles``
         (beams,) rad and ``laser_mount`` (x, y) m: the depth head's beams; ``metric``: see
         :func:`neural_rmp.agents.heads.controls_from_prediction`; ``dt`` s and ``brake_decel``
-        m/s²: the safe command of a guarded step."""
+        m/s²: the safe command of a guarded step; ``rmp_form``: what the rmp head predicts
+        (``full`` or ``obstacle``)."""
         self.predictor = predictor
         self.head = str(head)
         self.expert = expert
@@ -53,6 +54,7 @@ class LearnedAgent:
         if metric not in METRIC_MODES:
             raise ValueError(f"metric must be one of {METRIC_MODES}, got {metric!r}")
         self.metric = metric
+        self.rmp_form = str(rmp_form)
         self.dt, self.brake_decel = float(dt), float(brake_decel)
         self.guarded = np.zeros(0, dtype=int)  # per episode: steps given the safe command
 
@@ -74,7 +76,8 @@ class LearnedAgent:
         s = obs.state
         return controls_from_prediction(self.head, self.expert, predicted, s.steering,
                                         s.yaw_rate, s.local_velocity, obs.waypoint,
-                                        (self._cos, self._sin, self.mount), self.metric)
+                                        (self._cos, self._sin, self.mount), self.metric,
+                                        self.rmp_form)
 
     def use_escape(self, expert_agent: ExpertAgent) -> LearnedAgent:
         """Give the network the expert's deadlock escape: after standing still

@@ -69,8 +69,9 @@ class ShardDataset(Dataset):
                  seed: int = 0, rounds: Sequence[int] | None = None,
                  files: Sequence[str] | None = None, verify: str = "size",
                  on_corrupt: str = "fail", cache_mb: float = 1024.0,
-                 run: str | None = None) -> None:
+                 run: str | None = None, obstacle_rmps: bool = False) -> None:
         self.directory = Path(directory)
+        self.obstacle_rmps = bool(obstacle_rmps)  # also label the obstacle RMPs alone
         if on_corrupt not in ("fail", "skip") or verify not in ("size", "checksum"):
             raise ValueError(f"on_corrupt must be fail|skip and verify size|checksum, got "
                              f"{on_corrupt!r}, {verify!r}")
@@ -141,7 +142,7 @@ class ShardDataset(Dataset):
                                  f"from {self.files[0]}")
         angles, mount, self.image_shape = reference
         self.extra_points = extra  # shards with fewer rear points are padded, marked invalid
-        self.labeller = Labeller(self.expert, angles, mount)
+        self.labeller = Labeller(self.expert, angles, mount, self.obstacle_rmps)
 
     def _pad_extra(self, name: str, values: np.ndarray) -> np.ndarray:
         """A shard's extra obstacle points padded to ``extra_points`` (zeros, not valid), so
@@ -279,7 +280,7 @@ class ShardDataset(Dataset):
         stacked = {"image": torch.from_numpy(np.ascontiguousarray(
             b["images"].transpose(0, 3, 1, 2))), "index": torch.from_numpy(b["index"])}
         stacked.update({name: torch.from_numpy(b[name].astype(np.float32)) for name in
-                        (*INPUTS, *LABELS)})
+                        (*INPUTS, *LABELS, *(["rmp_obstacle"] if "rmp_obstacle" in b else []))})
         return SampleList(stacked, len(indices))
 
     def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
@@ -344,5 +345,8 @@ def dataset_from_config(cfg, augment: bool = True, rounds: Sequence[int] | None 
               if augment else AugmentParams(enabled=False))
     if rounds is None and data.rounds is not None:
         rounds = [int(r) for r in data.rounds]
+    model = cfg.get("model") or {}
+    structured = str((model.get("net") or {}).get("rmp_form", "full")) == "obstacle"
     return ShardDataset(str(data.dir), Expert.from_config(cfg), params, int(data.seed), rounds,
-                        verify=str(data.verify), on_corrupt=str(data.on_corrupt), run=run)
+                        verify=str(data.verify), on_corrupt=str(data.on_corrupt), run=run,
+                        obstacle_rmps=structured)

@@ -161,7 +161,8 @@ def parity(path: str | Path, loaded: LoadedNetwork, batch: dict[str, np.ndarray]
                                                          "local_velocity", "waypoint")}
     controls = [controls_from_prediction(loaded.net.head, expert, p, odometry["steering"],
                                          odometry["yaw_rate"], odometry["local_velocity"],
-                                         odometry["waypoint"], laser)
+                                         odometry["waypoint"], laser,
+                                         rmp_form=loaded.net.rmp_form)
                 for p in (from_onnx, from_torch)]
     return Parity(len(from_torch), float(diff.max()), float(rel.max()), within,
                   float(np.abs(controls[0] - controls[1]).max()), tolerance_abs, tolerance_rel,

@@ -76,6 +76,11 @@ def load_learned(cfg: DictConfig, source: str) -> LoadedNetwork | LoadedOnnx:
     return loaded
 
 
+def rmp_form_of(train_cfg: DictConfig) -> str:
+    """What a trained rmp head predicts (``model.net.rmp_form``; ``full`` before it existed)."""
+    return str(train_cfg.model.net.get("rmp_form", "full"))
+
+
 def learned_agent(cfg: DictConfig, world: OpenWorld,
                   loaded: LoadedNetwork | LoadedOnnx) -> LearnedAgent:
     """The learned agent of ``loaded`` driving in ``world`` (with the expert's escape when
@@ -87,7 +92,8 @@ def learned_agent(cfg: DictConfig, world: OpenWorld,
     else:
         predictor, head = TorchPredictor(loaded.net, str(cfg.device)), loaded.net.head
     agent = LearnedAgent(predictor, head, expert, angles, expert.vehicle.laser_mount,
-                         metric=str(cfg.rmp_metric), dt=world.rollout.params.dt)
+                         metric=str(cfg.rmp_metric), dt=world.rollout.params.dt,
+                         rmp_form=rmp_form_of(loaded.cfg))
     if bool(cfg.learned_escape):
         agent.use_escape(world.expert_agent())
     return agent

@@ -20,6 +20,7 @@ from torch.nn import functional as F
 
 HEADS = ("rmp", "depth", "controls")
 METRICS = ("raw", "cholesky", "log")
+RMP_FORMS = ("full", "obstacle")  # what the rmp head predicts: every RMP | the obstacle RMPs
 
 
 def head_sizes(head: str, points: int, beams: int) -> tuple[int, int]:

@@ -43,13 +43,13 @@ class NavigationModule(L.LightningModule):
         datamodule = getattr(self.trainer, "datamodule", None)
         if stage == "fit" and not bool(self.net.stats_ready) and datamodule is not None:
             batch = datamodule.statistics_batch()
-            self.net.set_statistics(batch, batch[self.head])
+            self.net.set_statistics(batch, batch[self.net.label_key])
 
     def forward(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         return self.net(batch)
 
     def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        error = (self.net(batch) - self.net.normalise(batch[self.head].float())) ** 2
+        error = (self.net(batch) - self.net.normalise(batch[self.net.label_key].float())) ** 2
         error = error.reshape(len(error), -1, error.shape[-1]) if error.ndim > 2 else \
             error.reshape(len(error), 1, -1)
         parts = {name: error[..., s].sum(dim=(1, 2)).mean()
@@ -85,7 +85,8 @@ class NavigationModule(L.LightningModule):
         k = min(self.hparams.image_samples, len(batch["image"]))
         with torch.no_grad():
             predicted = self.net.physical(self.net({n: v[:k] for n, v in batch.items()}))
-        figure = prediction_figure(self.head, batch, predicted.cpu().numpy(), k)
+        shown = {**batch, self.head: batch[self.net.label_key]}  # what the head regresses
+        figure = prediction_figure(self.head, shown, predicted.cpu().numpy(), k)
         logger.experiment.add_figure(f"val/{self.head}_predictions", figure,
                                      global_step=self.global_step)
 

@@ -17,6 +17,7 @@ from torch import nn
 from neural_rmp.models.backbones import build_backbone
 from neural_rmp.models.heads import (
     METRICS,
+    RMP_FORMS,
     cholesky_metric,
     exp_metric,
     head_sizes,
@@ -41,21 +42,27 @@ def mlp(sizes: list[int], last_activation: bool = True) -> nn.Sequential:
 class NavigationNet(nn.Module):
     """One network of the paper's comparison. head: rmp | depth | controls; points: control
     points P; beams of the scan; metric: raw | cholesky | log (rmp head, see
-    :mod:`neural_rmp.models.heads`)."""
+    :mod:`neural_rmp.models.heads`); rmp_form: full (the paper: every point's combined RMP) |
+    obstacle (only the obstacle RMPs; the goal and heading RMPs are added in closed form at
+    run time, :meth:`neural_rmp.rmp.expert.Expert.controls_from_obstacle_rmps`)."""
 
     def __init__(self, head: str = "rmp", backbone: str = "small_cnn", points: int = 12,
                  beams: int = 50, metric: str = "raw", inputs: tuple[str, ...] = (
                      "waypoint", "local_velocity", "yaw_rate"), image_features: int = 512,
                  encoder: int = 256, hidden: int = 640, weights: str | None = None,
-                 widths: tuple[int, ...] = (32, 64, 128, 256, 512)) -> None:
+                 widths: tuple[int, ...] = (32, 64, 128, 256, 512),
+                 rmp_form: str = "full") -> None:
         super().__init__()
         if metric not in METRICS:
             raise ValueError(f"metric must be one of {', '.join(METRICS)}; got {metric!r}")
+        if rmp_form not in RMP_FORMS:
+            raise ValueError(f"rmp_form must be one of {', '.join(RMP_FORMS)}; got {rmp_form!r}")
         unknown = set(inputs) - set(ODOMETRY)
         if unknown:
             raise ValueError(f"unknown network inputs {sorted(unknown)}; choose from "
                              f"{', '.join(ODOMETRY)}")
         self.head, self.metric, self.inputs = head, metric, tuple(inputs)
+        self.rmp_form = rmp_form if head == "rmp" else "full"
         self.points, self.beams = points, beams
         self.label_shape = label_shape(head, points, beams)
         self.backbone, features = build_backbone(backbone, weights, tuple(widths))
@@ -110,6 +117,12 @@ class NavigationNet(nn.Module):
             physical = cholesky_metric(metric)
             metric = (physical - self.label_mean[:, 2:]) / self.label_std[:, 2:]
         return torch.cat((accel, metric), -1)
+
+    @property
+    def label_key(self) -> str:
+        """The dataset's label this network regresses: its head's, or ``rmp_obstacle`` for
+        the structured rmp head (``rmp_form=obstacle``: the obstacle RMPs only)."""
+        return "rmp_obstacle" if self.rmp_form == "obstacle" else self.head
 
     def encode(self, labels: torch.Tensor) -> torch.Tensor:
         """Labels in the units the network regresses: as they are, except the rmp head's

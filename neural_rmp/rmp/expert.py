@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 import neural_rmp.rmp.algebra as algebra
-from neural_rmp.config import Checker, ConfigError, group_file
+from neural_rmp.config import Checker, ConfigError, group_file, human
 from neural_rmp.rmp.ackermann import (
     JACOBIAN_MODES,
     CarState,
@@ -100,6 +100,12 @@ class ExpertParams:
         check = Checker(cfg, "expert", origin or group_file("expert", name))
         pos = {"positive": True}
         nonneg = {"nonnegative": True}
+        decay = check.number("obstacle_metric_decay", **nonneg)
+        offset = check.number("obstacle_metric_offset")
+        if decay * offset > 700.0:  # the weight constant scale · e^(decay · offset) overflows
+            raise check.fail("obstacle_metric_offset", f"times obstacle_metric_decay must be at "
+                             f"most 700 (the metric weight e^(decay · offset) overflows), got "
+                             f"{human(offset)} × {human(decay)}")
         return cls(
             name=name,
             jacobian=check.choice("jacobian", JACOBIAN_MODES),  # type: ignore[arg-type]

@@ -120,6 +120,7 @@ class Controller:
         self.inputs = json.loads(meta["inputs"])
         cfg = OmegaConf.create(meta["config"])
         self.expert = Expert.from_config(cfg)
+        self.rmp_form = str(cfg.model.net.get("rmp_form", "full"))
         self.vehicle = self.expert.vehicle
         angles = np.asarray(json.loads(meta["laser_angles"]))
         self.laser = (np.cos(angles), np.sin(angles),
@@ -173,7 +174,8 @@ class Controller:
         return controls_from_prediction(self.head, self.expert, predicted,
                                         np.atleast_1d(np.asarray(steering, float)),
                                         np.atleast_1d(np.asarray(yaw_rate, float)), velocity,
-                                        np.asarray(waypoint, float).reshape(-1, 2), self.laser)
+                                        np.asarray(waypoint, float).reshape(-1, 2), self.laser,
+                                        rmp_form=self.rmp_form)
 
     def check_inputs(self, image, speed, steering, yaw_rate, waypoint,
                      image_time: float | None, now: float) -> str | None:

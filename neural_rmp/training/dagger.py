@@ -138,7 +138,8 @@ def collect_round(cfg: DictConfig, params: DaggerParams, net, round_: int,
         rng = np.random.default_rng([params.seed, round_, 17])
         expert = world.expert
         learner = LearnedAgent(TorchPredictor(net, device), net.head, expert,
-                               world.laser_params.angles, expert.vehicle.laser_mount)
+                               world.laser_params.angles, expert.vehicle.laser_mount,
+                               dt=world.rollout.params.dt, rmp_form=net.rmp_form)
         return MixedAgent(learner, world.expert_agent(), beta, rng, params.takeover_distance)
 
     try:
