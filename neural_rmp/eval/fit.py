@@ -4,8 +4,9 @@ On the validation frames of the checkpoint's own training data (the expert's rou
 episodes the DataModule holds out: ``data.loader.val_fraction``, ``data.seed``), without
 augmentation, the coefficient of determination R² = 1 − Σ(y − ŷ)² / Σ(y − ȳ)² in label units,
 per output component (rmp head: the accelerations ẍ, ÿ m/s² and the metric numbers m11, m12,
-m22 of every control point; depth: every beam; controls: v̇, ψ̇), then the mean over points or
-beams. Metric forms (raw, cholesky, log) are compared on the same footing: label units.
+m22 of every control point — of the obstacle RMPs alone for a structured head,
+``rmp_form=obstacle``; depth: every beam; controls: v̇, ψ̇), then the mean over points or beams.
+Metric forms (raw, cholesky, log) are compared on the same footing: label units.
 """
 
 from __future__ import annotations
@@ -41,7 +42,8 @@ def fit_report(ckpt: str | Path, frames: int = 4096, seed: int = 0, batch: int =
     """R² of the checkpoint's head on (at most ``frames``) validation frames."""
     loaded = load_network(ckpt)
     cfg, net = loaded.cfg, loaded.net
-    dataset = ShardDataset(str(cfg.data.dir), Expert.from_config(cfg), rounds=[0])
+    dataset = ShardDataset(str(cfg.data.dir), Expert.from_config(cfg), rounds=[0],
+                           obstacle_rmps=net.rmp_form == "obstacle")
     held = np.flatnonzero(validation_mask(dataset, float(cfg.data.loader.val_fraction),
                                           int(cfg.data.seed)))
     if held.size == 0:
@@ -54,10 +56,10 @@ def fit_report(ckpt: str | Path, frames: int = 4096, seed: int = 0, batch: int =
         b = dataset.batch(picked[start:start + batch], augment=False)
         b["image"] = b["images"]
         predictions.append(predictor(b))
-        labels.append(b[net.head])
+        labels.append(b[net.label_key])
     r2 = r_squared(np.concatenate(labels), np.concatenate(predictions))
     report = {"checkpoint": str(Path(ckpt).resolve()), "head": net.head,
-              "metric": getattr(net, "metric", None), "frames": int(picked.size)}
+              "metric": net.metric, "rmp_form": net.rmp_form, "frames": int(picked.size)}
     if net.head == "depth":
         report["r2"] = {"depth": float(np.nanmean(r2))}
     else:
@@ -80,8 +82,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     for r in reports:
         cells = "  ".join(f"{k} {v:.3f}" for k, v in r["r2"].items())
-        print(f"{r['checkpoint']}  ({r['head']}, metric {r['metric']}, {r['frames']} frames)  "
-              f"R²: {cells}")
+        print(f"{r['checkpoint']}  ({r['head']}, metric {r['metric']}, form {r['rmp_form']}, "
+              f"{r['frames']} frames)  R²: {cells}")
     if args.json:
         from neural_rmp.io import write_json
 
