@@ -131,6 +131,7 @@ def test_collision_stops_the_car_and_stuck_is_detected():
         assert stuck.outcome == "stuck" and 30 <= stuck.steps <= 31
 
 
+@pytest.mark.slow  # three evaluations of two spaces: about 35 s on 2 cores
 def test_spaces_in_parallel_match_sequential(tmp_path):
     run_evaluate(tmp_path / "seq", "spaces=[home_h1,hall_h1]", "episodes=3", "plot_episodes=0")
     run_evaluate(tmp_path / "par", "spaces=[home_h1,hall_h1]", "episodes=3", "plot_episodes=0",

@@ -184,6 +184,7 @@ def test_nan_loss_stops_with_a_clear_message_and_keeps_the_last_checkpoint(tmp_p
                if v.is_floating_point())
 
 
+@pytest.mark.slow  # two processes of the smoke run: about 50 s on 2 cores
 def test_ddp_with_two_cpu_processes(tmp_path, base_data):
     data = tmp_path / "ddp_data"
     shutil.copytree(base_data, data)
