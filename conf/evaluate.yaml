@@ -23,7 +23,7 @@ n_jobs: 1                # spaces evaluated in parallel processes (joblib)
 plot_episodes: 12        # trajectories drawn per space
 video_episodes: 0        # the first K episodes per space filmed: film_SPACE_K.mp4 + rmps_SPACE.png
 min_path_length: 3.0     # m between start and goal along the planned path
-start_heading: uniform   # uniform in [0, 2 pi) (the paper) | path (along the planned path)
+start_heading: uniform   # uniform in [0, 2 pi) (the paper) | path (along the planned path) | behind
 start_clearance: null    # m from obstacles for starts and goals (null: vehicle radius + 0.05)
 output_dir: ${hydra:runtime.output_dir}
 

@@ -180,3 +180,27 @@ def test_threads_split_the_cars_without_changing_a_bit():
         np.testing.assert_array_equal(a.poses, b.poses)
     with pytest.raises(ValueError, match=r"rollout\.threads"):
         RolloutParams(threads=0)
+
+
+def test_start_headings_share_starts_and_goals_and_face_as_named():
+    """uniform, path and behind draw the same starts and goals; path faces along the first
+    0.5 m of the planned path, behind within 45° of the reverse of it."""
+    from neural_rmp.sim.episodes import sample_episodes
+    from neural_rmp.sim.spaces import registry
+
+    expert = make_expert()
+    space = registry()["office_h1"]
+    planner = Planner(space.floorplan)
+    runs = {h: sample_episodes(space.name, planner, 40, 5, expert.vehicle.radius + 0.05,
+                               heading=h) for h in ("uniform", "path", "behind")}
+    offsets = []
+    for k in range(40):
+        u, p, b = (runs[h][k] for h in ("uniform", "path", "behind"))
+        assert u.start[:2] == p.start[:2] == b.start[:2] and u.goal == p.goal == b.goal
+        ahead = p.path[min(10, len(p.path) - 1)] - p.path[0]
+        along = np.arctan2(ahead[1], ahead[0])
+        assert abs(np.angle(np.exp(1j * (p.start[2] - along)))) < 1e-9
+        off = abs(np.angle(np.exp(1j * (b.start[2] - along))))
+        assert np.pi * 3 / 4 - 1e-9 <= off <= np.pi  # facing away: within 45° of the reverse
+        offsets.append(off)
+    assert np.std(offsets) > 0.1  # jittered, not all exactly reversed

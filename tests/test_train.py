@@ -277,3 +277,13 @@ def _export_cfg(tmp_path: Path, ckpt: Path):
     with open_dict(cfg):
         cfg.output_dir = str(tmp_path)
     return cfg
+
+
+def test_dagger_start_heading_is_read_and_checked():
+    from neural_rmp.training.dagger import check_dagger
+
+    assert check_dagger(compose("train", []).dagger).start_heading == "uniform"
+    params = check_dagger(compose("train", ["dagger.start_heading=behind"]).dagger)
+    assert params.start_heading == "behind"
+    with pytest.raises(ConfigError, match=r"dagger\.start_heading must be one of"):
+        check_dagger(compose("train", ["dagger.start_heading=sideways"]).dagger)

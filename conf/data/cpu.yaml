@@ -14,7 +14,7 @@ max_steps: 1000             # timeout of a generation episode, steps of rollout.
 min_steps: 50               # shorter episodes are dropped (the authors drop < 200)
 drop_outcomes: [collision]  # episodes ending so are dropped (DAgger rounds keep all)
 min_path_length: 3.0        # m between start and goal along the path
-start_heading: uniform      # uniform (the paper) | path
+start_heading: uniform      # uniform (the paper) | path | behind (facing away from the path)
 n_jobs: 1                   # spaces generated in parallel processes within this worker
 compression: null           # images: null | lzf | gzip
 looks: 4                    # looks per space a shard's episodes are spread over: its own, plus

@@ -1,6 +1,9 @@
 """Episode sampling (docs/reference.md §7): start and goal are distinct reachable cells at least
 ``min_path_length`` m apart along the planned path; the heading is uniform in [0, 2π)
-(``heading="uniform"``, the paper's protocol) or along the path's first 0.5 m (``"path"``)."""
+(``heading="uniform"``, the paper's protocol), along the path's first 0.5 m (``"path"``) or
+facing away from it, within ±45° of the reverse direction (``"behind"``: the manoeuvre the
+learned agents fail most, for DAgger). The three draw the same random numbers, so a seed gives
+the same starts and goals whatever the heading rule."""
 
 from __future__ import annotations
 
@@ -12,7 +15,7 @@ from neural_rmp.config import human
 from neural_rmp.sim.generator import stable_seed
 from neural_rmp.sim.planner import NoPathError, Planner
 
-HEADINGS = ("uniform", "path")
+HEADINGS = ("uniform", "path", "behind")
 
 
 @dataclass(frozen=True)
@@ -60,9 +63,13 @@ def sample_episodes(name: str, planner: Planner, count: int, seed: int, clearanc
             path = planner.plan(start, goal)
         except NoPathError:
             continue
-        if heading == "path":
+        if heading != "uniform":
             ahead = path[min(10, len(path) - 1)] - path[0]
-            theta = float(np.arctan2(ahead[1], ahead[0]))
+            along = float(np.arctan2(ahead[1], ahead[0]))
+            # behind: the uniform draw mapped to a jitter in [-45°, 45°) about the reverse
+            jitter = (theta / (2 * np.pi) - 0.5) * (np.pi / 2)
+            theta = along if heading == "path" else float(
+                np.mod(along + np.pi + jitter, 2 * np.pi))
         spec = EpisodeSpec((float(start[0]), float(start[1]), theta),
                            (float(goal[0]), float(goal[1])), path)
         if spec.path_length >= min_path_length:

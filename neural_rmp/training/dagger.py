@@ -28,6 +28,7 @@ from neural_rmp.data.generate import generate_shard
 from neural_rmp.data.shards import ShardRecord, read_manifest
 from neural_rmp.models.predictor import TorchPredictor
 from neural_rmp.scene import OpenWorld
+from neural_rmp.sim.episodes import HEADINGS
 from neural_rmp.sim.spaces import resolve_spaces
 
 SCHEDULES = ("constant", "linear", "exponential", "growing")
@@ -77,6 +78,7 @@ class DaggerParams:
     takeover_distance: float | None
     seed: int
     run: str = ""
+    start_heading: str = "uniform"  # the learner's starts: uniform | path | behind
 
     @classmethod
     def from_config(cls, node: Mapping[str, Any]) -> DaggerParams:
@@ -94,7 +96,9 @@ class DaggerParams:
                    Schedule.from_config(check.get("share"), "dagger.share", origin),
                    None if cap is None else int(check.number("cap_frames", positive=True)),
                    check.optional_number("takeover_distance", positive=True),
-                   int(check.number("seed", nonnegative=True)), str(node.get("run", "") or ""))
+                   int(check.number("seed", nonnegative=True)), str(node.get("run", "") or ""),
+                   check.choice("start_heading", HEADINGS) if "start_heading" in node
+                   else "uniform")
 
     def round_for_epoch(self, epoch: int) -> int:
         """The DAgger round collected before ``epoch`` (0: none)."""
@@ -129,7 +133,7 @@ def collect_round(cfg: DictConfig, params: DaggerParams, net, round_: int,
     part.data.update(round=round_, episodes_per_space=params.episodes_per_space, workers=1,
                      worker=0, cars=params.cars, max_steps=params.max_steps,
                      min_steps=params.min_steps, seed=params.seed, run=params.run,
-                     drop_outcomes=[])
+                     drop_outcomes=[], start_heading=params.start_heading)
     beta = params.beta(round_ - 1)
     device = next(net.parameters()).device
     was_training = net.training
