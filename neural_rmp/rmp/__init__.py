@@ -30,7 +30,8 @@ The whole expert decision for a batch of cars    :meth:`expert.Expert.solve`; on
 
 from neural_rmp.rmp.ackermann import CarState, integrate, point_jacobians, slip_angle, yaw_rate
 from neural_rmp.rmp.algebra import combine, pullback, resolve
-from neural_rmp.rmp.expert import Expert, ExpertOutput, ExpertParams
+from neural_rmp.rmp.expert import Expert, ExpertOutput
+from neural_rmp.rmp.expert_params import ExpertParams
 from neural_rmp.rmp.vehicle import Vehicle
 
 __all__ = [

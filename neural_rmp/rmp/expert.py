@@ -20,147 +20,18 @@ from typing import Any
 import numpy as np
 
 import neural_rmp.rmp.algebra as algebra
-from neural_rmp.config import Checker, ConfigError, group_file, human
+from neural_rmp.config import ConfigError
 from neural_rmp.rmp.ackermann import (
-    JACOBIAN_MODES,
     CarState,
-    JacobianMode,
     point_jacobians,
     point_velocities,
     velocity_bias,
 )
 from neural_rmp.rmp.decision import decide, pack_decision
-from neural_rmp.rmp.leaves import ExtraRMP, LeafInputs, ObstacleParams, goal_rmp, heading_rmp
+from neural_rmp.rmp.expert_params import ExpertParams
+from neural_rmp.rmp.leaves import LeafInputs, ObstacleParams, goal_rmp, heading_rmp
 from neural_rmp.rmp.obstacle_sums import Workspace, obstacle_sums_buffered, obstacle_sums_compiled
 from neural_rmp.rmp.vehicle import Vehicle
-
-BACKENDS = ("numba", "numpy", "fused")
-REAR_SENSING = ("none", "map", "memory")
-
-
-@dataclass(frozen=True)
-class ExpertParams:
-    """Car-independent expert parameters (``conf/expert/*.yaml``); per-car gains live in Vehicle.
-
-    jacobian: ``reference`` (the authors', without 1/L, no velocity terms) or ``exact``.
-    goal_attraction_gain α (m/s²), goal_damping β (1/s), goal_epsilon (m);
-    obstacle_damping η (s/m), obstacle_offset γ, obstacle_epsilon (m);
-    obstacle metric w(d) = scale · exp(−decay (d − offset)), decay in 1/m, offset in m;
-    obstacle_cutoff (m or None): obstacle points further from a control point are left out;
-    rcond: relative pseudo-inverse cut-off; backend: ``fused`` (the whole decision compiled per
-    car, ``rmp.decision``; with extra_rmps, Python leaves, it falls back to ``numba``), ``numba``
-    (array form, compiled obstacle sums) or ``numpy`` (all arrays): equal to rounding;
-    extra_rmps: leaves added from
-    config. Improvements over the authors' expert (off in ``reference``), used by the
-    ExpertAgent: rear_sensing ``none`` | ``map`` (rear_beams more beams cast on the known map
-    fill the laser's blind sector) | ``memory`` (scan points of the last memory_time s, carried
-    in the world frame); all_points_avoid gives every control point obstacle RMPs (those the
-    vehicle table leaves without get rear_obstacle_gain as their obstacle acceleration gain);
-    escape_after (s of standstill: |speed| < escape_speed m/s; 0: off) starts escape_time s of
-    backing out of a deadlock;
-    head_damping (s m/rad) replaces the vehicle's heading-RMP damping D when not None;
-    reverse_speed_limit (m/s or None): the commanded v̇ is raised where needed so that the speed
-    ``reverse_limit_time`` s later (the control period, rollout.dt) is no faster backwards
-    (:func:`limit_reverse_speed`; every head's command passes through it).
-    """
-
-    name: str = "reference"
-    jacobian: JacobianMode = "reference"
-    goal_attraction_gain: float = 0.18
-    goal_damping: float = 0.2
-    goal_epsilon: float = 0.01
-    obstacle_damping: float = 0.2
-    obstacle_offset: float = 0.1
-    obstacle_epsilon: float = 0.001
-    obstacle_metric_scale: float = 1.0 / 16.0
-    obstacle_metric_decay: float = 9.0
-    obstacle_metric_offset: float = 0.49
-    obstacle_cutoff: float | None = None
-    rcond: float = algebra.DEFAULT_RCOND
-    backend: str = "fused"
-    rear_sensing: str = "none"
-    rear_beams: int = 25
-    memory_time: float = 3.0
-    all_points_avoid: bool = False
-    rear_obstacle_gain: float = 1.0
-    head_damping: float | None = None
-    escape_after: float = 0.0
-    escape_time: float = 2.0
-    escape_speed: float = 0.02
-    reverse_speed_limit: float | None = None
-    reverse_limit_time: float = 0.1
-    extra_rmps: tuple[tuple[str, ExtraRMP], ...] = ()
-
-    @classmethod
-    def from_config(
-        cls, cfg: Mapping[str, Any], num_points: int | None = None, origin: str | None = None
-    ) -> ExpertParams:
-        """Validate an ``expert`` config node (and instantiate its extra RMPs)."""
-        name = str(cfg.get("name", "?"))
-        check = Checker(cfg, "expert", origin or group_file("expert", name))
-        pos = {"positive": True}
-        nonneg = {"nonnegative": True}
-        decay = check.number("obstacle_metric_decay", **nonneg)
-        offset = check.number("obstacle_metric_offset")
-        if decay * offset > 700.0:  # the weight constant scale · e^(decay · offset) overflows
-            raise check.fail("obstacle_metric_offset", f"times obstacle_metric_decay must be at "
-                             f"most 700 (the metric weight e^(decay · offset) overflows), got "
-                             f"{human(offset)} × {human(decay)}")
-        return cls(
-            name=name,
-            jacobian=check.choice("jacobian", JACOBIAN_MODES),  # type: ignore[arg-type]
-            goal_attraction_gain=check.number("goal_attraction_gain", **nonneg),
-            goal_damping=check.number("goal_damping", **nonneg),
-            goal_epsilon=check.number("goal_epsilon", **pos),
-            obstacle_damping=check.number("obstacle_damping", **nonneg),
-            obstacle_offset=check.number("obstacle_offset", **nonneg),
-            obstacle_epsilon=check.number("obstacle_epsilon", **pos),
-            obstacle_metric_scale=check.number("obstacle_metric_scale", **nonneg),
-            obstacle_metric_decay=check.number("obstacle_metric_decay", **nonneg),
-            obstacle_metric_offset=check.number("obstacle_metric_offset"),
-            obstacle_cutoff=check.optional_number("obstacle_cutoff", positive=True),
-            rcond=check.number("rcond", **pos),
-            backend=check.choice("backend", BACKENDS),
-            rear_sensing=check.choice("rear_sensing", REAR_SENSING),
-            rear_beams=int(check.number("rear_beams", positive=True)),
-            memory_time=check.number("memory_time", positive=True),
-            all_points_avoid=bool(check.get("all_points_avoid")),
-            rear_obstacle_gain=check.number("rear_obstacle_gain", nonnegative=True),
-            head_damping=check.optional_number("head_damping", positive=True),
-            escape_after=check.number("escape_after", nonnegative=True),
-            escape_time=check.number("escape_time", positive=True),
-            escape_speed=check.number("escape_speed", positive=True),
-            reverse_speed_limit=check.optional_number("reverse_speed_limit", positive=True),
-            reverse_limit_time=check.number("reverse_limit_time", positive=True),
-            extra_rmps=_extra_rmps(check, num_points),
-        )
-
-
-def _extra_rmps(check: Checker, num_points: int | None) -> tuple[tuple[str, ExtraRMP], ...]:
-    """Instantiate ``expert.extra_rmps.NAME`` entries (Hydra ``_target_`` nodes)."""
-    from hydra.utils import instantiate
-
-    node = check.get("extra_rmps")
-    if node is None:
-        return ()
-    if not isinstance(node, Mapping):
-        raise check.fail("extra_rmps", "must be a mapping NAME -> {_target_: ..., points: [...]}")
-    leaves = []
-    for key, spec in node.items():
-        where = f"extra_rmps.{key}"
-        if not isinstance(spec, Mapping) or "_target_" not in spec:
-            raise check.fail(where, "needs a _target_ naming an ExtraRMP class")
-        try:
-            leaf = instantiate(spec)
-        except Exception as exc:  # Hydra wraps import and argument errors
-            cause = exc.__cause__ or exc
-            raise check.fail(where, f"could not be built: {cause}") from exc
-        if not isinstance(leaf, ExtraRMP):
-            raise check.fail(where, f"{spec['_target_']} is not an ExtraRMP")
-        if num_points is not None and (leaf.points.min() < 0 or leaf.points.max() >= num_points):
-            raise check.fail(where + ".points", f"must be indices in [0, {num_points})")
-        leaves.append((str(key), leaf))
-    return tuple(leaves)
 
 
 @dataclass(frozen=True)
