@@ -40,33 +40,29 @@ class ConfigError(ValueError):
     """A config value is missing or invalid; the message names the key and the file."""
 
 
-def search_path() -> list[Path]:
-    """The directories configs are read from: this run's Hydra search path (``--config-dir``
-    included) when a Hydra app is running, else the package's config directory."""
-    dirs = [config_dir()]
+def _hydra_runtime() -> Any | None:
+    """This Hydra app's ``hydra.runtime`` node (None outside a running Hydra app)."""
     try:
         from hydra.core.hydra_config import HydraConfig
 
-        if HydraConfig.initialized():
-            for source in HydraConfig.get().runtime.config_sources:
-                if source.schema == "file":
-                    dirs.append(Path(source.path))
+        return HydraConfig.get().runtime if HydraConfig.initialized() else None
     except (ImportError, ValueError, AttributeError):
-        pass
-    return dirs
+        return None
+
+
+def search_path() -> list[Path]:
+    """The directories configs are read from: this run's Hydra search path (``--config-dir``
+    included) when a Hydra app is running, else the package's config directory."""
+    runtime = _hydra_runtime()
+    sources = runtime.config_sources if runtime is not None else []
+    return [config_dir(), *(Path(s.path) for s in sources if s.schema == "file")]
 
 
 def chosen_option(group: str) -> str | None:
     """The option of config group ``group`` this Hydra run chose (None outside a Hydra app)."""
-    try:
-        from hydra.core.hydra_config import HydraConfig
-
-        if HydraConfig.initialized():
-            choice = HydraConfig.get().runtime.choices.get(group)
-            return None if choice is None else str(choice)
-    except (ImportError, ValueError, AttributeError):
-        pass
-    return None
+    runtime = _hydra_runtime()
+    choice = runtime.choices.get(group) if runtime is not None else None
+    return None if choice is None else str(choice)
 
 
 def group_file(group: str, name: str) -> str:
