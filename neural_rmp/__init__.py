@@ -20,6 +20,7 @@ import-linter contract in ``pyproject.toml`` holds this order, top to bottom:
 ``rmp``                 the RMP mathematics and the expert (the paper's section III)
 ``config``, ``io``,      config access and errors, atomic files and figures,
 ``threads``, ``geometry2d``  compiled-loop threads, 2-D geometry and laser end points
+``compiled``            numba's njit/prange, or plain Python where numba is not installed
 ====================  =========================================================================
 
 Formulas, parameters and protocol: ``docs/reference.md``.

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from omegaconf import DictConfig
+if TYPE_CHECKING:
+    from omegaconf import DictConfig
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
@@ -26,7 +27,7 @@ def config_dir() -> Path:
 def human(value: Any) -> str:
     """A value as a person writes it: numbers to 10 significant digits (0.23, not
     0.22999999999999998), integers as integers, anything else as its repr."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
         return repr(value)
     return str(value) if isinstance(value, int) else f"{value:.10g}"
 
@@ -104,7 +105,7 @@ class Checker:
 
     def number(self, key: str, *, positive: bool = False, nonnegative: bool = False) -> float:
         value = self.get(key)
-        if isinstance(value, bool) or not isinstance(value, int | float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(key, f"must be a number, got {human(value)}")
         value = float(value)
         if value != value or value in (float("inf"), float("-inf")):

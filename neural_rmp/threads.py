@@ -12,24 +12,25 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
-import numba
+from neural_rmp import compiled
 
 _threads = 1
 
 
 @contextmanager
 def compiled_threads(count: int) -> Iterator[int]:
-    """Run the batch loops on ``count`` threads (at most numba's pool size) inside the block."""
+    """Run the batch loops on ``count`` threads inside the block (at most numba's pool size;
+    1 without numba)."""
     global _threads
-    count = max(1, min(int(count), numba.config.NUMBA_NUM_THREADS))
-    before, before_numba = _threads, numba.get_num_threads()
+    count = max(1, min(int(count), compiled.pool_size()))
+    before, before_numba = _threads, compiled.get_num_threads()
     _threads = count
-    numba.set_num_threads(count)
+    compiled.set_num_threads(count)
     try:
         yield count
     finally:
         _threads = before
-        numba.set_num_threads(before_numba)
+        compiled.set_num_threads(before_numba)
 
 
 def pick(serial: Callable, parallel: Callable) -> Callable:

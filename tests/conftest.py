@@ -53,3 +53,19 @@ def checkpoints(tmp_path_factory) -> dict:
         out[head] = objects["checkpoints"] / "last.ckpt"
         out[f"{head}_module"] = objects["module"]
     return out
+
+
+@pytest.fixture(scope="session")
+def exported(checkpoints, tmp_path_factory):
+    """The smoke rmp checkpoint exported to ONNX (no TensorRT, no parity frames)."""
+    from omegaconf import open_dict
+
+    from neural_rmp.deploy.export import export
+
+    out = tmp_path_factory.mktemp("exported")
+    cfg = compose("export", [f"ckpt={checkpoints['rmp']}", f"out={out / 'rmp.onnx'}",
+                             "tensorrt.build=off", "parity.frames=0"])
+    with open_dict(cfg):
+        cfg.output_dir = str(out)
+    export(cfg)
+    return out / "rmp.onnx"

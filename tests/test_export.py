@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -50,6 +51,17 @@ def test_onnx_parity_for_every_head(checkpoints, tmp_path, head):
     assert "trtexec --onnx=model.onnx --saveEngine=model.engine" in script and "--fp16" in script
     assert "--minShapes=image:1x3x64x64,waypoint:1x2" in script
     assert "maxShapes=image:32x3x64x64" in summary["trtexec"]
+    # the script runs trtexec from the PATH (else JetPack's /usr/src/tensorrt/bin), in its folder
+    fake = tmp_path / "bin" / "trtexec"
+    fake.parent.mkdir()
+    fake.write_text('#!/bin/sh\necho "$(pwd) $*" > "$0.args"\n')
+    fake.chmod(0o755)
+    env = {**os.environ, "PATH": f"{fake.parent}:{os.environ['PATH']}"}
+    ran = subprocess.run(["bash", str(tmp_path / "model.build_engine.sh")], cwd="/", env=env,
+                         capture_output=True, text=True, timeout=60)
+    assert ran.returncode == 0, ran.stderr
+    args = (tmp_path / "bin" / "trtexec.args").read_text()
+    assert args.startswith(f"{tmp_path} --onnx=model.onnx --saveEngine=model.engine")
 
 
 def test_float_image_input_for_older_tensorrt(checkpoints, tmp_path):

@@ -12,7 +12,6 @@ from omegaconf import open_dict
 from neural_rmp.agents.failsafe import brake_controls, untrusted_rows
 from neural_rmp.agents.learned import LearnedAgent
 from neural_rmp.config import compose
-from neural_rmp.deploy.export import export
 from neural_rmp.rmp import CarState, Expert
 from neural_rmp.rmp.ackermann import integrate
 from neural_rmp.runtime.controller import Command, Controller, Guard
@@ -38,17 +37,6 @@ def test_brake_slows_to_rest_without_reversing():
     assert brake_controls(np.array([np.nan]), 0.1)[0, 0] == 0.0
     assert untrusted_rows(np.array([[1.0, np.inf], [0.0, 1.0]]),
                           np.array([0.0, np.nan])).tolist() == [True, True]
-
-
-@pytest.fixture(scope="module")
-def exported(checkpoints, tmp_path_factory):
-    out = tmp_path_factory.mktemp("failsafe")
-    cfg = compose("export", [f"ckpt={checkpoints['rmp']}", f"out={out / 'rmp.onnx'}",
-                             "tensorrt.build=off", "parity.frames=0"])
-    with open_dict(cfg):
-        cfg.output_dir = str(out)
-    export(cfg)
-    return out / "rmp.onnx"
 
 
 def image_for(ctl: Controller) -> np.ndarray:

@@ -51,7 +51,11 @@ def write_build_script(onnx: Path, engine: Path, spec: EngineSpec) -> Path:
     command = trtexec_command(Path(onnx.name), Path(engine.name), spec)
     write_text(script, "#!/usr/bin/env bash\n# Build the TensorRT engine on the target "
                "(e.g. the Jetson): engines are specific to a GPU and TensorRT version.\n"
-               f"set -euo pipefail\ncd \"$(dirname \"$0\")\"\n{command}\n")
+               "# trtexec from the PATH, else where JetPack installs it.\n"
+               "set -euo pipefail\ncd \"$(dirname \"$0\")\"\n"
+               "trtexec() { \"$(type -P trtexec || echo /usr/src/tensorrt/bin/trtexec)\" "
+               "\"$@\"; }\n"
+               f"{command}\n")
     script.chmod(0o755)
     return script
 

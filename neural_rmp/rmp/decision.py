@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from neural_rmp.compiled import njit, prange
 from neural_rmp.rmp.algebra import ABS_TINY
 from neural_rmp.rmp.obstacle_sums import point_obstacle_sums
 from neural_rmp.threads import pick
@@ -34,7 +34,7 @@ T_X, T_Y, T_GOAL_WEIGHT, T_AVOID, T_OBSTACLE_GAIN, T_ACCEL_GAIN = range(6)
 N_COLUMNS = 6
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _solve_sym2(a, q, c, fx, fy, rcond):  # pragma: no cover - compiled
     """M⁺ f for the symmetric 2×2 M = [[a, q], [q, c]], as ``algebra.solve_sym2``."""
     p = 0.5 * (a - c)
@@ -52,7 +52,7 @@ def _solve_sym2(a, q, c, fx, fy, rcond):  # pragma: no cover - compiled
     return an * fx + qn * fy, qn * fx + cn * fy
 
 
-@numba.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _decide_car(consts, table, steering, yaw_rate, velocity, obstacles, mask, has_mask, goal,
                 goal_on, accel_out, metric_out, controls, raw, b):  # pragma: no cover
     """Car b: per-point RMPs into accel_out (B, P, 2) and metric_out (B, P, 2, 2), controls
@@ -155,15 +155,15 @@ def _decide_car(consts, table, steering, yaw_rate, velocity, obstacles, mask, ha
     controls[b, 1] = min(max(u1, -steering_rate_limit), steering_rate_limit)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True)
 def _decide_serial(consts, table, steering, *rest):  # pragma: no cover - compiled
     for b in range(steering.shape[0]):
         _decide_car(consts, table, steering, *rest, b)
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True)
 def _decide_parallel(consts, table, steering, *rest):  # pragma: no cover - compiled
-    for b in numba.prange(steering.shape[0]):
+    for b in prange(steering.shape[0]):
         _decide_car(consts, table, steering, *rest, b)
 
 

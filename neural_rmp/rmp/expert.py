@@ -84,10 +84,11 @@ class Expert:
                                        np.where(avoid, gain, 0.0).astype(np.float64))
 
     @classmethod
-    def from_config(cls, cfg: Mapping[str, Any]) -> Expert:
-        """Build from a composed config with ``vehicle`` and ``expert`` nodes."""
-        vehicle = Vehicle.from_config(cfg["vehicle"])
-        return cls(vehicle, ExpertParams.from_config(cfg["expert"], vehicle.num_points))
+    def from_config(cls, cfg: Mapping[str, Any], origin: str | None = None) -> Expert:
+        """Build from a composed config with ``vehicle`` and ``expert`` nodes (any mapping);
+        ``origin``: the file errors name (default: each group's YAML)."""
+        vehicle = Vehicle.from_config(cfg["vehicle"], origin)
+        return cls(vehicle, ExpertParams.from_config(cfg["expert"], vehicle.num_points, origin))
 
     def point_rmps(
         self,

@@ -3,6 +3,7 @@ ConfigError naming the key and the file for a bad value, extra leaf RMPs instant
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -115,9 +116,8 @@ class ExpertParams:
 
 
 def _extra_rmps(check: Checker, num_points: int | None) -> tuple[tuple[str, ExtraRMP], ...]:
-    """Instantiate ``expert.extra_rmps.NAME`` entries (Hydra ``_target_`` nodes)."""
-    from hydra.utils import instantiate
-
+    """Instantiate ``expert.extra_rmps.NAME`` entries (``_target_`` nodes, as Hydra writes
+    them; built here with importlib, so the car's runtime needs no Hydra)."""
     node = check.get("extra_rmps")
     if node is None:
         return ()
@@ -129,13 +129,20 @@ def _extra_rmps(check: Checker, num_points: int | None) -> tuple[tuple[str, Extr
         if not isinstance(spec, Mapping) or "_target_" not in spec:
             raise check.fail(where, "needs a _target_ naming an ExtraRMP class")
         try:
-            leaf = instantiate(spec)
-        except Exception as exc:  # Hydra wraps import and argument errors
-            cause = exc.__cause__ or exc
-            raise check.fail(where, f"could not be built: {cause}") from exc
+            leaf = _build_leaf(spec)
+        except Exception as exc:  # import, argument and validation errors of the leaf class
+            raise check.fail(where, f"could not be built: {type(exc).__name__}: {exc}"
+                             ) from exc
         if not isinstance(leaf, ExtraRMP):
             raise check.fail(where, f"{spec['_target_']} is not an ExtraRMP")
         if num_points is not None and (leaf.points.min() < 0 or leaf.points.max() >= num_points):
             raise check.fail(where + ".points", f"must be indices in [0, {num_points})")
         leaves.append((str(key), leaf))
     return tuple(leaves)
+
+
+def _build_leaf(spec: Mapping[str, Any]) -> Any:
+    """``_target_`` (a dotted class path) called with the node's other keys."""
+    module, _, name = str(spec["_target_"]).rpartition(".")
+    target = getattr(importlib.import_module(module), name)
+    return target(**{str(k): v for k, v in spec.items() if k != "_target_"})

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from neural_rmp.compiled import njit
 from neural_rmp.rmp.leaves import ObstacleParams
 
 TINY_DIST2 = 1e-300  # m²: an obstacle exactly on a control point has no direction, metric 0
@@ -92,7 +92,7 @@ def obstacle_sums_buffered(
     return force, metric
 
 
-@numba.njit(cache=True, nogil=True, fastmath=False)
+@njit(cache=True, nogil=True, fastmath=False)
 def point_obstacle_sums(obstacles, mask, has_mask, b, px, py, vx, vy, numerator, repel_gain,
                         offset, epsilon, decay, cutoff2):  # pragma: no cover - compiled
     """For car b and one control point at (px, py) moving at η·(vx, vy): Σ over the obstacle
@@ -126,7 +126,7 @@ def point_obstacle_sums(obstacles, mask, has_mask, b, px, py, vx, vy, numerator,
     return fx, fy, m11, m12, m22
 
 
-@numba.njit(cache=True, nogil=True, fastmath=False)
+@njit(cache=True, nogil=True, fastmath=False)
 def _obstacle_sums(points, velocities, obstacles, mask, gain, repel_gain, damping, offset,
                    epsilon, w_const, decay, cutoff2, force, metric):  # pragma: no cover
     for b in range(obstacles.shape[0]):

@@ -22,6 +22,7 @@ hold the steering) with the reason in ``Command.reason``; ``step`` itself never 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 import warnings
@@ -31,10 +32,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from omegaconf import OmegaConf
+import yaml
 
 from neural_rmp.agents.failsafe import BRAKE_DECEL, brake_controls
 from neural_rmp.agents.heads import controls_from_prediction
+from neural_rmp.compiled import HAVE_NUMBA
 from neural_rmp.config import human
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.runtime.model_file import ExportError, read_metadata
@@ -113,14 +115,20 @@ class Controller:
 
     def __init__(self, predictor, meta: dict[str, str], rate_hz: float = 25.0,
                  warn_every: int = 25, guard: Guard | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
-        """``clock``: the time base of ``step``'s ``image_time`` (s)."""
+                 clock: Callable[[], float] = time.monotonic,
+                 origin: str = "the exported file's config") -> None:
+        """``clock``: the time base of ``step``'s ``image_time`` (s); ``origin``: what config
+        errors name."""
         self.predict = predictor
         self.head = meta["head"]
         self.inputs = json.loads(meta["inputs"])
-        cfg = OmegaConf.create(meta["config"])
-        self.expert = Expert.from_config(cfg)
-        self.rmp_form = str(cfg.model.net.get("rmp_form", "full"))
+        cfg = yaml.safe_load(meta["config"])
+        self.expert = Expert.from_config(cfg, origin=origin)
+        if not HAVE_NUMBA and self.expert.params.backend != "numpy":
+            # without numba the expert's array form is the fast one
+            self.expert = Expert(self.expert.vehicle,
+                                 dataclasses.replace(self.expert.params, backend="numpy"))
+        self.rmp_form = str(cfg["model"]["net"].get("rmp_form", "full"))
         self.vehicle = self.expert.vehicle
         angles = np.asarray(json.loads(meta["laser_angles"]))
         self.laser = (np.cos(angles), np.sin(angles),
@@ -148,8 +156,10 @@ class Controller:
             source = Path(onnx_for_metadata) if onnx_for_metadata else path.with_suffix(".onnx")
             if not path.is_file():
                 raise ExportError(f"{path}: TensorRT engine does not exist")
-            return cls(TensorRTPredictor(path), read_metadata(source), rate_hz, guard=guard)
-        return cls(OnnxPredictor(path, threads), read_metadata(path), rate_hz, guard=guard)
+            return cls(TensorRTPredictor(path), read_metadata(source), rate_hz, guard=guard,
+                       origin=f"the config stored in {source}")
+        return cls(OnnxPredictor(path, threads), read_metadata(path), rate_hz, guard=guard,
+                   origin=f"the config stored in {path}")
 
     def predict_batch(self, images: np.ndarray, speed, steering, yaw_rate, waypoint
                       ) -> np.ndarray:
