@@ -18,8 +18,9 @@ defaults:
   - paths: default
   - _self_
   - experiment: null
+  - hparams_search: null
   - debug: null
-  - override hydra/launcher: joblib
+  - override hydra/launcher: one_at_a_time   # -m sweeps train one after the other
   - override hydra/job_logging: stdout
 
 name: ${model.name}         # run name: runs/NAME/TIME
@@ -28,14 +29,20 @@ ckpt_path: null             # null | last (newest runs/NAME/*/checkpoints/last.c
 init_from: null            # fine-tuning: start from this checkpoint's network (weights and
                             # normalisation; its model config replaces model.net), new optimiser
 output_dir: ${hydra:runtime.output_dir}
+optimized_metric: val/loss  # what train.py returns (a key of metrics.json's metrics), for sweepers
+
 
 hydra:
   run:
     dir: ${paths.runs_dir}/${name}/${now:%Y-%m-%d_%H-%M-%S-%f}
   sweep:
     dir: ${paths.runs_dir}
-    subdir: ${name}/${now:%Y-%m-%d_%H-%M-%S-%f}
+    subdir: ${name}/${now:%Y-%m-%d_%H-%M-%S-%f}_${hydra.job.override_dirname}
   job:
     chdir: false
-  launcher:
-    n_jobs: 1               # -m sweeps train one after the other (each uses all cores)
+    config:
+      override_dirname:     # sweep directories named by their overrides, without paths
+        kv_sep: "="
+        item_sep: ","
+        exclude_keys: [experiment, hparams_search, ckpt_path, init_from, data.dir,
+                       paths.runs_dir, name, hydra.sweeper.n_trials, hydra/launcher]

@@ -9,7 +9,9 @@ max_steps: 600              # steps of rollout.dt per DAgger episode
 min_steps: 10               # shorter episodes are dropped (collided ones are kept: DAgger wants them)
 seed: 1000
 run: ${name}_s${seed}      # DAgger shards are this run's own (dagger-RUN-SPACE_rRR_...); resuming
-                            # (ckpt_path=last, same name and seed) finds them again
+                            # (ckpt_path=last, same name and seed) finds them again; runs of
+                            # one -m sweep that share name and seed need their own (as
+                            # hparams_search=optuna does: ..._trial${hydra:job.num})
 beta:                       # probability that the expert's command is executed, per car and step
   kind: exponential         # constant | linear | exponential | growing
   start: 0.5

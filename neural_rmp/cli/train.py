@@ -10,6 +10,8 @@ The configured data (``data=``) is generated first when its shards are missing. 
 writes runs/NAME/TIME/: checkpoints/{last,best}.ckpt, tensorboard/, config.yaml, metrics.json.
 """
 
+from __future__ import annotations
+
 import sys
 
 import hydra
@@ -21,17 +23,21 @@ from neural_rmp.models.module import NonFiniteLossError
 
 
 @hydra.main(config_path=str(config_dir()), config_name="train", version_base="1.3")
-def main(cfg: DictConfig) -> None:
-    from neural_rmp.training.run import train
+def main(cfg: DictConfig) -> float | None:
+    """One training run; returns the final value of ``optimized_metric`` (for sweepers such
+    as Optuna's), or None when that key is null."""
+    from neural_rmp.training.run import optimized_value, train
 
     try:
         metrics, _ = train(cfg)
+        value = optimized_value(cfg, metrics)
     except (ConfigError, ShardError, NonFiniteLossError) as exc:
         print(f"error: {one_line(exc)}", file=sys.stderr)
         sys.exit(2)
     shown = {k: round(v, 4) for k, v in metrics.items() if k.startswith("val/")}
     print(f"trained {cfg.name}: epoch {metrics['epoch']}, {shown}")
     print(f"run directory: {cfg.output_dir}")
+    return value
 
 
 if __name__ == "__main__":

@@ -103,3 +103,15 @@ def train(cfg: DictConfig, extra_callbacks: Sequence[L.Callback] = ()) -> tuple[
                                           "resumed_from": checkpoint, "metrics": metrics})
     return metrics, {"trainer": trainer, "module": module, "datamodule": datamodule,
                      "checkpoints": out / "checkpoints"}
+
+
+def optimized_value(cfg: DictConfig, metrics: dict) -> float | None:
+    """The final value of ``cfg.optimized_metric`` (None when that key is null); a name that is
+    not among the run's metrics is a ConfigError listing those there are."""
+    name = cfg.get("optimized_metric")
+    if name is None:
+        return None
+    if str(name) not in metrics:
+        raise ConfigError(f"config key optimized_metric={name} is not a metric of this run "
+                          f"(there are: {', '.join(sorted(metrics))})")
+    return float(metrics[str(name)])
