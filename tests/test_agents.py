@@ -201,6 +201,14 @@ def test_rmp_agent_film_and_fig10_pictures(checkpoints, tmp_path):
         cfg.output_dir = str(tmp_path / "film")
     metrics = evaluate(cfg)
     film = tmp_path / "film" / "film_home_h1_0.mp4"
+    import imageio_ffmpeg
+
+    reader = imageio_ffmpeg.read_frames(str(film))
+    meta = next(reader)
+    reader.close()
+    assert meta["codec"].startswith("h264") and meta["pix_fmt"].startswith("yuv420p")
+    head = film.read_bytes()[:4096]
+    assert b"ftyp" in head[:16] and b"moov" in head  # fast start: the index before the data
     video = cv2.VideoCapture(str(film))
     frames = int(video.get(cv2.CAP_PROP_FRAME_COUNT))
     ok, first = video.read()

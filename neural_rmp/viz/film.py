@@ -148,18 +148,19 @@ def _canvas(fig: plt.Figure) -> np.ndarray:
 def write_film(path: str | Path, frames: Sequence[FilmFrame], floorplan, goal,
                points: np.ndarray, camera: CameraParams, title: str, dt: float = 0.1,
                horizon: float = 1.0, show_progress: bool = False) -> Path:
-    """An MP4 (mp4v) of one episode in real time (a frame per ``dt`` s), written
-    atomically; three panels per frame."""
-    import cv2
+    """An H.264 MP4 (yuv420p, fast start: plays in browsers and on GitHub) of one episode in
+    real time (a frame per ``dt`` s), written atomically; three panels per frame. The encoder
+    is the ffmpeg that imageio-ffmpeg ships in its wheel."""
+    import imageio_ffmpeg
     from tqdm import tqdm
 
     path = Path(path)
     if not frames:
         raise ValueError(f"{path}: no frames to film")
-    writer = None
+    encoder = None
     fig, axes = plt.subplots(1, 3, figsize=(12, 4.2), dpi=80)
     try:
-        with atomic_path(path, suffix=".mp4") as tmp:  # OpenCV picks the container by suffix
+        with atomic_path(path, suffix=".mp4") as tmp:  # ffmpeg picks the container by suffix
             for k in tqdm(range(len(frames)), desc=path.name, unit="frame",
                           disable=not show_progress):
                 for ax in axes:
@@ -172,19 +173,21 @@ def write_film(path: str | Path, frames: Sequence[FilmFrame], floorplan, goal,
                              f"v̇ {frame.controls[0]:+.2f}, ψ̇ {frame.controls[1]:+.2f}",
                              fontsize=9)
                 rgb = _canvas(fig)
-                if writer is None:
-                    size = (rgb.shape[1] // 2 * 2, rgb.shape[0] // 2 * 2)
-                    writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"),
-                                             1.0 / dt, size)
-                    if not writer.isOpened():
-                        raise OSError(f"{path}: OpenCV cannot write MP4 (mp4v) here")
-                writer.write(cv2.cvtColor(rgb[:size[1], :size[0]], cv2.COLOR_RGB2BGR))
-            writer.release()
-            writer = None
+                if encoder is None:
+                    size = (rgb.shape[1] // 2 * 2, rgb.shape[0] // 2 * 2)  # yuv420p: even
+                    encoder = imageio_ffmpeg.write_frames(
+                        str(tmp), size, fps=1.0 / dt, codec="libx264", pix_fmt_in="rgb24",
+                        pix_fmt_out="yuv420p", macro_block_size=2, quality=None,
+                        output_params=["-crf", "23", "-preset", "veryfast",
+                                       "-movflags", "+faststart"], ffmpeg_log_level="error")
+                    encoder.send(None)
+                encoder.send(np.ascontiguousarray(rgb[:size[1], :size[0]]))
+            encoder.close()
+            encoder = None
     finally:
         plt.close(fig)
-        if writer is not None:
-            writer.release()
+        if encoder is not None:
+            encoder.close()
     return path
 
 
