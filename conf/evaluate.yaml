@@ -25,6 +25,8 @@ video_episodes: 0        # the first K episodes per space filmed: film_SPACE_K.m
 min_path_length: 3.0     # m between start and goal along the planned path
 start_heading: uniform   # uniform in [0, 2 pi) (the paper) | path (along the planned path) | behind
 start_clearance: null    # m from obstacles for starts and goals (null: vehicle radius + 0.05)
+log_to_run: false        # true: also log the evaluation into the TensorBoard of the train.py
+                         # run each checkpoint came from (evaluate/LABEL/... scalars, the table)
 output_dir: ${hydra:runtime.output_dir}
 
 hydra:

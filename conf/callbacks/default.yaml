@@ -21,3 +21,12 @@ lr_monitor:
 progress_bar:
   _target_: lightning.pytorch.callbacks.TQDMProgressBar
   refresh_rate: 10
+closed_loop:                # after each validation: the network drives held-out episodes of
+  _target_: neural_rmp.training.driving.ClosedLoopCallback   # the train spaces (TensorBoard
+  spaces: train             # closed_loop/*_pct); never holdout spaces
+  episodes_per_space: 2
+  every_n_epochs: 1
+  seed: 2718                # start/goal pairs of their own (not the data's nor DAgger's)
+  max_steps: null           # null: rollout.max_steps
+  start_heading: uniform
+  enabled: true

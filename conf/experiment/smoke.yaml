@@ -20,3 +20,9 @@ dagger:
   cars: 2
   max_steps: 60
   min_steps: 5
+callbacks:
+  closed_loop:              # off in the tests' runs; callbacks.closed_loop.enabled=true: quick
+    enabled: false
+    spaces: [home_01]
+    episodes_per_space: 2
+    max_steps: 40

@@ -15,6 +15,7 @@ from neural_rmp.agents.heads import METRIC_MODES
 from neural_rmp.agents.learned import LearnedAgent
 from neural_rmp.config import ConfigError
 from neural_rmp.eval.metrics import aggregate_runs, mean_over_spaces, summarise, table1_markdown
+from neural_rmp.eval.tensorboard import log_evaluation, run_tensorboard_dir
 from neural_rmp.eval.trajectories import save_results
 from neural_rmp.io import save_figure, write_json, write_text
 from neural_rmp.models.checkpoint import CheckpointError, LoadedNetwork, load_network
@@ -194,8 +195,17 @@ def evaluate_one(cfg: DictConfig, spaces: list[Space], out_dir: Path,
     write_json(out_dir / "metrics.json", metrics)
     label = (f"{cfg.agent} ({cfg.expert.name}, planner {cfg.planner.name})"
              if cfg.agent == "expert" else str(cfg.agent))
-    write_text(out_dir / "table.md", table1_markdown({label: metrics}))
+    table = table1_markdown({label: metrics})
+    write_text(out_dir / "table.md", table)
+    if ckpt is not None and bool(cfg.get("log_to_run", False)):
+        log_evaluation(ckpt, metrics, table, evaluation_label(cfg, spaces))
     return metrics
+
+
+def evaluation_label(cfg: DictConfig, spaces: list[Space]) -> str:
+    """The evaluation's name in TensorBoard: its spaces (or selection), episodes and seed."""
+    where = cfg.spaces if isinstance(cfg.spaces, str) else "+".join(s.name for s in spaces)
+    return f"{str(where)[:60]}_{int(cfg.episodes)}ep_seed{int(cfg.seed)}"
 
 
 def evaluate(cfg: DictConfig) -> dict:
@@ -221,6 +231,8 @@ def evaluate(cfg: DictConfig) -> dict:
                           "train.py, e.g. runs/cpu_rmp/TIME/checkpoints/last.ckpt) or a list")
     for ckpt in ckpts:  # every checkpoint is checked before any episode runs
         load_learned(cfg, ckpt)
+        if bool(cfg.get("log_to_run", False)):
+            run_tensorboard_dir(ckpt)
     if len(ckpts) == 1:
         return evaluate_one(cfg, spaces, out_dir, ckpts[0])
     runs = [evaluate_one(cfg, spaces, out_dir / f"ckpt_{k}", c) for k, c in enumerate(ckpts)]

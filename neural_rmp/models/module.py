@@ -25,7 +25,7 @@ class NavigationModule(L.LightningModule):
                  image_samples: int = 6) -> None:
         super().__init__()
         self.net = net
-        self.save_hyperparameters(ignore=["net"])
+        self.save_hyperparameters(ignore=["net"], logger=False)  # train() logs the whole config
         self.run_config: dict | None = None  # train() sets the resolved run config
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:

@@ -30,6 +30,7 @@ from neural_rmp.models.predictor import TorchPredictor
 from neural_rmp.scene import OpenWorld
 from neural_rmp.sim.episodes import HEADINGS
 from neural_rmp.sim.spaces import resolve_spaces
+from neural_rmp.training.driving import dagger_round_scalars
 
 SCHEDULES = ("constant", "linear", "exponential", "growing")
 
@@ -185,6 +186,10 @@ class DaggerPlan:
             if net is None:
                 raise RuntimeError("DAgger needs the trainer's network")
             collect_round(self.cfg, self.params, net, round_)
+            if trainer is not None and trainer.logger:
+                scalars = dagger_round_scalars(str(self.cfg.data.dir), self.run, round_,
+                                               self.params.beta(round_ - 1), self.share(epoch))
+                trainer.logger.log_metrics(scalars, step=trainer.global_step)
         if trainer is not None:
             trainer.strategy.barrier("dagger")
 

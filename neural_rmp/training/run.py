@@ -23,6 +23,7 @@ from neural_rmp.models.build import build_net
 from neural_rmp.ranges import check_ranges
 from neural_rmp.training.console import quiet_lightning_logging
 from neural_rmp.training.dagger import DaggerPlan, check_dagger
+from neural_rmp.training.driving import log_run_hparams
 
 
 def resolve_checkpoint(cfg: DictConfig) -> str | None:
@@ -99,6 +100,7 @@ def train(cfg: DictConfig, extra_callbacks: Sequence[L.Callback] = ()) -> tuple[
     metrics.update(epoch=int(trainer.current_epoch), global_step=int(trainer.global_step),
                    parameters=sum(p.numel() for p in net.parameters()))
     if trainer.is_global_zero:
+        log_run_hparams(logger, cfg, metrics)
         write_json(out / "metrics.json", {"name": str(cfg.name), "head": str(cfg.model.name),
                                           "resumed_from": checkpoint, "metrics": metrics})
     return metrics, {"trainer": trainer, "module": module, "datamodule": datamodule,
