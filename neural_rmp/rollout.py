@@ -128,7 +128,10 @@ class RolloutParams:
 
 
 @dataclass
-class _Progress:
+class Progress:
+    """Per episode: the closest it came to its goal (m), the furthest point of its path it
+    reached (index) and the step it last improved either (the stuck rule)."""
+
     best_goal_distance: np.ndarray
     best_path_index: np.ndarray
     last_improved: np.ndarray
@@ -175,14 +178,12 @@ class Rollout:
         collision_at: list[tuple[float, float] | None] = [None] * n
         poses = [[starts[i].copy()] for i in range(n)] if p.record else None
         wp_index = np.zeros(n, dtype=np.int64)
-        prog = _Progress(np.hypot(*(starts[:, :2] - goals).T), np.zeros(n, dtype=np.int64),
+        prog = Progress(np.hypot(*(starts[:, :2] - goals).T), np.zeros(n, dtype=np.int64),
                          np.zeros(n, dtype=int))
         limit = n if max_active is None else max(int(max_active), 1)
         active = np.zeros(n, dtype=bool)
         active[:limit] = True
         waiting = limit  # the next episode to start
-        tolerance = p.goal_tolerance * self.vehicle.radius
-        stuck_steps = round(p.stuck_time / p.dt)
         agent.reset(n)
         step = -1
         while True:
@@ -191,17 +192,9 @@ class Rollout:
             if idx.size == 0:
                 break
             cars = state.select(idx)
-            position = cars.position
-            ranges = self.laser.ranges(cars)
-            obstacles = self.laser.points(ranges)
-            waypoints, wp_index[idx] = self.planner.waypoints_packed(position, packed, idx,
-                                                                     wp_index[idx])
-            waypoint = cars.to_robot_frame(waypoints[:, None, :])[:, 0]
-            images = None
-            if agent.needs_images or (observer is not None and self.camera is not None):
-                images = self.camera.render_batch(
-                    cars, None if lights is None else [lights[i] for i in idx])
-            obs = Observation(cars, ranges, obstacles, waypoint, images, idx)
+            render = agent.needs_images or (observer is not None and self.camera is not None)
+            obs, wp_index[idx] = self.sense(cars, packed, idx, wp_index[idx], render,
+                                            None if lights is None else [lights[i] for i in idx])
             controls = agent.act(obs)
             if not np.all(np.isfinite(controls)):
                 bad = idx[~np.all(np.isfinite(controls), axis=-1)]
@@ -217,21 +210,13 @@ class Rollout:
             if p.record:
                 for k, i in enumerate(idx):
                     poses[i].append(np.array([moved.x[k], moved.y[k], moved.theta[k]]))
-            done = np.zeros(idx.size, dtype=bool)
-            hit = self.collision.collides(moved)
+            hit, reached, stuck = self.judge(moved, goals[idx], prog, idx, packed, step)
             for k in np.flatnonzero(hit):
                 outcome[idx[k]] = "collision"
                 collision_at[idx[k]] = (float(moved.x[k]), float(moved.y[k]))
-            done |= hit
-            here = moved.position
-            reached = ~hit & (np.hypot(*(here - goals[idx]).T) < tolerance)
             outcome[idx[reached]] = "reached"
-            done |= reached
-            stuck = ~done & self._no_progress(prog, idx, here, goals[idx], packed, step,
-                                              stuck_steps)
             outcome[idx[stuck]] = "stuck"
-            done |= stuck
-            done |= steps[idx] >= p.max_steps  # outcome stays "timeout"
+            done = hit | reached | stuck | (steps[idx] >= p.max_steps)  # else "timeout"
             active[idx[done]] = False
             if observer is not None and done.any():
                 observer.finish(idx[done], [str(outcome[i]) for i in idx[done]])
@@ -246,7 +231,32 @@ class Rollout:
                               np.array(poses[i]) if p.record else starts[i][None],
                               collision_at[i], float(min_speed[i])) for i in range(n)]
 
-    def _no_progress(self, prog: _Progress, idx, here, goals, packed, step, window) -> np.ndarray:
+    def sense(self, cars: CarState, packed, paths: np.ndarray, wp_index: np.ndarray,
+              render: bool, lights: list | None = None) -> tuple[Observation, np.ndarray]:
+        """What the cars see: laser ranges and end points, each car's waypoint on its path
+        ``paths`` (B,) of ``packed`` (robot frame; the planner's progress index ``wp_index``
+        (B,) updated and returned) and, with ``render``, the camera images."""
+        ranges = self.laser.ranges(cars)
+        obstacles = self.laser.points(ranges)
+        waypoints, wp_index = self.planner.waypoints_packed(cars.position, packed, paths,
+                                                            wp_index)
+        waypoint = cars.to_robot_frame(waypoints[:, None, :])[:, 0]
+        images = self.camera.render_batch(cars, lights) if render else None
+        return Observation(cars, ranges, obstacles, waypoint, images, paths), wp_index
+
+    def judge(self, moved: CarState, goals: np.ndarray, prog: Progress, paths: np.ndarray,
+              packed, step: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(collided, reached, stuck) (B,) bool for cars that just moved to ``moved`` (goals
+        (B, 2) world m); at most one is true per car; updates the progress record."""
+        p = self.params
+        hit = self.collision.collides(moved)
+        here = moved.position
+        reached = ~hit & (np.hypot(*(here - goals).T) < p.goal_tolerance * self.vehicle.radius)
+        stuck = ~(hit | reached) & self._no_progress(prog, paths, here, goals, packed, step,
+                                                     round(p.stuck_time / p.dt))
+        return hit, reached, stuck
+
+    def _no_progress(self, prog: Progress, idx, here, goals, packed, step, window) -> np.ndarray:
         """Update the progress record; True where nothing improved for ``window`` steps.
 
         Progress is getting closer to the goal or further along the planned path (the nearest
