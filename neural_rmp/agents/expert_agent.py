@@ -71,6 +71,16 @@ class ExpertAgent:
         self.last: ExpertInputs | None = None
         self.last_controls: np.ndarray | None = None
 
+    def reset_cars(self, cars: np.ndarray) -> None:
+        """Forget what cars ``cars`` did: a new episode starts in their place (step-wise
+        drivers such as the gymnasium vector environment)."""
+        cars = np.asarray(cars, dtype=int)
+        known = cars[cars < len(self.still)]  # the per-car arrays grow with the cars seen
+        self.still[known] = 0.0
+        self.escape_left[known] = 0.0
+        if self.memory_valid is not None:
+            self.memory_valid[cars[cars < len(self.memory_valid)]] = False
+
     def obstacles(self, obs: Observation) -> tuple[np.ndarray, np.ndarray | None]:
         """Obstacle points (B, M, 2) robot frame and their validity mask (or None)."""
         p = self.expert.params
