@@ -25,3 +25,12 @@ holdout:
   office_h1: office
   office_h2: office
   hall_h1: hall
+map_conditioning:   # ROS and SLAM maps on load (neural_rmp/sim/conditioning.py); enabled:
+  enabled: true     # false reads them as written
+  speck_area: 0.02  # m²: grey (unknown) blobs up to this size inside free space become free
+  close_gaps: 0.12  # m: free gaps up to this wide between blocked cells are closed
+slam:               # the SLAM-style corpus (neural_rmp/sim/slam.py; spaces=slam): each space
+                    # mapped by a simulated robot at each resolution (m), as slam_SPACE_CM;
+                    # rotation, origin and artefacts drawn from the map's name
+  spaces: [home_h1, home_h2, office_h1, office_h2, hall_h1]
+  resolutions: [0.03, 0.05, 0.10]

@@ -37,9 +37,12 @@ def atlas_figure(spaces: Sequence, stats: Sequence[dict], columns: int = 5) -> p
             for door in space.layout.doors:
                 ax.plot(door.x, door.y, "o", color="tab:red", ms=2.5)
         narrow = row.get("narrowest_passage_m")
+        detail = (f"{row.get('rooms')} rooms, {row.get('doors')} doors, narrowest {narrow} m"
+                  if space.layout is not None
+                  else f"{space.floorplan.resolution:g} m/cell, {space.floorplan.shape[1]} × "
+                       f"{space.floorplan.shape[0]} cells")
         ax.set_title(f"{space.name} ({space.split}, {space.style})\n"
-                     f"{row['free_area_m2']} m², {row.get('rooms')} rooms, "
-                     f"{row.get('doors')} doors, narrowest {narrow} m", fontsize=8)
+                     f"{row['free_area_m2']} m², {detail}", fontsize=8)
         ax.tick_params(labelsize=6)
     fig.tight_layout()
     return fig

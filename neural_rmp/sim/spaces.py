@@ -1,6 +1,6 @@
 """The registry of named spaces (``conf/spaces.yaml``), ROS maps as spaces, and their statistics.
 
-    python -m neural_rmp.sim.spaces [--split all|train|holdout] [--atlas PATH] [--json PATH]
+    python -m neural_rmp.sim.spaces [--split all|train|holdout|slam] [--atlas PATH] [--json PATH]
 
 prints per space its free area, rooms, doors, narrowest passage and clutter, and writes a
 top-down atlas PNG of all of them.
@@ -18,36 +18,101 @@ from omegaconf import OmegaConf
 
 from neural_rmp.config import config_dir
 from neural_rmp.ranges import check_ranges
+from neural_rmp.sim.conditioning import MapConditioning, condition
 from neural_rmp.sim.floorplan import Floorplan, FloorplanError
-from neural_rmp.sim.generator import clearance_map, connected_at, generate
+from neural_rmp.sim.generator import clearance_map, connected_at, generate, stable_seed
 from neural_rmp.sim.layout import Layout
-from neural_rmp.sim.rosmap import read_ros_map
+from neural_rmp.sim.rosmap import read_ros_map, write_ros_map
+from neural_rmp.sim.slam import SlamStyle, draw_slam_map
 
 SPLITS = ("train", "holdout")
 
 
 @dataclass(frozen=True)
 class Space:
-    """A named space: procedural (with its layout) or read from a ROS map (grid only)."""
+    """A named space: procedural (with its layout), read from a ROS map (grid only), or a
+    SLAM-style map of another space (grid only; ``slam_of`` that space)."""
 
     name: str
-    split: str  # train | holdout | map
-    style: str  # home | office | hall | map
+    split: str  # train | holdout | slam | map
+    style: str  # home | office | hall | map (a SLAM map keeps its source's style)
     resolution: float = 0.05
     min_passage: float = 0.55
     map_path: str | None = None
+    slam_of: Space | None = None
+    conditioning: MapConditioning | None = None  # maps (ROS and SLAM) on load
+
 
     @cached_property
     def layout(self) -> Layout | None:
-        if self.map_path is not None:
+        if self.map_path is not None or self.slam_of is not None:
             return None
         return generate(self.name, self.style, self.min_passage)
 
     @cached_property
-    def floorplan(self) -> Floorplan:
+    def raw_floorplan(self) -> Floorplan:
+        """The grid as written: the ROS or SLAM map before conditioning, or the rasterised
+        layout."""
         if self.map_path is not None:
             return read_ros_map(self.map_path, name=self.name)
+        if self.slam_of is not None:
+            return cached_slam_map(self.slam_of, slam_style(self.name, self.resolution),
+                                   self.name)
         return self.layout.rasterise(self.resolution, name=self.name)
+
+    @cached_property
+    def floorplan(self) -> Floorplan:
+        """The grid the planner, the world and the laser use: maps conditioned
+        (:mod:`neural_rmp.sim.conditioning`), procedural spaces as rasterised."""
+        plan = self.raw_floorplan
+        if self.conditioning is None or self.layout is not None:
+            return plan
+        return condition(plan, self.conditioning)[0]
+
+    @property
+    def reporting_only(self) -> bool:
+        """A holdout space, or a map drawn from one: never driven during training."""
+        return self.split == "holdout" or (self.slam_of is not None
+                                           and self.slam_of.reporting_only)
+
+
+def _conditioning(cfg) -> MapConditioning:
+    """``map_conditioning`` of conf/spaces.yaml (absent: the defaults)."""
+    node = cfg.get("map_conditioning")
+    try:
+        return MapConditioning(**(OmegaConf.to_container(node) if node is not None else {}))
+    except (TypeError, ValueError) as exc:
+        raise FloorplanError(f"{config_dir() / 'spaces.yaml'}: map_conditioning: {exc}"
+                             ) from None
+
+
+def slam_style(name: str, resolution: float) -> SlamStyle:
+    """The SLAM style of corpus map ``name``: its rotation, origin and artefacts' seed drawn
+    from the name (the same name, the same map)."""
+    rng = np.random.default_rng(stable_seed(f"slam/{name}"))
+    return SlamStyle(resolution=resolution, rotation=float(rng.uniform(0.0, 2 * np.pi)),
+                     origin=tuple(float(v) for v in rng.uniform(-40.0, 40.0, 2)),
+                     seed=int(rng.integers(2**31)))
+
+
+def cached_slam_map(source: Space, style: SlamStyle, name: str) -> Floorplan:
+    """:func:`draw_slam_map`, kept as a ROS map under ``data/maps/`` (of the working directory,
+    like the data profiles) keyed by the style and the drawing code (a changed style or
+    slam.py draws it anew)."""
+    import hashlib
+    import inspect
+
+    from neural_rmp.sim import slam
+
+    key = hashlib.sha1((repr((source.name, style)) + inspect.getsource(slam)).encode()
+                       ).hexdigest()[:12]
+    path = Path("data") / "maps" / f"{name}-{key}.yaml"
+    if path.is_file():
+        return read_ros_map(path, name=name)
+    plan = draw_slam_map(source, style, name)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_ros_map(plan, path)
+    return read_ros_map(path, name=name)
 
 
 def registry() -> dict[str, Space]:
@@ -59,30 +124,43 @@ def registry() -> dict[str, Space]:
         for name, style in cfg[split].items():
             spaces[str(name)] = Space(str(name), split, str(style), float(cfg.resolution),
                                       float(cfg.min_passage))
+    conditioning = _conditioning(cfg)
+    corpus = cfg.get("slam") or {}
+    for source in corpus.get("spaces", []):
+        for resolution in corpus.get("resolutions", []):
+            name = f"slam_{source}_{round(100 * float(resolution)):02d}"
+            origin = spaces[str(source)]
+            spaces[name] = Space(name, "slam", origin.style, float(resolution),
+                                 origin.min_passage, slam_of=origin, conditioning=conditioning)
     return spaces
 
 
 def resolve_spaces(selection: str | list[str] | tuple[str, ...]) -> list[Space]:
-    """``train``, ``holdout``, ``all``, space names or paths to ROS map YAML files → spaces."""
+    """``train``, ``holdout``, ``all`` (train and holdout), ``slam`` (the SLAM-style corpus),
+    space names or paths to ROS map YAML files → spaces."""
     known = registry()
     items = [selection] if isinstance(selection, str) else list(selection)
     out: list[Space] = []
     for item in items:
         item = str(item)
-        if item in SPLITS:
+        if item in (*SPLITS, "slam"):
             out += [s for s in known.values() if s.split == item]
         elif item == "all":
-            out += list(known.values())
+            out += [s for s in known.values() if s.split in SPLITS]
         elif item in known:
             out.append(known[item])
         elif item.endswith((".yaml", ".yml")):
             path = Path(item)
             if not path.is_file():
                 raise FloorplanError(f"{path}: map YAML file does not exist")
-            out.append(Space(path.stem, "map", "map", map_path=str(path)))
+            out.append(Space(path.stem, "map", "map", map_path=str(path),
+                             conditioning=_conditioning(OmegaConf.load(config_dir()
+                                                                       / "spaces.yaml"))))
         else:
-            raise FloorplanError(f"unknown space {item!r}: expected train, holdout, all, a name "
-                                 f"from conf/spaces.yaml ({', '.join(known)}) or a map .yaml")
+            names = ", ".join(n for n, s in known.items() if s.split in SPLITS)
+            raise FloorplanError(f"unknown space {item!r}: expected train, holdout, all, slam, "
+                                 f"a name from conf/spaces.yaml ({names}, slam_*) or a map "
+                                 ".yaml")
     return out
 
 
@@ -133,7 +211,8 @@ def main(argv: list[str] | None = None) -> None:
     from neural_rmp.sim.atlas import atlas_figure
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--split", default="all", help="all | train | holdout | names | maps")
+    parser.add_argument("--split", default="all",
+                        help="all | train | holdout | slam | names | maps")
     parser.add_argument("--atlas", type=Path, default=Path("spaces_atlas.png"))
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)

@@ -62,7 +62,7 @@ class ClosedLoopCallback(L.Callback):
         """The spaces' scenes (planners built once per run); a holdout space is refused."""
         if self._scenes is None:
             spaces = resolve_spaces(self.spaces)
-            held = [s.name for s in spaces if s.split == "holdout"]
+            held = [s.name for s in spaces if s.reporting_only]
             if held:
                 raise ConfigError(f"config key callbacks.closed_loop.spaces: {', '.join(held)} "
                                   "are holdout spaces (for reporting, never during training)")

@@ -1,0 +1,104 @@
+"""Conditioning a real (or SLAM-style) map on load, so that neither the planner nor the laser
+sees passages that are not there, nor loses ones that are. Sizes in metres, whatever the
+resolution:
+
+1. **grey specks**: connected unknown blobs of at most ``speck_area`` m² whose every neighbour
+   is free become free (noise of the mapper, not obstacles; a speck in a doorway would close
+   it). Occupied specks stay: a table leg is as small.
+2. **gaps and ray artefacts**: free cells in a gap at most ``close_gaps`` m wide between
+   blocked cells along a row, a column or a diagonal (a wall cell lost to a missed return, a
+   ray carved through unknown space) become occupied. Passages a car can drive through are
+   wider than any such gap.
+3. unknown cells stay not drivable (the planner and the collision check treat every cell that
+   is not free as an obstacle).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import cv2
+import numpy as np
+
+from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan
+
+
+@dataclass(frozen=True)
+class MapConditioning:
+    """``enabled``; ``speck_area`` m²; ``close_gaps`` m (0: off)."""
+
+    enabled: bool = True
+    speck_area: float = 0.02
+    close_gaps: float = 0.12
+
+    def __post_init__(self) -> None:
+        if self.speck_area < 0 or self.close_gaps < 0:
+            raise ValueError("speck_area and close_gaps must be >= 0")
+
+
+@dataclass(frozen=True)
+class ConditioningReport:
+    """What conditioning changed, in cells."""
+
+    specks_cleared: int
+    gap_cells_closed: int
+
+
+def clear_grey_specks(grid: np.ndarray, max_cells: int) -> tuple[np.ndarray, int]:
+    """Unknown blobs of at most ``max_cells`` cells surrounded by free cells → free."""
+    unknown = (grid == UNKNOWN).astype(np.uint8)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(unknown, connectivity=8)
+    out = grid.copy()
+    cleared = 0
+    ring = np.ones((3, 3), np.uint8)
+    for label in range(1, count):
+        x, y, w, h, area = stats[label]
+        if area > max_cells:
+            continue
+        r0, r1 = max(y - 1, 0), min(y + h + 1, grid.shape[0])
+        c0, c1 = max(x - 1, 0), min(x + w + 1, grid.shape[1])
+        blob = (labels[r0:r1, c0:c1] == label).astype(np.uint8)
+        border = cv2.dilate(blob, ring).astype(bool) & ~blob.astype(bool)
+        touches_edge = y == 0 or x == 0 or y + h == grid.shape[0] or x + w == grid.shape[1]
+        if not touches_edge and np.all(grid[r0:r1, c0:c1][border] == FREE):
+            out[r0:r1, c0:c1][blob.astype(bool)] = FREE
+            cleared += int(area)
+    return out, cleared
+
+
+def _shifted(mask: np.ndarray, dr: int, dc: int) -> np.ndarray:
+    """``mask`` moved so that out[r, c] = mask[r + dr, c + dc] (False off the grid)."""
+    out = np.zeros_like(mask)
+    h, w = mask.shape
+    rs, re = max(0, -dr), min(h, h - dr)
+    cs, ce = max(0, -dc), min(w, w - dc)
+    if rs < re and cs < ce:
+        out[rs:re, cs:ce] = mask[rs + dr:re + dr, cs + dc:ce + dc]
+    return out
+
+
+def close_gaps(grid: np.ndarray, width: float, resolution: float) -> tuple[np.ndarray, int]:
+    """Free cells in a gap at most ``width`` m wide — blocked cells on both sides along a row,
+    a column or a diagonal — become occupied."""
+    blocked = grid != FREE
+    gap = np.zeros_like(blocked)
+    for dr, dc, step in ((0, 1, 1.0), (1, 0, 1.0), (1, 1, np.sqrt(2)), (1, -1, np.sqrt(2))):
+        span = int(np.floor(width / (resolution * step) + 1e-9))  # free cells a gap may hold
+        for a in range(1, span + 1):
+            before = _shifted(blocked, -a * dr, -a * dc)
+            for b in range(1, span + 2 - a):
+                gap |= before & _shifted(blocked, b * dr, b * dc)
+    filled = gap & ~blocked
+    out = grid.copy()
+    out[filled] = OCCUPIED
+    return out, int(filled.sum())
+
+
+def condition(plan: Floorplan, params: MapConditioning) -> tuple[Floorplan, ConditioningReport]:
+    """The conditioned map and what changed (the map itself when ``params.enabled`` is off)."""
+    if not params.enabled:
+        return plan, ConditioningReport(0, 0)
+    res = plan.resolution
+    grid, cleared = clear_grey_specks(plan.grid, int(params.speck_area / res**2))
+    grid, closed = close_gaps(grid, params.close_gaps, res)
+    return replace(plan, grid=grid), ConditioningReport(cleared, closed)

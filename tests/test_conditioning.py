@@ -1,0 +1,107 @@
+"""Map conditioning: for each SLAM-style artefact, the conditioned map keeps a known passage
+open and a known wall closed, at every resolution (sizes are metres)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from neural_rmp.sim.conditioning import MapConditioning, condition
+from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan
+from neural_rmp.sim.planner import NoPathError, Planner
+
+ON = MapConditioning()
+LEFT, RIGHT, OUTSIDE = (1.0, 1.0), (5.0, 1.0), (3.0, 5.2)
+
+
+def two_rooms(res: float, door: float = 0.8) -> np.ndarray:
+    """A 6 m × 4 m building (walls 0.1 m) at ``res`` m/cell: two rooms joined by a door of
+    ``door`` m in the middle wall (x = 3 m, door centred at y = 2 m); unknown beyond an
+    outer margin of 1 m above the building (y 4–5.5 m)."""
+    n = lambda metres: round(metres / res)  # noqa: E731
+    grid = np.full((n(5.5), n(6.0)), UNKNOWN, np.int8)
+    grid[:n(4.0), :] = OCCUPIED
+    grid[n(0.1):n(3.9), n(0.1):n(5.9)] = FREE
+    grid[:n(4.0), n(2.95):n(2.95) + max(1, n(0.1))] = OCCUPIED  # the middle wall
+    grid[n(2.0 - door / 2):n(2.0 + door / 2), n(2.9):n(3.1)] = FREE  # its door
+    grid[n(4.0) + 2:n(5.5) - 1, n(1.0):n(5.0)] = FREE  # a free pocket outside, behind the wall
+    return grid
+
+
+def passable(grid: np.ndarray, res: float, a, b) -> bool:
+    try:
+        Planner(Floorplan(grid, res)).plan(np.array(a), np.array(b))
+        return True
+    except NoPathError:
+        return False
+
+
+def cell(res: float, x: float, y: float) -> tuple[int, int]:
+    return int(y / res), int(x / res)
+
+
+@pytest.mark.parametrize("res", [0.03, 0.05, 0.10])
+def test_a_one_cell_gap_in_a_wall_closes_and_the_door_stays_open(res):
+    grid = two_rooms(res)
+    r, c = cell(res, 3.0, 0.6)
+    grid[r, c - 2:c + 3] = FREE  # the middle wall lost one cell's height (a missed return)
+    conditioned, report = condition(Floorplan(grid, res), ON)
+    assert report.gap_cells_closed > 0
+    assert conditioned.grid[r, c] != FREE  # the laser no longer sees through the wall
+    assert passable(conditioned.grid, res, LEFT, RIGHT)  # the door stays a passage
+
+
+@pytest.mark.parametrize("res", [0.03, 0.05, 0.10])
+def test_a_broken_wall_is_closed_but_a_real_narrow_opening_is_kept(res):
+    grid = two_rooms(res, door=0.8)
+    # a 0.1 m crack in the outer wall towards the outside pocket, and a 0.3 m opening
+    r = cell(res, 0, 3.95)[0]
+    crack = slice(*sorted((cell(res, 2.0, 0)[1], cell(res, 2.1, 0)[1])))
+    opening = slice(cell(res, 4.0, 0)[1], cell(res, 4.3, 0)[1])
+    top = round(4.0 / res)
+    grid[r - 2:top + 3, crack] = FREE
+    grid[r - 2:top + 3, opening] = FREE
+    out = condition(Floorplan(grid, res), ON)[0].grid
+    wall = slice(round(3.9 / res), top)
+    assert np.all(out[wall, crack] != FREE)  # the crack is wall again
+    assert np.any(np.all(out[wall, opening] == FREE, axis=0))  # the opening is kept
+
+
+@pytest.mark.parametrize("res", [0.03, 0.05, 0.10])
+def test_a_ray_carved_through_the_outer_wall_is_closed(res):
+    grid = two_rooms(res)
+    col = cell(res, 4.5, 0)[1]
+    top = round(4.0 / res)
+    grid[top - 5:top + 4, col] = FREE  # one ray's line of free cells through the wall
+    out = condition(Floorplan(grid, res), ON)[0].grid
+    assert np.all(out[round(3.9 / res):top, col] != FREE)  # the wall is whole again
+    # the room and the outside pocket are not joined through the wall
+    assert not passable(np.where(out == FREE, FREE, OCCUPIED).astype(np.int8), res,
+                        RIGHT, OUTSIDE)
+    assert passable(out, res, LEFT, RIGHT)
+
+
+@pytest.mark.parametrize("res", [0.03, 0.05, 0.10])
+def test_grey_specks_in_a_doorway_are_cleared_occupied_ones_kept(res):
+    grid = two_rooms(res, door=0.4)
+    assert passable(grid, res, LEFT, RIGHT)
+    r = cell(res, 0, 2.0)[0]
+    k = max(1, round(0.06 / res))  # a speck about 6 cm across, across the wall's depth
+    wall = round(2.95 / res)
+    grid[r - k // 2:r - k // 2 + k, wall:wall + max(1, round(0.1 / res))] = UNKNOWN
+    assert not passable(grid, res, LEFT, RIGHT)  # as written, the doorway is closed
+    leg = cell(res, 1.5, 3.0)
+    grid[leg] = OCCUPIED  # a table leg
+    conditioned, report = condition(Floorplan(grid, res), ON)
+    assert report.specks_cleared > 0 and passable(conditioned.grid, res, LEFT, RIGHT)
+    assert conditioned.grid[leg] == OCCUPIED
+    # a large unknown region (the outside) is not a speck: it stays unknown
+    assert conditioned.grid[-1, 0] == UNKNOWN
+
+
+def test_conditioning_off_leaves_the_map_as_written():
+    grid = two_rooms(0.05)
+    grid[cell(0.05, 3.0, 0.6)] = FREE
+    plan = Floorplan(grid, 0.05)
+    same, report = condition(plan, MapConditioning(enabled=False))
+    assert same is plan and report.gap_cells_closed == 0
