@@ -53,8 +53,10 @@ def closed_loop_rate(world, overrides: list[str], cars: int, steps: int,
     expert = Expert.from_config(cfg)
     episodes = sample_episodes(SPACE, planner, cars, 7, expert.vehicle.radius + 0.02)
     rollout = Rollout(world, planner, expert.vehicle, Laser(world, expert.vehicle.laser_mount),
-                      RolloutParams(max_steps=steps, record=False, stuck_time=1e9,
-                                    threads=threads))
+                      RolloutParams(max_steps=steps, record=False, threads=threads,
+                                    recovery=cfg.rollout.recovery,
+                                    stuck_time=(cfg.rollout.stuck_time
+                                                if cfg.rollout.recovery != "none" else 1e9)))
     agent = ExpertAgent(expert, world)
     pinned = os.sched_getaffinity(0)
     if threads > 1:
@@ -74,6 +76,8 @@ def closed_loop_rate(world, overrides: list[str], cars: int, steps: int,
 CLOSED_LOOP = (  # JSON key, label, overrides, cars, threads
     ("reference_1", "expert=reference", ["expert=reference"], 1, 1),
     ("default_1", "expert=default", [], 1, 1),
+    ("default_1_recovery", "expert=default, rollout.recovery=backup_replan",
+     ["rollout.recovery=backup_replan"], 1, 1),
     ("reference_256", "expert=reference", ["expert=reference"], 256, 1),
     ("default_256", "expert=default", [], 256, 1),
     ("default_arrays_256", "expert=default, array form (expert.backend=numba), no cutoff",

@@ -251,6 +251,11 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     ("rollout.progress_step", POSITIVE),
     ("rollout.collision_margin", NONNEGATIVE),
     ("rollout.threads", count(1)),
+    ("rollout.recovery_attempts", count(0)),
+    ("rollout.backup_time", POSITIVE),
+    ("rollout.backup_speed", POSITIVE),
+    ("rollout.replan_radius", POSITIVE),
+    ("rollout.replan_penalty", NONNEGATIVE),
     # the vehicle
     ("vehicle.control_points", DELEGATED),
     ("vehicle.wheelbase", POSITIVE),

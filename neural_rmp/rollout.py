@@ -22,6 +22,7 @@ from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.sim.collision import FootprintChecker
 from neural_rmp.sim.episodes import EpisodeSpec
 from neural_rmp.sim.planner import Planner
+from neural_rmp.sim.recovery import RECOVERY_KINDS, backup_controls, replan_avoiding
 from neural_rmp.sim.sensors import Camera, Laser
 from neural_rmp.threads import compiled_threads
 
@@ -76,6 +77,7 @@ class EpisodeResult:
     collision_at: tuple[float, float] | None = None
     min_speed: float = 0.0
     guarded_steps: int = 0  # steps a learned agent gave the safe command (agents.failsafe)
+    recoveries: int = 0     # recovery attempts (rollout.recovery=backup_replan)
 
     @property
     def spl(self) -> float:
@@ -93,7 +95,8 @@ class EpisodeResult:
                 "goal": [round(v, 3) for v in self.spec.goal],
                 "collision_at": None if self.collision_at is None else
                 [round(v, 3) for v in self.collision_at],
-                "min_speed": round(self.min_speed, 3), "guarded_steps": self.guarded_steps}
+                "min_speed": round(self.min_speed, 3), "guarded_steps": self.guarded_steps,
+                "recoveries": self.recoveries}
 
 
 @dataclass(frozen=True)
@@ -111,10 +114,19 @@ class RolloutParams:
     collision_margin: float = 0.0
     record: bool = True
     threads: int = 1
+    recovery: str = "none"         # none (the paper: no progress ends it) | backup_replan
+    recovery_attempts: int = 3     # recoveries per episode before it counts as stuck
+    backup_time: float = 1.5       # s of backing up per recovery
+    backup_speed: float = 0.25     # m/s backwards
+    replan_radius: float = 0.6     # m around the stuck place that the new plan avoids
+    replan_penalty: float = 500.0  # extra cost per step there (the only way stays open)
 
     def __post_init__(self) -> None:
         if int(self.threads) != self.threads or self.threads < 1:
             raise ValueError(f"rollout.threads must be an integer ≥ 1, got {self.threads!r}")
+        if self.recovery not in RECOVERY_KINDS:
+            raise ValueError(f"rollout.recovery must be one of {', '.join(RECOVERY_KINDS)}, "
+                             f"got {self.recovery!r}")
 
     @classmethod
     def from_config(cls, node, **overrides) -> RolloutParams:
@@ -185,12 +197,24 @@ class Rollout:
         active[:limit] = True
         waiting = limit  # the next episode to start
         agent.reset(n)
+        recovery = _Recovery(n, p) if p.recovery != "none" else None
         step = -1
         while True:
             step += 1
             idx = np.flatnonzero(active)
             if idx.size == 0:
                 break
+            if recovery is not None and recovery.due.any():  # backed up: a new plan
+                for i in np.flatnonzero(recovery.due):
+                    path = replan_avoiding(self.planner, state.position[i], goals[i],
+                                           recovery.avoid[i], p.replan_radius, p.replan_penalty)
+                    recovery.due[i] = False
+                    if path is not None:
+                        paths[i] = path
+                        wp_index[i] = 0
+                        prog.best_path_index[i] = 0
+                        prog.last_improved[i] = step
+                packed = self.planner.pack(paths)
             cars = state.select(idx)
             render = agent.needs_images or (observer is not None and self.camera is not None)
             obs, wp_index[idx] = self.sense(cars, packed, idx, wp_index[idx], render,
@@ -200,6 +224,9 @@ class Rollout:
                 bad = idx[~np.all(np.isfinite(controls), axis=-1)]
                 raise FloatingPointError(f"agent returned non-finite controls for cars "
                                          f"{bad[:10].tolist()} at step {step}")
+            if recovery is not None:
+                controls = recovery.override(idx, cars, controls, self.vehicle,
+                                             self._backing_blocked)
             if observer is not None:
                 observer.step(step, obs, controls)
             moved = integrate(cars, np.asarray(controls, dtype=float), self.vehicle, p.dt)
@@ -211,6 +238,8 @@ class Rollout:
                 for k, i in enumerate(idx):
                     poses[i].append(np.array([moved.x[k], moved.y[k], moved.theta[k]]))
             hit, reached, stuck = self.judge(moved, goals[idx], prog, idx, packed, step)
+            if recovery is not None and stuck.any():
+                stuck = recovery.start(idx, stuck, moved.position, prog, step)
             for k in np.flatnonzero(hit):
                 outcome[idx[k]] = "collision"
                 collision_at[idx[k]] = (float(moved.x[k]), float(moved.y[k]))
@@ -229,7 +258,9 @@ class Rollout:
                 waiting += start.size
         return [EpisodeResult(episodes[i], str(outcome[i]), int(steps[i]), float(travelled[i]),
                               np.array(poses[i]) if p.record else starts[i][None],
-                              collision_at[i], float(min_speed[i])) for i in range(n)]
+                              collision_at[i], float(min_speed[i]),
+                              recoveries=0 if recovery is None else int(recovery.count[i]))
+                for i in range(n)]
 
     def sense(self, cars: CarState, packed, paths: np.ndarray, wp_index: np.ndarray,
               render: bool, lights: list | None = None) -> tuple[Observation, np.ndarray]:
@@ -256,6 +287,17 @@ class Rollout:
                                                      round(p.stuck_time / p.dt))
         return hit, reached, stuck
 
+    def _backing_blocked(self, cars: CarState, controls: np.ndarray,
+                         horizon: int = 4) -> np.ndarray:
+        """(B,) bool: cars whose footprint would touch an obstacle within ``horizon`` steps
+        of these controls (held)."""
+        ahead = cars
+        blocked = np.zeros(len(np.atleast_1d(cars.x)), dtype=bool)
+        for _ in range(horizon):
+            ahead = integrate(ahead, controls, self.vehicle, self.params.dt)
+            blocked |= self.collision.collides(ahead)
+        return blocked
+
     def _no_progress(self, prog: Progress, idx, here, goals, packed, step, window) -> np.ndarray:
         """Update the progress record; True where nothing improved for ``window`` steps.
 
@@ -274,6 +316,58 @@ class Rollout:
         improved |= moved_on
         prog.last_improved[idx[improved]] = step
         return step - prog.last_improved[idx] >= window
+
+
+class _Recovery:
+    """The recovery state of one run's episodes (``rollout.recovery=backup_replan``): attempts
+    made, steps of backing up left, the places each avoids, and who needs a new plan."""
+
+    def __init__(self, n: int, params: RolloutParams) -> None:
+        self.params = params
+        self.count = np.zeros(n, dtype=int)
+        self.backing = np.zeros(n, dtype=int)
+        self.due = np.zeros(n, dtype=bool)
+        self.avoid: list[list[np.ndarray]] = [[] for _ in range(n)]
+
+    def start(self, idx: np.ndarray, stuck: np.ndarray, positions: np.ndarray,
+              prog: Progress, step: int) -> np.ndarray:
+        """Stuck cars with attempts left start a recovery (back up, then re-plan); returns
+        which of ``stuck`` (B,) stay stuck."""
+        p = self.params
+        out = stuck.copy()
+        for k in np.flatnonzero(stuck):
+            i = idx[k]
+            if self.count[i] >= p.recovery_attempts:
+                continue
+            self.count[i] += 1
+            self.avoid[i].append(positions[k].copy())
+            self.backing[i] = max(round(p.backup_time / p.dt), 1)
+            prog.last_improved[i] = step
+            out[k] = False
+        return out
+
+    def override(self, idx: np.ndarray, cars: CarState, controls: np.ndarray,
+                 vehicle: Vehicle, blocked) -> np.ndarray:
+        """The agent's controls (B, 2), replaced by backing up for cars that are recovering;
+        a car stops backing where ``blocked(cars, controls)`` says the motion would touch an
+        obstacle; the last step brakes it to rest, and then it is due for a new plan."""
+        rows = np.flatnonzero(self.backing[idx] > 0)
+        if rows.size == 0:
+            return controls
+        controls = np.array(controls, dtype=float, copy=True)
+        recovering = cars.select(rows)
+        back = backup_controls(recovering, self.params.backup_speed,
+                               vehicle.steering_rate_limit, self.params.dt)
+        stop = blocked(recovering, back)
+        self.backing[idx[rows[stop]]] = 1  # no room behind: stop here and re-plan
+        last = self.backing[idx[rows]] == 1
+        if last.any():  # the last step of a recovery brings the car to rest
+            back[last] = np.stack((-recovering.speed[last] / self.params.dt,
+                                   np.zeros(int(last.sum()))), -1)
+        controls[rows] = back
+        self.backing[idx[rows]] -= 1
+        self.due[idx[rows]] |= self.backing[idx[rows]] == 0
+        return controls
 
 
 @numba.njit(cache=True, nogil=True)

@@ -6,3 +6,10 @@ stuck_time: 10.0       # s without progress
 progress_step: 0.05    # m that count as progress
 collision_margin: 0.0  # m added around the footprint
 threads: 1             # numba threads for the compiled batch loops (same results for any count)
+recovery: none         # no progress for stuck_time: none ends the episode as stuck (the paper's
+                       # protocol) | backup_replan (Nav2-like: back up, re-plan avoiding the place)
+recovery_attempts: 3   # recoveries per episode before it counts as stuck
+backup_time: 1.5       # s backing up per recovery
+backup_speed: 0.25     # m/s backwards
+replan_radius: 0.6     # m around the stuck place the new plan avoids
+replan_penalty: 500.0  # extra cost per step there (a finite cost: the only way stays open)

@@ -285,15 +285,17 @@ class Planner:
         rows, cols = np.where(ok, cells[..., 0], 0), np.where(ok, cells[..., 1], 0)
         return ok & np.isfinite(self.cost[rows, cols])
 
-    def plan(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        """Path (N, 2) of cell centres from start to goal (world, m); raises NoPathError."""
+    def plan(self, start: np.ndarray, goal: np.ndarray, cost: np.ndarray | None = None
+             ) -> np.ndarray:
+        """Path (N, 2) of cell centres from start to goal (world, m) on the planner's cost map
+        (or ``cost``, a grid of the same shape); raises NoPathError."""
         cells = self.floorplan.world_to_cell(np.stack([start, goal]))
         for name, xy, cell in (("start", start, cells[0]), ("goal", goal, cells[1])):
             if not self.passable(np.asarray(xy)):
                 raise NoPathError(f"{self.floorplan.name}: {name} {np.round(xy, 3).tolist()} "
                                   f"is inside or too close to an obstacle (cell {cell.tolist()})")
-        path, _ = _astar(self.cost, int(cells[0, 0]), int(cells[0, 1]), int(cells[1, 0]),
-                         int(cells[1, 1]))
+        path, _ = _astar(self.cost if cost is None else cost, int(cells[0, 0]),
+                         int(cells[0, 1]), int(cells[1, 0]), int(cells[1, 1]))
         if path.shape[0] == 0:
             raise NoPathError(f"{self.floorplan.name}: no path from {np.round(start, 3).tolist()}"
                               f" to {np.round(goal, 3).tolist()}")

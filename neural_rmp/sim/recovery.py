@@ -1,0 +1,63 @@
+"""Recovery when a car makes no progress, as Nav2's recovery behaviours do it: back up a little,
+then re-plan from where the car is with the place where it got stuck costed, so the next path
+goes another way if there is one; each further attempt costs one more place. Used by the
+rollout with ``rollout.recovery=backup_replan``; ``none`` keeps the paper's rule (no progress
+for ``stuck_time`` ends the episode as stuck). World frame, metres, seconds, radians."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from neural_rmp.rmp.ackermann import CarState
+from neural_rmp.sim.planner import NoPathError, Planner
+
+RECOVERY_KINDS = ("none", "backup_replan")
+
+
+def backup_controls(cars: CarState, speed: float, steering_rate_limit: float, dt: float,
+                    accel_limit: float = 2.0) -> np.ndarray:
+    """[v̇ m/s², ψ̇ rad/s] (B, 2) that drive the cars straight backwards at ``speed`` m/s:
+    the speed toward −speed within ``accel_limit``, the steering toward zero."""
+    accel = np.clip((-speed - cars.speed) / dt, -accel_limit, accel_limit)
+    steer = np.clip(-cars.steering / dt, -steering_rate_limit, steering_rate_limit)
+    return np.stack((accel, steer), -1)
+
+
+def nearest_passable(planner: Planner, xy: np.ndarray, reach: float = 1.0) -> np.ndarray | None:
+    """The centre of the passable cell nearest to ``xy`` within ``reach`` m (None: none)."""
+    plan = planner.floorplan
+    here = plan.world_to_cell(np.asarray(xy, dtype=float))
+    span = int(np.ceil(reach / plan.resolution))
+    r0, c0 = max(here[0] - span, 0), max(here[1] - span, 0)
+    window = np.isfinite(planner.cost[r0:here[0] + span + 1, c0:here[1] + span + 1])
+    cells = np.argwhere(window) + np.array([r0, c0])
+    if len(cells) == 0:
+        return None
+    best = cells[np.argmin(np.hypot(*(cells - here).T))]
+    return plan.cell_to_world(best)
+
+
+def replan_avoiding(planner: Planner, start: np.ndarray, goal: np.ndarray,
+                    avoid: list[np.ndarray], radius: float, penalty: float
+                    ) -> np.ndarray | None:
+    """A path (N, 2) from ``start`` (or the nearest passable cell) to ``goal`` whose cells
+    within ``radius`` m of each point in ``avoid`` cost ``penalty`` more per step (still
+    passable: the only way stays open); None when there is no path."""
+    start = np.asarray(start, dtype=float)
+    if not planner.passable(start):
+        start = nearest_passable(planner, start)
+        if start is None:
+            return None
+    plan = planner.floorplan
+    cost = planner.cost.copy()
+    span = int(np.ceil(radius / plan.resolution))
+    for spot in avoid:
+        r, c = plan.world_to_cell(np.asarray(spot, dtype=float))
+        rows = np.arange(max(r - span, 0), min(r + span + 1, cost.shape[0]))
+        cols = np.arange(max(c - span, 0), min(c + span + 1, cost.shape[1]))
+        near = np.hypot(*np.meshgrid(rows - r, cols - c, indexing="ij")) <= span
+        cost[np.ix_(rows, cols)] += np.where(near, penalty, 0.0)
+    try:
+        return planner.plan(start, np.asarray(goal, dtype=float), cost=cost)
+    except NoPathError:
+        return None

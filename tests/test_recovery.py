@@ -1,0 +1,126 @@
+"""Recovery when a car makes no progress (rollout.recovery=backup_replan): a scripted dead end
+triggers a recovery that backs up, re-plans around the place and succeeds; recovery=none keeps
+the paper's rule; a car with no way out uses its attempts and is stuck; no backing into walls."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from neural_rmp.config import compose
+from neural_rmp.rmp.ackermann import CarState
+from neural_rmp.rollout import Observation
+from neural_rmp.scene import Scene
+from neural_rmp.sim.episodes import EpisodeSpec
+from neural_rmp.sim.floorplan import FREE, OCCUPIED, Floorplan
+from neural_rmp.sim.recovery import backup_controls
+from neural_rmp.sim.rosmap import write_ros_map
+from neural_rmp.sim.spaces import resolve_spaces
+
+RES = 0.05
+START, GOAL = (1.0, 1.0, 0.0), (7.0, 1.0)
+BLOCKED = (3.8, 4.6, 0.0, 2.0)  # x0, x1, y0, y1 m: the short way, where the agent will not go
+
+
+def two_ways(tmp_path):
+    """8 m × 8 m split by a wall at x = 4 m: a short way through an opening at y = 1 m and a
+    long one through a door at y = 7.3 m."""
+    n = lambda metres: round(metres / RES)  # noqa: E731
+    grid = np.full((n(8.0), n(8.0)), OCCUPIED, np.int8)
+    grid[n(0.1):n(7.9), n(0.1):n(7.9)] = FREE
+    grid[:, n(3.95):n(4.05)] = OCCUPIED
+    grid[n(0.5):n(1.5), n(3.9):n(4.1)] = FREE
+    grid[n(6.8):n(7.8), n(3.9):n(4.1)] = FREE
+    path = write_ros_map(Floorplan(grid, RES, name="two_ways"), tmp_path / "two_ways.yaml")
+    [space] = resolve_spaces([str(path)])
+    return space
+
+
+class Pursuit:
+    """Steers toward the planner's waypoint (0.5 m/s, slow while turning) — except that it
+    stops when it is in the ``BLOCKED`` box (a way it cannot take: a dead end the map does not
+    show)."""
+
+    needs_images = False
+
+    def __init__(self, wheelbase: float, rate_limit: float, dt: float) -> None:
+        self.wheelbase, self.rate_limit, self.dt = wheelbase, rate_limit, dt
+
+    def reset(self, cars: int) -> None:
+        pass
+
+    def act(self, obs: Observation) -> np.ndarray:
+        s = obs.state
+        x0, x1, y0, y1 = BLOCKED
+        refuse = (s.x > x0) & (s.x < x1) & (s.y > y0) & (s.y < y1)
+        bearing = np.arctan2(obs.waypoint[:, 1], obs.waypoint[:, 0])
+        steer = np.clip(1.5 * bearing, -0.4, 0.4)  # turn hard toward the waypoint ...
+        speed = np.where(refuse, 0.0, np.where(np.abs(bearing) < 0.5, 0.5, 0.1))  # ... slowly
+        return np.stack((np.clip((speed - s.speed) / self.dt, -2.0, 2.0),
+                         np.clip((steer - s.steering) / self.dt, -self.rate_limit,
+                                 self.rate_limit)), -1)
+
+
+def drive(space, agent_factory, *overrides: str):
+    cfg = compose("evaluate", ["rollout.max_steps=2500", "rollout.stuck_time=6.0",
+                               "planner.visibility_clearance=0.3", *overrides])
+    scene = Scene.from_config(cfg, space)
+    path = scene.planner.plan(np.array(START[:2]), np.array(GOAL))
+    with scene.open() as world:
+        v = scene.expert.vehicle
+        agent = agent_factory(v.wheelbase, v.steering_rate_limit, scene.rollout_params.dt)
+        [result] = world.rollout.run(agent, [EpisodeSpec(START, GOAL, path)])
+    return result, path
+
+
+def test_a_dead_end_triggers_a_recovery_that_succeeds(tmp_path):
+    space = two_ways(tmp_path)
+    stuck, path = drive(space, Pursuit, "rollout.recovery=none")
+    assert path[:, 1].max() < 2.0  # the plan takes the short way
+    assert stuck.outcome == "stuck" and stuck.recoveries == 0
+    saved, _ = drive(space, Pursuit, "rollout.recovery=backup_replan", "rollout.backup_time=4.0")
+    assert saved.outcome == "reached" and saved.recoveries >= 1
+    assert saved.poses[:, 1].max() > 6.5  # it went the long way, through the far door
+
+
+def test_a_car_with_no_way_out_uses_its_attempts_and_backs_up(tmp_path):
+    space = two_ways(tmp_path)
+
+    class StandStill(Pursuit):
+        def act(self, obs):
+            return np.zeros((len(obs.car_index), 2))
+
+    result, _ = drive(space, StandStill, "rollout.recovery=backup_replan",
+                      "rollout.recovery_attempts=2")
+    assert result.outcome == "stuck" and result.recoveries == 2
+    # each recovery backed it up (straight back from its start, heading 0: x decreases)
+    assert result.poses[:, 0].min() < START[0] - 0.3
+    assert np.abs(result.poses[:, 1] - START[1]).max() < 0.05
+    plain, _ = drive(space, StandStill, "rollout.recovery=none")
+    assert result.steps > 2 * plain.steps  # each attempt gave it a new stuck window
+
+
+def test_backing_up_stops_before_a_wall(tmp_path):
+    space = two_ways(tmp_path)
+    near_wall = (0.45, 4.0, 0.0)  # 0.13 m of rear overhang: about 0.2 m of room behind
+
+    class StandStill(Pursuit):
+        def act(self, obs):
+            return np.zeros((len(obs.car_index), 2))
+
+    cfg = compose("evaluate", ["rollout.stuck_time=2.0", "rollout.recovery=backup_replan",
+                               "rollout.max_steps=300"])
+    scene = Scene.from_config(cfg, space)
+    path = scene.planner.plan(np.array([0.6, 4.0]), np.array(GOAL))
+    with scene.open() as world:
+        [result] = world.rollout.run(StandStill(0.3, 1.0, 0.1),
+                                     [EpisodeSpec(near_wall, GOAL, path)])
+    assert result.outcome == "stuck" and result.recoveries == 3  # never a collision
+
+
+def test_backup_controls_drive_straight_back_within_limits():
+    cars = CarState(np.zeros(3), np.zeros(3), np.zeros(3), np.array([0.5, 0.0, -0.25]),
+                    np.array([0.2, 0.0, -0.3]), np.zeros(3))
+    u = backup_controls(cars, speed=0.25, steering_rate_limit=1.0, dt=0.1, accel_limit=2.0)
+    assert u[:, 0] == pytest.approx([-2.0, -2.0, 0.0])
+    assert u[:, 1] == pytest.approx([-1.0, 0.0, 1.0])
