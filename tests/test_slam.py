@@ -12,7 +12,7 @@ import pytest
 from neural_rmp.config import ConfigError, compose
 from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN
 from neural_rmp.sim.slam import SlamStyle, draw_slam_map, map_frame
-from neural_rmp.sim.spaces import registry, resolve_spaces
+from neural_rmp.sim.spaces import named_spaces, resolve_spaces
 from neural_rmp.training.driving import ClosedLoopCallback
 
 CLEAN = SlamStyle(resolution=0.05, rotation=0.7, origin=(-13.0, 21.5), pass_through=0.0,
@@ -93,7 +93,7 @@ def test_the_corpus_is_its_own_selection_and_never_trained_on():
     assert {"slam_home_h1_03", "slam_home_h1_05", "slam_hall_h1_10"} <= names
     assert len(corpus) == 15 and all(s.split == "slam" and s.reporting_only for s in corpus)
     assert not names & {s.name for s in resolve_spaces("all")}
-    assert registry()["slam_office_h2_10"].resolution == 0.10
+    assert named_spaces()["slam_office_h2_10"].resolution == 0.10
     with pytest.raises(ConfigError, match="holdout spaces"):
         ClosedLoopCallback(spaces=["slam_home_h1_10"]).scenes(compose("train",
                                                                       ["experiment=smoke"]))
@@ -101,9 +101,9 @@ def test_the_corpus_is_its_own_selection_and_never_trained_on():
 
 def test_corpus_maps_are_drawn_once_and_read_back(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    first = registry()["slam_home_h2_10"].floorplan
+    first = named_spaces()["slam_home_h2_10"].floorplan
     files = list((tmp_path / "data" / "maps").glob("slam_home_h2_10-*.yaml"))
     assert len(files) == 1
-    again = registry()["slam_home_h2_10"].floorplan
+    again = named_spaces()["slam_home_h2_10"].floorplan
     assert np.array_equal(first.grid, again.grid) and first.origin == again.origin
     assert (first.grid == FREE).sum() > 1000

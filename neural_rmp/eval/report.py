@@ -101,7 +101,7 @@ def build_report(runs: dict[str, Path | list[Path]], out: Path, max_episodes: in
     from neural_rmp.config import compose
     from neural_rmp.io import save_figure
     from neural_rmp.rmp.vehicle import Vehicle
-    from neural_rmp.sim.spaces import registry
+    from neural_rmp.sim.spaces import named_spaces
     from neural_rmp.viz.trajectories import comparison_figure
 
     runs = {label: [Path(p) for p in (run if isinstance(run, list | tuple) else [run])]
@@ -113,7 +113,7 @@ def build_report(runs: dict[str, Path | list[Path]], out: Path, max_episodes: in
             + "".join(f"- {label}: " + ", ".join(f"`{p}`" for p in parts) + "\n"
                       for label, parts in runs.items()))
     out.mkdir(parents=True, exist_ok=True)
-    known = registry()
+    known = named_spaces()
     vehicle = first.get("vehicle", "minirccar")
     outline = Vehicle.from_config(compose("evaluate", [f"vehicle={vehicle}"]).vehicle).points
     figures = []

@@ -6,7 +6,7 @@ resolution:
    is free become free (noise of the mapper, not obstacles; a speck in a doorway would close
    it). Occupied specks stay: a table leg is as small.
 2. **gaps and ray artefacts**: free cells in a gap at most ``close_gaps`` m wide between
-   blocked cells along a row, a column or a diagonal (a wall cell lost to a missed return, a
+   blocked cells along a row or a column (a wall cell lost to a missed return, a
    ray carved through unknown space) become occupied. Passages a car can drive through are
    wider than any such gap.
 3. unknown cells stay not drivable (the planner and the collision check treat every cell that
@@ -78,12 +78,13 @@ def _shifted(mask: np.ndarray, dr: int, dc: int) -> np.ndarray:
 
 
 def close_gaps(grid: np.ndarray, width: float, resolution: float) -> tuple[np.ndarray, int]:
-    """Free cells in a gap at most ``width`` m wide — blocked cells on both sides along a row,
-    a column or a diagonal — become occupied."""
+    """Free cells in a gap at most ``width`` m wide — blocked cells on both sides along a row
+    or a column — become occupied. (Diagonals are left alone: there the inside corner of every
+    room would count as a gap.)"""
     blocked = grid != FREE
     gap = np.zeros_like(blocked)
-    for dr, dc, step in ((0, 1, 1.0), (1, 0, 1.0), (1, 1, np.sqrt(2)), (1, -1, np.sqrt(2))):
-        span = int(np.floor(width / (resolution * step) + 1e-9))  # free cells a gap may hold
+    span = int(np.floor(width / resolution + 1e-9))  # free cells a gap may hold
+    for dr, dc in ((0, 1), (1, 0)):
         for a in range(1, span + 1):
             before = _shifted(blocked, -a * dr, -a * dc)
             for b in range(1, span + 2 - a):

@@ -116,7 +116,7 @@ def cached_slam_map(source: Space, style: SlamStyle, name: str) -> Floorplan:
 
 
 def registry() -> dict[str, Space]:
-    """All named spaces, train first, in config order."""
+    """The procedural spaces (train, then holdout), in config order."""
     cfg = OmegaConf.load(config_dir() / "spaces.yaml")
     check_ranges(cfg, "spaces")
     spaces = {}
@@ -124,21 +124,34 @@ def registry() -> dict[str, Space]:
         for name, style in cfg[split].items():
             spaces[str(name)] = Space(str(name), split, str(style), float(cfg.resolution),
                                       float(cfg.min_passage))
+    return spaces
+
+
+def slam_corpus() -> dict[str, Space]:
+    """The SLAM-style maps of conf/spaces.yaml's ``slam`` section, ``slam_SPACE_CM``."""
+    cfg = OmegaConf.load(config_dir() / "spaces.yaml")
+    procedural = registry()
     conditioning = _conditioning(cfg)
     corpus = cfg.get("slam") or {}
+    out = {}
     for source in corpus.get("spaces", []):
         for resolution in corpus.get("resolutions", []):
             name = f"slam_{source}_{round(100 * float(resolution)):02d}"
-            origin = spaces[str(source)]
-            spaces[name] = Space(name, "slam", origin.style, float(resolution),
-                                 origin.min_passage, slam_of=origin, conditioning=conditioning)
-    return spaces
+            origin = procedural[str(source)]
+            out[name] = Space(name, "slam", origin.style, float(resolution),
+                              origin.min_passage, slam_of=origin, conditioning=conditioning)
+    return out
+
+
+def named_spaces() -> dict[str, Space]:
+    """Every space a name selects: :func:`registry` then :func:`slam_corpus`."""
+    return {**registry(), **slam_corpus()}
 
 
 def resolve_spaces(selection: str | list[str] | tuple[str, ...]) -> list[Space]:
     """``train``, ``holdout``, ``all`` (train and holdout), ``slam`` (the SLAM-style corpus),
     space names or paths to ROS map YAML files → spaces."""
-    known = registry()
+    known = named_spaces()
     items = [selection] if isinstance(selection, str) else list(selection)
     out: list[Space] = []
     for item in items:
