@@ -5,6 +5,7 @@ defaults:
   - planner: default
   - rollout: default
   - laser: default
+  - map_conditioning: default
   - override hydra/launcher: joblib     # -m sweeps run in parallel locally
   - override hydra/job_logging: stdout
   - _self_
@@ -24,6 +25,9 @@ plot_episodes: 12        # trajectories drawn per space
 video_episodes: 0        # the first K episodes per space filmed: film_SPACE_K.mp4 + rmps_SPACE.png
 min_path_length: 3.0     # m between start and goal along the planned path
 start_heading: uniform   # uniform in [0, 2 pi) (the paper) | path (along the planned path) | behind
+slam_episodes: building  # SLAM maps: start/goal pairs drawn in the building each was made of,
+                         # the same whatever the conditioning (pairs the map's planner cannot
+                         # join count as unreachable) | map (drawn on the map as loaded)
 start_clearance: null    # m from obstacles for starts and goals (null: vehicle radius + 0.05)
 log_to_run: false        # true: also log the evaluation into the TensorBoard of the train.py
                          # run each checkpoint came from (evaluate/LABEL/... scalars, the table)

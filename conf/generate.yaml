@@ -7,6 +7,7 @@ defaults:
   - planner: default
   - rollout: default
   - laser: default
+  - map_conditioning: default
   - data: cpu
   - override hydra/launcher: joblib     # -m sweeps run in parallel locally
   - override hydra/job_logging: stdout

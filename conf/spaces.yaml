@@ -1,4 +1,4 @@
-# The named indoor spaces, NAME: style (home | office | hall). Each is generated procedurally
+# The named indoor spaces, NAME: style (home | office | hall | corridor | openplan | lab). Each is generated procedurally
 # and deterministically from its name (neural_rmp/sim/generator.py): the same name always gives
 # the same space. Train and holdout spaces never share a name, hence never a layout.
 resolution: 0.05    # occupancy grid cell size, m
@@ -25,12 +25,14 @@ holdout:
   office_h1: office
   office_h2: office
   hall_h1: hall
-map_conditioning:   # ROS and SLAM maps on load (neural_rmp/sim/conditioning.py); enabled:
-  enabled: true     # false reads them as written
-  speck_area: 0.02  # m²: grey (unknown) blobs up to this size inside free space become free
-  close_gaps: 0.12  # m: free gaps up to this wide between blocked cells are closed
-slam:               # the SLAM-style corpus (neural_rmp/sim/slam.py; spaces=slam): each space
-                    # mapped by a simulated robot at each resolution (m), as slam_SPACE_CM;
-                    # rotation, origin and artefacts drawn from the map's name
-  spaces: [home_h1, home_h2, office_h1, office_h2, hall_h1]
+novel:              # building types train and holdout never use: for reporting only
+  corridor_n1: corridor
+  openplan_n1: openplan
+  lab_n1: lab
+slam:               # the SLAM-style corpora (neural_rmp/sim/slam.py): each space mapped by a
+                    # simulated robot at each resolution (m), as slam_SPACE_CM; rotation, origin
+                    # and artefacts drawn from the map's name
+  spaces: [home_h1, home_h2, office_h1, office_h2, hall_h1,    # spaces=slam: for reporting
+           corridor_n1, openplan_n1, lab_n1]
+  tuning: [home_01, home_05, office_01, office_03, hall_01]   # spaces=slam_train: for tuning
   resolutions: [0.03, 0.05, 0.10]

@@ -9,6 +9,7 @@ defaults:
   - planner: default
   - rollout: default
   - laser: default
+  - map_conditioning: default
   - data: cpu
   - model: rmp
   - dagger: default

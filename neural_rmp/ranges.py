@@ -120,6 +120,8 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     ("slam.resolutions", Range(low=0.005, high=1.0, items=True)),
     ("map_conditioning.speck_area", NONNEGATIVE),
     ("map_conditioning.close_gaps", NONNEGATIVE),
+    ("map_conditioning.min_obstacle", NONNEGATIVE),
+    ("map_conditioning.min_passage", Range(low=0, low_open=True, optional=True)),
     ("opset", Range(low=11, high=30, integer=True)),
     ("evaluation.episodes", count(1)),
     ("evaluation.n_jobs", count(1)),

@@ -26,7 +26,9 @@ from neural_rmp.sim.recovery import RECOVERY_KINDS, backup_controls, replan_avoi
 from neural_rmp.sim.sensors import Camera, Laser
 from neural_rmp.threads import compiled_threads
 
-OUTCOMES = ("reached", "collision", "stuck", "timeout")
+# unreachable: never ended so by the rollout; an evaluation marks a start/goal pair drawn in
+# the building that a SLAM map's planner cannot join (neural_rmp.scene.Scene.building_episodes)
+OUTCOMES = ("reached", "collision", "stuck", "timeout", "unreachable")
 
 
 @dataclass(frozen=True)

@@ -19,18 +19,20 @@ from dataclasses import dataclass
 
 import numpy as np
 from omegaconf import DictConfig
+from scipy.spatial import cKDTree
 
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.config import ConfigError, group_file
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.rollout import Rollout, RolloutParams
 from neural_rmp.sim.episodes import EpisodeSpec, sample_episodes
-from neural_rmp.sim.planner import Planner, PlannerParams
+from neural_rmp.sim.planner import NoPathError, Planner, PlannerParams
 from neural_rmp.sim.sensors import Camera, CameraParams, Laser, LaserParams
 from neural_rmp.sim.spaces import Space
 from neural_rmp.sim.world import World
 
 START_MARGIN = 0.05  # m beyond the car's radius that starts and goals keep from obstacles
+SNAP_DISTANCE = 0.5  # m a building's start or goal may move to find room on its SLAM map
 
 
 @dataclass
@@ -68,7 +70,10 @@ class Scene:
         """From a composed config; ``rollout_overrides`` replace ``rollout`` keys
         (e.g. ``max_steps``, ``record``)."""
         expert = Expert.from_config(cfg) if expert is None else expert
-        planner = Planner(space.floorplan, PlannerParams.from_config(cfg.planner))
+        params = PlannerParams.from_config(cfg.planner)
+        if space.conditioning is not None and space.layout is None:  # a ROS or SLAM map
+            params = space.conditioning.planner_params(params)
+        planner = Planner(space.floorplan, params)
         try:
             laser = LaserParams(**cfg.laser)
         except (TypeError, ValueError) as exc:
@@ -85,6 +90,45 @@ class Scene:
             clearance = self.expert.vehicle.radius + START_MARGIN
         return sample_episodes(self.space.name, self.planner, count, seed, clearance,
                                min_path_length, heading)
+
+    def building_episodes(self, building: Scene, count: int, seed: int,
+                          min_path_length: float = 3.0, heading: str = "uniform",
+                          clearance: float | None = None, snap: float = SNAP_DISTANCE
+                          ) -> list[tuple[EpisodeSpec, bool]]:
+        """For a SLAM map's scene: ``count`` episodes drawn in the building it was made of
+        (``building``: that space's scene, :meth:`episodes`' rules), moved into the map frame,
+        start and goal each moved to the nearest map cell within ``snap`` m with the same
+        clearance (the map's walls are drawn thicker and rougher than the building's), and
+        planned on this map; with whether it was joined (if not — no such cell, or no path —
+        the building's path moved into the map stands in for the plan). The same pairs
+        whatever the map's conditioning, so settings are compared on the same episodes."""
+        if clearance is None:
+            clearance = self.expert.vehicle.radius + START_MARGIN
+        rotate, shift = self.space.building_to_map()
+        turn = float(np.arctan2(rotate[1, 0], rotate[0, 0]))
+        plan = self.planner.floorplan
+        roomy = np.argwhere(self.planner.clearance >= clearance)
+        tree = cKDTree(plan.cell_to_world(roomy)) if len(roomy) else None
+        out = []
+        for spec in building.episodes(count, seed, min_path_length, heading, clearance):
+            ends = np.stack([rotate @ np.asarray(spec.start[:2]) + shift,
+                             rotate @ np.asarray(spec.goal) + shift])
+            joined = tree is not None
+            if joined:
+                dist, near = tree.query(ends)
+                joined = bool(np.all(dist <= snap))
+                ends = np.where((dist <= snap)[:, None], tree.data[near], ends)
+            start, goal = ends
+            pose = (float(start[0]), float(start[1]),
+                    float(np.mod(spec.start[2] + turn, 2 * np.pi)))
+            path = spec.path @ rotate.T + shift
+            if joined:
+                try:
+                    path = self.planner.plan(start, goal)
+                except NoPathError:
+                    joined = False
+            out.append((EpisodeSpec(pose, (float(goal[0]), float(goal[1])), path), joined))
+        return out
 
     @contextmanager
     def open(self, style: str | None = None, camera: CameraParams | None = None,

@@ -105,3 +105,46 @@ def test_conditioning_off_leaves_the_map_as_written():
     plan = Floorplan(grid, 0.05)
     same, report = condition(plan, MapConditioning(enabled=False))
     assert same is plan and report.gap_cells_closed == 0
+
+
+@pytest.mark.parametrize("res", [0.03, 0.05, 0.10])
+def test_min_passage_keeps_the_planner_out_of_gaps_no_controller_drives(res):
+    from neural_rmp.sim.planner import PlannerParams
+
+    narrow, wide = two_rooms(res, door=0.4), two_rooms(res, door=0.8)
+    params = MapConditioning(min_passage=0.5).planner_params(PlannerParams())
+    assert params.inflation_radius == pytest.approx(0.25)
+
+    def plans(grid, p):
+        try:
+            Planner(Floorplan(grid, res), p).plan(np.array(LEFT), np.array(RIGHT))
+            return True
+        except NoPathError:
+            return False
+
+    assert plans(narrow, PlannerParams())       # the footprint fits a 0.4 m door ...
+    assert not plans(narrow, params)            # ... but the planner no longer uses it
+    assert plans(wide, params)                  # a 0.8 m door stays a passage
+    assert MapConditioning(enabled=False, min_passage=0.5).planner_params(PlannerParams()) \
+        == PlannerParams()
+
+
+@pytest.mark.parametrize("res", [0.03, 0.05, 0.10])
+def test_a_small_occupied_speck_is_grown_to_min_obstacle_and_walls_are_not(res):
+    grid = two_rooms(res)
+    r, c = cell(res, 1.5, 1.0)
+    grid[r, c] = OCCUPIED  # a chair leg, one cell
+    params = MapConditioning(min_obstacle=0.1)
+    conditioned, report = condition(Floorplan(grid, res), params)
+    blob = np.argwhere((conditioned.grid == OCCUPIED) & (grid == FREE))
+    side = int(np.ceil(0.1 / res - 1e-9))
+    if side <= 1:  # at 0.10 m a cell is already as large
+        assert report.obstacle_cells_grown == 0 and blob.size == 0
+    else:
+        assert report.obstacle_cells_grown == side * side - 1
+        extent = (blob.max(axis=0) - blob.min(axis=0) + 1) * res
+        assert np.all(extent >= 0.1 - 1e-9) and np.all(extent < 0.1 + res + 1e-9)
+        assert np.all(np.abs(blob.mean(axis=0) - (r, c)) <= 1.0)  # around the speck
+    walls = (grid == OCCUPIED)
+    assert np.array_equal(conditioned.grid[walls], grid[walls])
+    assert passable(conditioned.grid, res, LEFT, RIGHT)

@@ -138,6 +138,34 @@ def test_clearance_at_robot_lets_a_robot_near_a_wall_see_its_path():
             == relaxed.waypoints(free, [path2], np.array([0]))[1]).all()
 
 
+def test_visibility_along_path_lets_the_waypoint_pass_a_gap_the_path_squeezes_through():
+    # A 6 m room split by a wall at x = 3 m with a 0.45 m gap: no line through the gap keeps
+    # 0.3 m from its jambs, so the strict waypoint waits before it.
+    grid = room(60, 120)
+    grid[1:-1, 59:61] = OCCUPIED
+    grid[26:35, 59:61] = FREE  # the gap, 0.45 m
+    plan = Floorplan(grid, 0.05)
+    strict = Planner(plan, PlannerParams(visibility_clearance=0.3, inflation_radius=0.1))
+    along = Planner(plan, PlannerParams(visibility_clearance=0.3, inflation_radius=0.1,
+                                        visibility_along_path=True))
+    robot = np.array([[1.0, 1.5]])
+    path = strict.plan(robot[0], np.array([5.0, 1.5]))
+    gap_x = 3.0
+    _wp, idx = strict.waypoints(robot, [path], np.array([0]))
+    assert path[idx[0], 0] < gap_x - 0.2
+    wp, idx_along = along.waypoints(robot, [path], np.array([0]))
+    assert path[idx_along[0], 0] > gap_x + 0.2  # beyond the gap
+    # The line keeps the path's own least clearance up to there, less one cell.
+    cells = plan.world_to_cell(path[:idx_along[0] + 1])
+    least = strict.clearance[cells[:, 0], cells[:, 1]].min()
+    assert Planner(plan, PlannerParams(visibility_clearance=least - 0.05)).visible(robot[0], wp[0])
+    # In the open (no narrow stretch) both rules choose the same waypoint.
+    open_robot = np.array([[4.0, 1.5]])
+    path2 = strict.plan(open_robot[0], np.array([5.5, 2.2]))
+    assert (strict.waypoints(open_robot, [path2], np.array([0]))[1]
+            == along.waypoints(open_robot, [path2], np.array([0]))[1]).all()
+
+
 def _stride_rule(visible: np.ndarray, stride: int) -> int:
     """The coarse-to-fine rule on candidate visibilities (lo..hi): offset of its choice or -1."""
     hi = len(visible) - 1

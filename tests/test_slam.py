@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from neural_rmp.config import ConfigError, compose
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN
+from neural_rmp.scene import Scene
+from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, FloorplanError
 from neural_rmp.sim.slam import SlamStyle, draw_slam_map, map_frame
-from neural_rmp.sim.spaces import named_spaces, resolve_spaces
+from neural_rmp.sim.spaces import map_conditioning, named_spaces, resolve_spaces
 from neural_rmp.training.driving import ClosedLoopCallback
 
 CLEAN = SlamStyle(resolution=0.05, rotation=0.7, origin=(-13.0, 21.5), pass_through=0.0,
@@ -90,13 +91,35 @@ def test_each_artefact_does_what_it_says(home, clean):
 def test_the_corpus_is_its_own_selection_and_never_trained_on():
     corpus = resolve_spaces("slam")
     names = {s.name for s in corpus}
-    assert {"slam_home_h1_03", "slam_home_h1_05", "slam_hall_h1_10"} <= names
-    assert len(corpus) == 15 and all(s.split == "slam" and s.reporting_only for s in corpus)
+    assert {"slam_home_h1_03", "slam_home_h1_05", "slam_hall_h1_10", "slam_lab_n1_05"} <= names
+    assert len(corpus) == 24 and all(s.split == "slam" and s.reporting_only for s in corpus)
     assert not names & {s.name for s in resolve_spaces("all")}
     assert named_spaces()["slam_office_h2_10"].resolution == 0.10
     with pytest.raises(ConfigError, match="holdout spaces"):
         ClosedLoopCallback(spaces=["slam_home_h1_10"]).scenes(compose("train",
                                                                       ["experiment=smoke"]))
+
+
+def test_the_tuning_corpus_maps_train_spaces_and_may_be_trained_on():
+    tuning = resolve_spaces("slam_train")
+    assert len(tuning) == 15 and all(s.split == "slam_train" for s in tuning)
+    assert all(s.slam_of.split == "train" and not s.reporting_only for s in tuning)
+    assert not {s.name for s in tuning} & {s.name for s in resolve_spaces("slam")}
+    ClosedLoopCallback(spaces=["slam_home_01_10"]).scenes(compose("train", ["experiment=smoke"]))
+
+
+def test_conditioning_is_a_config_group_the_command_line_overrides():
+    cfg = compose("evaluate", ["map_conditioning.speck_area=0.05",
+                               "map_conditioning.min_passage=0.5", "spaces=[slam_home_01_10]"])
+    [space] = resolve_spaces(["slam_home_01_10"], map_conditioning(cfg.map_conditioning))
+    assert space.conditioning.speck_area == 0.05
+    scene = Scene.from_config(cfg, space)
+    assert scene.planner.params.inflation_radius == pytest.approx(0.25)
+    assert Scene.from_config(cfg, resolve_spaces(["home_01"])[0]).planner.params \
+        .inflation_radius == pytest.approx(float(cfg.planner.inflation_radius))  # not a map
+    with pytest.raises(FloorplanError, match=r"map_conditioning.*min_passage"):
+        map_conditioning(compose("evaluate", ["map_conditioning.min_passage=-1"]
+                                 ).map_conditioning)
 
 
 def test_corpus_maps_are_drawn_once_and_read_back(tmp_path, monkeypatch):
@@ -107,3 +130,31 @@ def test_corpus_maps_are_drawn_once_and_read_back(tmp_path, monkeypatch):
     again = named_spaces()["slam_home_h2_10"].floorplan
     assert np.array_equal(first.grid, again.grid) and first.origin == again.origin
     assert (first.grid == FREE).sum() > 1000
+
+
+def test_building_episodes_are_the_same_pairs_whatever_the_conditioning():
+    from neural_rmp.eval.closed_loop import evaluation_episodes, with_unreachable
+    from neural_rmp.eval.metrics import summarise
+    from neural_rmp.sim.conditioning import MapConditioning
+
+    cfg = compose("evaluate", ["episodes=12", "seed=5"])
+    default, blocked = (resolve_spaces(["slam_home_01_10"], MapConditioning(min_passage=mp))[0]
+                        for mp in (None, 3.0))
+    pairs = evaluation_episodes(cfg, default, Scene.from_config(cfg, default))
+    walled = evaluation_episodes(cfg, blocked, Scene.from_config(cfg, blocked))
+    assert [p.start for p, _ in pairs] == [p.start for p, _ in walled]
+    assert [p.goal for p, _ in pairs] == [p.goal for p, _ in walled]
+    # the building's free starts land on the map's free space, and the map joins most pairs
+    plan = default.floorplan
+    starts = plan.world_to_cell(np.array([p.start[:2] for p, _ in pairs]))
+    assert (plan.grid[starts[:, 0], starts[:, 1]] == FREE).mean() >= 0.9
+    assert sum(joined for _, joined in pairs) >= 10
+    # a map whose planner passes nothing: every pair unreachable, none driven
+    assert not any(joined for _, joined in walled)
+    summary = summarise(with_unreachable(walled, []), 0.1)
+    assert summary["unreachable"] == 1.0 and summary["reached"] == 0.0
+    # slam_episodes=map: drawn on the map itself, all joined
+    on_map = evaluation_episodes(compose("evaluate", ["episodes=12", "seed=5",
+                                                      "slam_episodes=map"]),
+                                 default, Scene.from_config(cfg, default))
+    assert all(joined for _, joined in on_map)

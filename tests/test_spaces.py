@@ -21,10 +21,11 @@ def test_same_name_same_space_and_different_names_differ():
         generate("x", "castle")
 
 
-def test_registry_has_15_train_and_5_holdout_spaces():
+def test_registry_has_15_train_5_holdout_and_3_novel_spaces():
     spaces = registry()
     splits = [s.split for s in spaces.values()]
     assert splits.count("train") == 15 and splits.count("holdout") == 5
+    assert splits.count("novel") == 3
     assert {s.style for s in spaces.values()} == set(STYLES)
     assert len(resolve_spaces("holdout")) == 5 and len(resolve_spaces(["train"])) == 15
 
@@ -75,3 +76,33 @@ def test_spaces_command_writes_atlas(tmp_path, capsys):
     assert "home_h1" in out and "narrowest" in out
     assert (tmp_path / "atlas.png").read_bytes()[:4] == b"\x89PNG"
     assert (tmp_path / "stats.json").exists()
+
+
+@pytest.mark.parametrize("seed_name", ["n1", "t7", "q3"])
+def test_the_novel_building_types_are_what_they_say(seed_name):
+    corridor = generate(f"corridor_{seed_name}", "corridor")
+    x0, _, x1, _ = corridor.bounds
+    assert x1 - x0 >= 26.0
+    hall = corridor.rooms[0]
+    onto_corridor = [d for d in corridor.doors if d.axis == "x"
+                     and min(abs(d.y - hall[1]), abs(d.y - hall[3])) < 1e-6]
+    assert len(onto_corridor) == len(corridor.rooms) - 1  # every side room opens onto it
+    openplan = generate(f"openplan_{seed_name}", "openplan")
+    desks = [b for b in openplan.boxes if b.kind == "furniture" and b.sy == pytest.approx(1.6)
+             and 2.8 - 1e-9 <= b.sx <= 4.2 + 1e-9]
+    assert len(desks) >= 4
+    lab = generate(f"lab_{seed_name}", "lab")
+    home = generate(f"home_{seed_name}", "home")
+
+    def clutter_per_m2(layout):
+        items = len([b for b in layout.boxes if b.kind == "clutter"]) + len(layout.cylinders)
+        return items / layout.rasterise().free_area
+
+    assert clutter_per_m2(lab) > 1.5 * clutter_per_m2(home)
+
+
+def test_novel_spaces_are_reporting_only_and_not_in_all():
+    novel = resolve_spaces("novel")
+    assert {s.style for s in novel} == {"corridor", "openplan", "lab"}
+    assert all(s.reporting_only for s in novel)
+    assert not {s.name for s in novel} & {s.name for s in resolve_spaces("all")}

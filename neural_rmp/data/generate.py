@@ -52,7 +52,7 @@ from neural_rmp.sim.floorplan import FloorplanError
 from neural_rmp.sim.generator import stable_seed
 from neural_rmp.sim.planner import NoPathError
 from neural_rmp.sim.sensors import CameraParams, Lighting
-from neural_rmp.sim.spaces import Space, resolve_spaces
+from neural_rmp.sim.spaces import Space, map_conditioning, resolve_spaces
 
 COMPRESSIONS = (None, "lzf", "gzip")
 
@@ -231,7 +231,8 @@ def generate(cfg: DictConfig) -> list[tuple[str, ShardRecord | None]]:
     gen = GenerationParams.from_config(cfg.data)
     Expert.from_config(cfg)  # a bad config fails before any work
     spaces = resolve_spaces(OmegaConf.to_object(cfg.data.spaces)
-                            if not isinstance(cfg.data.spaces, str) else cfg.data.spaces)
+                            if not isinstance(cfg.data.spaces, str) else cfg.data.spaces,
+                            map_conditioning(cfg.get("map_conditioning")))
     if gen.n_jobs == 1:
         records = [generate_shard(s, cfg) for s in spaces]
     else:

@@ -190,9 +190,9 @@ def record_log(space_name: str, cfg: DictConfig, path: str | Path, episodes: int
     and write what a car would record as a log file."""
     from neural_rmp.scene import Scene
     from neural_rmp.sim.sensors import CameraParams
-    from neural_rmp.sim.spaces import resolve_spaces
+    from neural_rmp.sim.spaces import map_conditioning, resolve_spaces
 
-    space = resolve_spaces([space_name])[0]
+    space = resolve_spaces([space_name], map_conditioning(cfg.get("map_conditioning")))[0]
     scene = Scene.from_config(cfg, space, max_steps=max_steps)
     specs = scene.episodes(episodes, seed)
     frames: list[dict] = []

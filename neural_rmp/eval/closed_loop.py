@@ -22,12 +22,13 @@ from neural_rmp.models.checkpoint import CheckpointError, LoadedNetwork, load_ne
 from neural_rmp.models.predictor import TorchPredictor
 from neural_rmp.ranges import check_ranges
 from neural_rmp.rmp import Expert
+from neural_rmp.rollout import EpisodeResult
 from neural_rmp.runtime.model_file import ExportError, read_metadata
 from neural_rmp.runtime.predictors import OnnxPredictor
 from neural_rmp.scene import OpenWorld, Scene
-from neural_rmp.sim.episodes import HEADINGS
+from neural_rmp.sim.episodes import HEADINGS, EpisodeSpec
 from neural_rmp.sim.sensors import CameraParams, LaserParams
-from neural_rmp.sim.spaces import Space, resolve_spaces
+from neural_rmp.sim.spaces import Space, map_conditioning, resolve_spaces
 
 AGENTS = ("expert", "rmp", "depth", "controls")
 LEARNED = ("rmp", "depth", "controls")
@@ -119,9 +120,8 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
     if cfg.start_heading not in HEADINGS:
         raise ConfigError(f"config key start_heading must be one of {', '.join(HEADINGS)}; "
                           f"got {cfg.start_heading!r}")
-    clearance = None if cfg.start_clearance is None else float(cfg.start_clearance)
-    episodes = scene.episodes(int(cfg.episodes), int(cfg.seed), float(cfg.min_path_length),
-                              str(cfg.start_heading), clearance)
+    pairs = evaluation_episodes(cfg, space, scene)
+    episodes = [spec for spec, joined in pairs if joined]
     params = scene.rollout_params
     filmed = min(int(cfg.video_episodes), len(episodes)) if out_dir is not None else 0
     camera_params = (CameraParams(**loaded.cfg.data.camera) if loaded is not None
@@ -136,10 +136,11 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
 
             film = EpisodeFilm(agent, range(filmed), world.expert_agent())
         bar = tqdm(total=len(episodes), desc=space.name, unit="episode", disable=not show_progress)
-        results = world.rollout.run(agent, episodes, progress=bar, observer=film)
+        driven = world.rollout.run(agent, episodes, progress=bar, observer=film)
         bar.close()
-        for result, guarded in zip(results, getattr(agent, "guarded", ()), strict=False):
+        for result, guarded in zip(driven, getattr(agent, "guarded", ()), strict=False):
             result.guarded_steps = int(guarded)
+    results = with_unreachable(pairs, driven)
     if film is not None:
         write_films(film, space, results, expert, camera_params, params.dt, out_dir,
                     str(cfg.agent))
@@ -155,6 +156,36 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
         save_results(out_dir / f"trajectories_{space.name}.npz",
                      results[:int(cfg.plot_episodes)])
     return summary
+
+
+SLAM_EPISODES = ("building", "map")
+
+
+def evaluation_episodes(cfg: DictConfig, space: Space, scene: Scene
+                        ) -> list[tuple[EpisodeSpec, bool]]:
+    """The protocol's start/goal pairs in ``space`` with whether its planner joins them: on a
+    SLAM map with ``slam_episodes=building`` drawn in the building it was made of
+    (:meth:`Scene.building_episodes`), else on the space itself (all joined)."""
+    clearance = None if cfg.start_clearance is None else float(cfg.start_clearance)
+    where = str(cfg.get("slam_episodes", "building"))
+    if where not in SLAM_EPISODES:
+        raise ConfigError(f"config key slam_episodes must be one of {', '.join(SLAM_EPISODES)}"
+                          f"; got {where!r}")
+    args = (int(cfg.episodes), int(cfg.seed), float(cfg.min_path_length),
+            str(cfg.start_heading), clearance)
+    if space.slam_of is not None and where == "building":
+        return scene.building_episodes(Scene.from_config(cfg, space.slam_of), *args)
+    return [(spec, True) for spec in scene.episodes(*args)]
+
+
+def with_unreachable(pairs: list[tuple[EpisodeSpec, bool]], driven: list[EpisodeResult]
+                     ) -> list[EpisodeResult]:
+    """The results of all ``pairs`` in order: ``driven`` for those joined, an ``unreachable``
+    result (no step driven) for the others."""
+    rest = iter(driven)
+    return [next(rest) if joined else
+            EpisodeResult(spec, "unreachable", 0, 0.0, np.array([spec.start], dtype=float))
+            for spec, joined in pairs]
 
 
 def write_films(film, space: Space, results, expert: Expert, camera: CameraParams, dt: float,
@@ -215,7 +246,7 @@ def evaluate(cfg: DictConfig) -> dict:
     check_ranges(cfg, "evaluate")
     out_dir = Path(cfg.output_dir)
     spaces = resolve_spaces(OmegaConf.to_object(cfg.spaces) if not isinstance(cfg.spaces, str)
-                            else cfg.spaces)
+                            else cfg.spaces, map_conditioning(cfg.get("map_conditioning")))
     Expert.from_config(cfg)  # fail on a bad config before any work
     if str(cfg.rmp_metric) not in METRIC_MODES:
         raise ConfigError(f"config key rmp_metric must be raw or psd; got {cfg.rmp_metric!r}")

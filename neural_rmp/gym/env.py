@@ -40,7 +40,7 @@ from neural_rmp.rollout import Observation
 from neural_rmp.scene import Scene
 from neural_rmp.sim.episodes import EpisodeSpec
 from neural_rmp.sim.sensors import CameraParams
-from neural_rmp.sim.spaces import resolve_spaces
+from neural_rmp.sim.spaces import map_conditioning, resolve_spaces
 
 OBSERVATIONS = ("image", "scan", "odometry", "waypoint")
 ACTIONS = ("controls", "rmp")
@@ -72,7 +72,7 @@ class Navigation:
         if action not in ACTIONS:
             raise ConfigError(f"action must be one of {', '.join(ACTIONS)}; got {action!r}")
         cfg = compose("evaluate", list(overrides))
-        [where] = resolve_spaces([space])
+        [where] = resolve_spaces([space], map_conditioning(cfg.get("map_conditioning")))
         self.scene = Scene.from_config(cfg, where, record=False)
         self.expert = self.scene.expert
         self.observations = tuple(observations)

@@ -5,12 +5,22 @@ resolution:
 1. **grey specks**: connected unknown blobs of at most ``speck_area`` m² whose every neighbour
    is free become free (noise of the mapper, not obstacles; a speck in a doorway would close
    it). Occupied specks stay: a table leg is as small.
-2. **gaps and ray artefacts**: free cells in a gap at most ``close_gaps`` m wide between
+2. **small obstacles**: connected occupied blobs smaller than ``min_obstacle`` m across are
+   grown to that size (a square around the blob's centre, into free cells): a chair leg or a
+   pole the map holds as a cell or two is drawn as large as the laser (beams 4.8° apart)
+   must see it to brake in time. Walls and furniture, larger than that, are left alone.
+3. **gaps and ray artefacts**: free cells in a gap at most ``close_gaps`` m wide between
    blocked cells along a row or a column (a wall cell lost to a missed return, a
    ray carved through unknown space) become occupied. Passages a car can drive through are
    wider than any such gap.
-3. unknown cells stay not drivable (the planner and the collision check treat every cell that
+4. unknown cells stay not drivable (the planner and the collision check treat every cell that
    is not free as an obstacle).
+5. ``min_passage``: the planner plans through no gap narrower than this many metres (its
+   inflation radius becomes at least half of it; :meth:`MapConditioning.planner_params`) —
+   a SLAM map's clutter leaves gaps the footprint fits through but no controller drives.
+6. ``path_visibility``: the waypoint's line of sight need keep no more clearance than the path
+   itself has (the planner's ``visibility_along_path``), so that the waypoint passes a gap
+   between clutter and a wall instead of waiting before it.
 """
 
 from __future__ import annotations
@@ -21,19 +31,41 @@ import cv2
 import numpy as np
 
 from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan
+from neural_rmp.sim.planner import PlannerParams
 
 
 @dataclass(frozen=True)
 class MapConditioning:
-    """``enabled``; ``speck_area`` m²; ``close_gaps`` m (0: off)."""
+    """``enabled``; ``speck_area`` m²; ``min_obstacle``, ``close_gaps`` m (0: off);
+    ``min_passage`` m (None: the planner as configured); ``path_visibility``: the planner's
+    ``visibility_along_path`` on maps."""
 
     enabled: bool = True
     speck_area: float = 0.02
+    min_obstacle: float = 0.0
     close_gaps: float = 0.12
+    min_passage: float | None = None
+    path_visibility: bool = False
 
     def __post_init__(self) -> None:
-        if self.speck_area < 0 or self.close_gaps < 0:
-            raise ValueError("speck_area and close_gaps must be >= 0")
+        if self.speck_area < 0 or self.close_gaps < 0 or self.min_obstacle < 0:
+            raise ValueError("speck_area, min_obstacle and close_gaps must be >= 0")
+        if self.min_passage is not None and not self.min_passage > 0:
+            raise ValueError("min_passage must be > 0 or null")
+
+    def planner_params(self, params: PlannerParams) -> PlannerParams:
+        """``params`` for planning on a conditioned map: the inflation radius at least half
+        of ``min_passage``; with ``path_visibility`` the waypoint's line of sight relaxed to
+        the path's own clearance."""
+        if not self.enabled:
+            return params
+        if self.path_visibility:
+            params = replace(params, visibility_along_path=True)
+        if self.min_passage is None:
+            return params
+        return replace(params, inflation_radius=max(params.inflation_radius,
+                                                    0.5 * self.min_passage),
+                       soft_radius=max(params.soft_radius, 0.5 * self.min_passage))
 
 
 @dataclass(frozen=True)
@@ -42,6 +74,7 @@ class ConditioningReport:
 
     specks_cleared: int
     gap_cells_closed: int
+    obstacle_cells_grown: int = 0
 
 
 def clear_grey_specks(grid: np.ndarray, max_cells: int) -> tuple[np.ndarray, int]:
@@ -64,6 +97,29 @@ def clear_grey_specks(grid: np.ndarray, max_cells: int) -> tuple[np.ndarray, int
             out[r0:r1, c0:c1][blob.astype(bool)] = FREE
             cleared += int(area)
     return out, cleared
+
+
+def grow_small_obstacles(grid: np.ndarray, size: float, resolution: float
+                         ) -> tuple[np.ndarray, int]:
+    """Occupied blobs (8-connected) less than ``size`` m across in both directions → a square
+    of ``size`` m (rounded up to whole cells) around the blob's centre, over free cells only."""
+    side = int(np.ceil(size / resolution - 1e-9))
+    out = grid.copy()
+    if side <= 1:
+        return out, 0
+    occupied = (grid == OCCUPIED).astype(np.uint8)
+    count, _, stats, _ = cv2.connectedComponentsWithStats(occupied, connectivity=8)
+    grown = 0
+    for label in range(1, count):
+        x, y, w, h, _ = stats[label]
+        if w >= side or h >= side:
+            continue
+        r0 = max(int(y + (h - side) // 2), 0)
+        c0 = max(int(x + (w - side) // 2), 0)
+        block = out[r0:r0 + side, c0:c0 + side]
+        grown += int((block == FREE).sum())
+        block[block == FREE] = OCCUPIED
+    return out, grown
 
 
 def _shifted(mask: np.ndarray, dr: int, dc: int) -> np.ndarray:
@@ -101,5 +157,6 @@ def condition(plan: Floorplan, params: MapConditioning) -> tuple[Floorplan, Cond
         return plan, ConditioningReport(0, 0)
     res = plan.resolution
     grid, cleared = clear_grey_specks(plan.grid, int(params.speck_area / res**2))
+    grid, grown = grow_small_obstacles(grid, params.min_obstacle, res)
     grid, closed = close_gaps(grid, params.close_gaps, res)
-    return replace(plan, grid=grid), ConditioningReport(cleared, closed)
+    return replace(plan, grid=grid), ConditioningReport(cleared, closed, grown)

@@ -1,8 +1,14 @@
-"""Procedural indoor spaces: homes, offices and halls with doors, furniture and clutter.
+"""Procedural indoor spaces: homes, offices and halls with doors, furniture and clutter, and
+three building types the train and holdout spaces never use: corridor wings, open-plan offices
+and labs.
 
 Deterministic: the same name and style give the same layout (the seed is a hash of the name).
 Homes are a binary space partition of an outline (sometimes L-shaped) into rooms; offices are
-rooms on both sides of a corridor; halls are large open rooms with columns and shelving. Rooms
+rooms on both sides of a corridor; halls are large open rooms with columns and shelving.
+Corridor wings are a long corridor (26–36 m) with a row of narrow rooms on both sides, each
+with its own door onto it; open-plan offices are one large floor of desk clusters (2 × 2 or
+2 × 3 desks) in a grid of aisles, with columns and a strip of meeting rooms; labs are rooms
+with benches along the walls, island benches and dense small clutter (stools, carts). Rooms
 are joined by doors 0.7–1.2 m wide along a random spanning tree plus a few extra doors, so
 there are loops and dead ends. Furniture stands against walls and clutter in the open, never in
 front of a door; an item that would cut the free space (eroded by ``min_passage``/2) into
@@ -20,7 +26,7 @@ import numpy as np
 from neural_rmp.sim.floorplan import FREE
 from neural_rmp.sim.layout import Box, Cylinder, Door, Layout
 
-STYLES = ("home", "office", "hall")
+STYLES = ("home", "office", "hall", "corridor", "openplan", "lab")
 INNER_WALL = 0.10  # m
 OUTER_WALL = 0.15  # m
 DOOR_WIDTH = (0.7, 1.2)  # m, the range of door widths
@@ -50,12 +56,22 @@ def generate(name: str, style: str, min_passage: float = 0.55) -> Layout:
         rooms, splits, bounds, outside = _home_rooms(rng)
     elif style == "office":
         rooms, splits, bounds, outside = _office_rooms(rng)
-    else:
+    elif style == "hall":
         rooms, splits, bounds, outside = _hall_rooms(rng)
-    doors = _doors(rooms, rng, extra=0.25 if style != "office" else 0.15)
+    elif style == "corridor":
+        rooms, splits, bounds, outside = _corridor_rooms(rng)
+    elif style == "openplan":
+        rooms, splits, bounds, outside = _openplan_rooms(rng)
+    else:
+        rooms, splits, bounds, outside = _lab_rooms(rng)
+    if style == "corridor":
+        doors = _corridor_doors(rooms, rng)
+    else:
+        doors = _doors(rooms, rng, extra=0.25 if style != "office" else 0.15)
     layout = Layout(bounds=bounds, rooms=rooms, doors=doors, outside=outside)
     layout.boxes.extend(_walls(bounds, splits, doors, outside))
-    _furnish(layout, rng, style, min_passage)
+    placed = _desk_clusters(layout, rng, rooms[0], min_passage) if style == "openplan" else []
+    _furnish(layout, rng, style, min_passage, placed)
     return layout
 
 
@@ -138,6 +154,144 @@ def _hall_rooms(rng):
             splits.append(_Split("x", y + depth, w - side, w))
         y += depth
     return rooms, splits, (0.0, 0.0, w, h), []
+
+
+def _corridor_rooms(rng):
+    """A long corridor along x at mid-height with narrow rooms on both sides; rooms[0] is the
+    corridor."""
+    w, h = _snap(rng.uniform(26.0, 36.0)), _snap(rng.uniform(8.0, 11.0))
+    corridor = _snap(rng.uniform(1.4, 2.0))
+    yc = _snap(h * rng.uniform(0.42, 0.5))
+    rooms = [(0.0, yc, w, yc + corridor)]
+    splits = [_Split("x", yc, 0.0, w), _Split("x", yc + corridor, 0.0, w)]
+    for y0, y1 in ((0.0, yc), (yc + corridor, h)):
+        x = 0.0
+        while x < w - 0.1:
+            width = _snap(rng.uniform(2.4, 3.6))
+            if w - (x + width) < 2.4:
+                width = w - x
+            rooms.append((x, y0, x + width, y1))
+            if x + width < w - 0.01:
+                splits.append(_Split("y", x + width, y0, y1))
+            x += width
+    return rooms, splits, (0.0, 0.0, w, h), []
+
+
+def _corridor_doors(rooms, rng) -> list[Door]:
+    """A door from every side room onto the corridor (rooms[0]), and one in five neighbouring
+    rooms joined by a door of their own."""
+    corridor = rooms[0]
+    doors = []
+    for room in rooms[1:]:
+        for other in [corridor] + [r for r in rooms[1:] if r is not room]:
+            shared = _shared_edge(room, other)
+            if shared is None or shared[3] - shared[2] < DOOR_WIDTH[0] + 0.5:
+                continue
+            if other is not corridor and (other < room or rng.random() >= 0.2):
+                continue
+            axis, at, lo, hi = shared
+            width = _snap(rng.triangular(DOOR_WIDTH[0], DOOR_MODE, DOOR_WIDTH[1]))
+            width = min(width, np.floor((hi - lo - 0.5) / 0.05) * 0.05)
+            centre = _snap(rng.uniform(lo + 0.25 + width / 2, hi - 0.25 - width / 2))
+            x, y = (centre, at) if axis == "x" else (at, centre)
+            doors.append(Door(x, y, width, axis))
+    return doors
+
+
+def _openplan_rooms(rng):
+    """One large open floor (rooms[0]) and a strip of meeting rooms along its top side."""
+    w, h = _snap(rng.uniform(16.0, 24.0)), _snap(rng.uniform(12.0, 16.0))
+    strip = _snap(rng.uniform(3.0, 3.8))
+    rooms = [(0.0, 0.0, w, h - strip)]
+    splits = [_Split("x", h - strip, 0.0, w)]
+    x = 0.0
+    while x < w - 0.1:
+        width = _snap(rng.uniform(3.0, 5.0))
+        if w - (x + width) < 3.0:
+            width = w - x
+        rooms.append((x, h - strip, x + width, h))
+        if x + width < w - 0.01:
+            splits.append(_Split("y", x + width, h - strip, h))
+        x += width
+    return rooms, splits, (0.0, 0.0, w, h), []
+
+
+def _lab_rooms(rng):
+    """Lab rooms: a binary space partition into rooms of 3.5 m and more."""
+    w, h = _snap(rng.uniform(14.0, 20.0)), _snap(rng.uniform(10.0, 14.0))
+    rooms, splits = [], []
+    _bsp((0.0, 0.0, w, h), rng, 3.5, 40.0, splits, rooms)
+    return rooms, splits, (0.0, 0.0, w, h), []
+
+
+DESK = (1.4, 0.8)   # m, one desk's width and depth
+AISLE = (1.2, 1.6)  # m between desk clusters
+
+
+def _desk_clusters(layout: Layout, rng: np.random.Generator, room, min_passage: float
+                   ) -> list[np.ndarray]:
+    """Desk clusters (2 rows of 2 or 3 desks back to back) on a grid of aisles over the open
+    floor ``room``, one grid place in five left empty, columns at the aisle crossings; an
+    item that would cut the free space is dropped (:func:`_free_components_ok`). Returns the
+    corners of what was placed."""
+    placed: list[np.ndarray] = []
+    rx0, ry0, rx1, ry1 = room
+    per_row = int(rng.integers(2, 4))
+    size = np.array([per_row * DESK[0], 2 * DESK[1]])
+    aisle = rng.uniform(*AISLE)
+    pitch = size + aisle
+    margin = 1.4
+    nx = int((rx1 - rx0 - 2 * margin + aisle) // pitch[0])
+    ny = int((ry1 - ry0 - 2 * margin + aisle) // pitch[1])
+    if nx < 1 or ny < 1:
+        return placed
+    x0 = rx0 + 0.5 * (rx1 - rx0 - (nx * pitch[0] - aisle))
+    y0 = ry0 + 0.5 * (ry1 - ry0 - (ny * pitch[1] - aisle))
+    for i in range(nx):
+        for j in range(ny):
+            if rng.random() < 0.2:
+                continue
+            cx, cy = x0 + i * pitch[0] + size[0] / 2, y0 + j * pitch[1] + size[1] / 2
+            box = Box(cx, cy, size[0], size[1], 0.0, 0.75, "furniture")
+            if _near_door(layout, box.corners()):
+                continue
+            _place(layout, box, min_passage, placed)
+    for i in range(1, nx):
+        for j in range(1, ny, 2):
+            cx, cy = x0 + i * pitch[0] - aisle / 2, y0 + j * pitch[1] - aisle / 2
+            _place(layout, Box(cx, cy, 0.4, 0.4, 0.0, 2.5, "clutter"), min_passage, placed)
+    return placed
+
+
+def _place(layout: Layout, item: Box | Cylinder, min_passage: float,
+           placed: list[np.ndarray]) -> bool:
+    """Add ``item`` unless it would cut the free space; its corners go to ``placed``."""
+    target = layout.cylinders if isinstance(item, Cylinder) else layout.boxes
+    target.append(item)
+    if not _free_components_ok(layout, min_passage):
+        target.pop()
+        return False
+    if isinstance(item, Cylinder):
+        placed.append(np.array([[item.cx - item.radius, item.cy - item.radius],
+                                [item.cx + item.radius, item.cy + item.radius]]))
+    else:
+        placed.append(item.corners())
+    return True
+
+
+def _island(layout: Layout, rng: np.random.Generator, room, min_passage: float,
+            placed: list[np.ndarray]) -> None:
+    """A lab's island bench (2–3 m × 1.2–1.5 m) in the middle of a room of 4.5 m or more
+    each way, along its longer side."""
+    rx0, ry0, rx1, ry1 = room
+    if min(rx1 - rx0, ry1 - ry0) < 4.5:
+        return
+    length, depth = rng.uniform(2.0, 3.0), rng.uniform(1.2, 1.5)
+    along_x = rx1 - rx0 >= ry1 - ry0
+    box = Box(0.5 * (rx0 + rx1), 0.5 * (ry0 + ry1), length if along_x else depth,
+              depth if along_x else length, 0.0, 0.9, "furniture")
+    if not _overlaps(placed, box.corners(), 0.6):
+        _place(layout, box, min_passage, placed)
 
 
 # --- doors and walls -------------------------------------------------------------------------
@@ -232,7 +386,15 @@ FURNITURE = {  # (length along the wall, depth) ranges in m, height m
                ((1.8, 2.4), (0.9, 1.1), 0.75), ((0.5, 0.9), (0.5, 0.6), 1.2)],
     "hall": [((2.0, 4.0), (0.6, 1.0), 2.2), ((1.2, 2.0), (0.8, 1.2), 1.0),
              ((0.8, 1.2), (0.8, 1.2), 1.2)],
+    "corridor": [((1.2, 1.6), (0.7, 0.8), 0.75), ((0.8, 1.8), (0.4, 0.45), 1.8),
+                 ((0.5, 0.9), (0.5, 0.6), 1.2)],
+    "openplan": [((0.8, 1.8), (0.4, 0.45), 1.8), ((1.8, 2.4), (0.9, 1.1), 0.75),
+                 ((0.5, 0.9), (0.5, 0.6), 1.2)],
+    "lab": [((1.5, 3.5), (0.75, 0.9), 0.9), ((1.5, 3.5), (0.75, 0.9), 0.9),
+            ((0.8, 1.2), (0.5, 0.6), 2.0), ((0.6, 1.0), (0.6, 0.8), 1.0)],
 }
+CLUTTER_AREA = {"hall": 14.0, "lab": 3.0, "openplan": 16.0}  # m² per clutter item (else 10)
+CLUTTER_GAP = {"lab": 0.1}  # m kept between clutter and other items (else 0.3)
 
 
 def room_anchors(layout: Layout, plan, labels: np.ndarray) -> list[tuple[float, float]] | None:
@@ -294,9 +456,10 @@ def _overlaps(placed: list[np.ndarray], corners: np.ndarray, gap: float) -> bool
     return any(np.all(lo < p.max(axis=0)) and np.all(p.min(axis=0) < hi) for p in placed)
 
 
-def _furnish(layout: Layout, rng: np.random.Generator, style: str, min_passage: float) -> None:
+def _furnish(layout: Layout, rng: np.random.Generator, style: str, min_passage: float,
+             placed: list[np.ndarray] | None = None) -> None:
     catalogue = FURNITURE[style]
-    placed: list[np.ndarray] = []
+    placed = [] if placed is None else placed
     for room in layout.rooms:
         rx0, ry0, rx1, ry1 = room
         inset = INNER_WALL / 2 + 0.02
@@ -329,13 +492,15 @@ def _furnish(layout: Layout, rng: np.random.Generator, style: str, min_passage: 
                 placed.append(corners)
             else:
                 layout.boxes.pop()
+        if style == "lab":
+            _island(layout, rng, room, min_passage, placed)
         _clutter(layout, rng, room, placed, min_passage, style)
 
 
 def _clutter(layout, rng, room, placed, min_passage, style) -> None:
     rx0, ry0, rx1, ry1 = room
     area = (rx1 - rx0) * (ry1 - ry0)
-    count = int(rng.poisson(area / (10.0 if style != "hall" else 14.0)))
+    count = int(rng.poisson(area / CLUTTER_AREA.get(style, 10.0)))
     for _ in range(count):
         margin = 0.3
         if rx1 - rx0 < 2 * margin + 0.2 or ry1 - ry0 < 2 * margin + 0.2:
@@ -353,7 +518,7 @@ def _clutter(layout, rng, room, placed, min_passage, style) -> None:
             sx, sy = rng.uniform(0.25, 0.7), rng.uniform(0.25, 0.7)
             item = Box(cx, cy, sx, sy, rng.uniform(0, np.pi), rng.uniform(0.3, 0.9), "clutter")
             corners = item.corners()
-        if _near_door(layout, corners) or _overlaps(placed, corners, 0.3):
+        if _near_door(layout, corners) or _overlaps(placed, corners, CLUTTER_GAP.get(style, 0.3)):
             continue
         target = layout.cylinders if isinstance(item, Cylinder) else layout.boxes
         target.append(item)

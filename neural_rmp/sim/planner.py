@@ -10,6 +10,10 @@ the straight line from the robot to it keeps more than ``visibility_clearance`` 
 obstacle. With ``clearance_at_robot`` the line need only keep the smaller of that and the
 robot's own clearance less one cell: a robot that starts or stands closer to a wall than
 ``visibility_clearance`` would otherwise see no point at all and keep a waypoint on itself.
+With ``visibility_along_path`` the line to a candidate need only keep the smaller of that and
+the path's own least clearance up to the candidate, less one cell: where the path squeezes
+through a gap narrower than twice ``visibility_clearance`` the waypoint can still pass it,
+while in the open the line keeps its full clearance (no corner cutting).
 With ``waypoint_stride`` k > 1 the search tests every k-th candidate down from the furthest and
 then the k − 1 above the first visible one: the same choice whenever the visible candidates form
 one run (measured: 99.7 % of car-steps for k = 4), about 3× fewer line tests. The batch loops
@@ -40,8 +44,10 @@ class NoPathError(ValueError):
 @dataclass(frozen=True)
 class PlannerParams:
     """inflation_radius, soft_radius, visibility_clearance, lookahead: m; soft_weight ≥ 0;
-    clearance_at_robot: relax the visibility clearance to the robot's own; waypoint_stride ≥ 1
-    candidates per coarse step of the waypoint search (1: every one; module docstring)."""
+    clearance_at_robot: relax the visibility clearance to the robot's own;
+    visibility_along_path: relax it to the path's own over the candidate stretch;
+    waypoint_stride ≥ 1 candidates per coarse step of the waypoint search (1: every one;
+    module docstring)."""
 
     inflation_radius: float = 0.15
     soft_radius: float = 0.45
@@ -49,6 +55,7 @@ class PlannerParams:
     lookahead: float = 5.0
     visibility_clearance: float = 0.05
     clearance_at_robot: bool = False
+    visibility_along_path: bool = False
     waypoint_stride: int = 1
 
     def __post_init__(self) -> None:
@@ -193,29 +200,44 @@ def _segments_clear(clearance, origins, targets, threshold):  # pragma: no cover
 
 
 @numba.njit(cache=True, nogil=True)
-def _furthest_visible(clearance, origin, path, lo, hi, threshold, stride):  # pragma: no cover
+def _furthest_visible(clearance, origin, path, lo, hi, threshold, stride, along_path
+                      ):  # pragma: no cover - compiled
     """Largest j in [lo, hi] with a clear segment origin → path[j]; -1 if none. With stride k
-    > 1: every k-th candidate from hi down until one is clear, then the k − 1 above it."""
+    > 1: every k-th candidate from hi down until one is clear, then the k − 1 above it. With
+    ``along_path`` the segment to path[j] need keep at most the path's own least clearance
+    over [lo, j] less one cell."""
+    limits = np.full(hi - lo + 1, threshold)
+    if along_path:
+        h, w = clearance.shape
+        least = np.inf
+        for k in range(lo, hi + 1):
+            r = math.floor(path[k, 0])
+            c = math.floor(path[k, 1])
+            if 0 <= r < h and 0 <= c < w:
+                least = min(least, clearance[r, c])
+            limits[k - lo] = min(threshold, max(least - 1.0, 0.0))
     above = hi + 1  # the lowest candidate tested and found blocked
     j = hi
     while not _segment_clear(clearance, origin[0], origin[1], path[j, 0], path[j, 1],
-                             threshold):
+                             limits[j - lo]):
         if j <= lo:
             return -1
         above = j
         j = max(j - stride, lo)
     for k in range(above - 1, j, -1):
-        if _segment_clear(clearance, origin[0], origin[1], path[k, 0], path[k, 1], threshold):
+        if _segment_clear(clearance, origin[0], origin[1], path[k, 0], path[k, 1],
+                          limits[k - lo]):
             return k
     return j
 
 
 @numba.njit(cache=True, nogil=True)
 def _waypoint_one(clearance, origins, points, offsets, cars, previous, lookahead, threshold,
-                  at_robot, stride, out, b):  # pragma: no cover - compiled
+                  at_robot, along_path, stride, out, b):  # pragma: no cover - compiled
     """Robot b (path cars[b] of the packed paths): the furthest visible index in [previous,
     previous + lookahead] of its path into out[b], unchanged when none is visible. With
-    ``at_robot`` the threshold is at most the robot's cell clearance less one cell."""
+    ``at_robot`` the threshold is at most the robot's cell clearance less one cell; with
+    ``along_path`` at most the path's own (:func:`_furthest_visible`)."""
     h, w = clearance.shape
     start = offsets[cars[b]]
     end = offsets[cars[b] + 1] - 1
@@ -226,25 +248,25 @@ def _waypoint_one(clearance, origins, points, offsets, cars, previous, lookahead
     c = math.floor(origins[b, 1])
     if at_robot and 0 <= r < h and 0 <= c < w:
         limit = min(threshold, max(clearance[r, c] - 1.0, 0.0))
-    best = _furthest_visible(clearance, origins[b], points, lo, hi, limit, stride)
+    best = _furthest_visible(clearance, origins[b], points, lo, hi, limit, stride, along_path)
     if best >= 0:
         out[b] = best - start
 
 
 @numba.njit(cache=True, nogil=True)
 def _waypoint_serial(clearance, origins, points, offsets, cars, previous, lookahead,
-                     threshold, at_robot, stride, out):  # pragma: no cover - compiled
+                     threshold, at_robot, along_path, stride, out):  # pragma: no cover
     for b in range(origins.shape[0]):
         _waypoint_one(clearance, origins, points, offsets, cars, previous, lookahead, threshold,
-                      at_robot, stride, out, b)
+                      at_robot, along_path, stride, out, b)
 
 
 @numba.njit(cache=True, nogil=True, parallel=True)
 def _waypoint_parallel(clearance, origins, points, offsets, cars, previous, lookahead,
-                       threshold, at_robot, stride, out):  # pragma: no cover - compiled
+                       threshold, at_robot, along_path, stride, out):  # pragma: no cover
     for b in numba.prange(origins.shape[0]):
         _waypoint_one(clearance, origins, points, offsets, cars, previous, lookahead, threshold,
-                      at_robot, stride, out, b)
+                      at_robot, along_path, stride, out, b)
 
 
 @dataclass(frozen=True)
@@ -348,7 +370,8 @@ class Planner:
             self._clearance_cells, origins, packed.cells, packed.offsets,
             np.asarray(cars, dtype=np.int64), previous, lookahead,
             self.params.visibility_clearance / self.floorplan.resolution,
-            bool(self.params.clearance_at_robot), int(self.params.waypoint_stride), index)
+            bool(self.params.clearance_at_robot), bool(self.params.visibility_along_path),
+            int(self.params.waypoint_stride), index)
         return packed.point(np.asarray(cars, dtype=np.int64), index), index
 
     def _to_cell_units(self, xy: np.ndarray) -> np.ndarray:

@@ -1,6 +1,7 @@
 """The registry of named spaces (``conf/spaces.yaml``), ROS maps as spaces, and their statistics.
 
-    python -m neural_rmp.sim.spaces [--split all|train|holdout|slam] [--atlas PATH] [--json PATH]
+    python -m neural_rmp.sim.spaces [--split all|train|holdout|novel|slam|slam_train]
+                                    [--atlas PATH] [--json PATH]
 
 prints per space its free area, rooms, doors, narrowest passage and clutter, and writes a
 top-down atlas PNG of all of them.
@@ -23,9 +24,9 @@ from neural_rmp.sim.floorplan import Floorplan, FloorplanError
 from neural_rmp.sim.generator import clearance_map, connected_at, generate, stable_seed
 from neural_rmp.sim.layout import Layout
 from neural_rmp.sim.rosmap import read_ros_map, write_ros_map
-from neural_rmp.sim.slam import SlamStyle, draw_slam_map
+from neural_rmp.sim.slam import SlamStyle, draw_slam_map, map_frame
 
-SPLITS = ("train", "holdout")
+SPLITS = ("train", "holdout", "novel")  # novel: building types train and holdout never use
 
 
 @dataclass(frozen=True)
@@ -34,7 +35,7 @@ class Space:
     SLAM-style map of another space (grid only; ``slam_of`` that space)."""
 
     name: str
-    split: str  # train | holdout | slam | map
+    split: str  # train | holdout | novel | slam | slam_train | map
     style: str  # home | office | hall | map (a SLAM map keeps its source's style)
     resolution: float = 0.05
     min_passage: float = 0.55
@@ -69,21 +70,34 @@ class Space:
             return plan
         return condition(plan, self.conditioning)[0]
 
+    def building_to_map(self) -> tuple[np.ndarray, np.ndarray]:
+        """(rotate (2, 2), shift (2,)) of a SLAM map: a point b (m) of the building it was
+        drawn from lies at ``rotate @ b + shift`` in the map's frame; its rotation angle is
+        ``atan2(rotate[1, 0], rotate[0, 0])``."""
+        if self.slam_of is None:
+            raise ValueError(f"{self.name} is not a SLAM map of a space")
+        rotate, shift, _ = map_frame(self.slam_of.floorplan,
+                                     slam_style(self.name, self.resolution))
+        return rotate, shift
+
     @property
     def reporting_only(self) -> bool:
-        """A holdout space, or a map drawn from one: never driven during training."""
-        return self.split == "holdout" or (self.slam_of is not None
+        """A holdout or novel space, or a map drawn from one: never driven during training."""
+        return self.split in ("holdout", "novel") or (self.slam_of is not None
                                            and self.slam_of.reporting_only)
 
 
-def _conditioning(cfg) -> MapConditioning:
-    """``map_conditioning`` of conf/spaces.yaml (absent: the defaults)."""
-    node = cfg.get("map_conditioning")
+def map_conditioning(node=None) -> MapConditioning:
+    """A ``map_conditioning`` config node (None: conf/map_conditioning/default.yaml) as
+    :class:`MapConditioning`."""
+    source = config_dir() / "map_conditioning" / "default.yaml"
+    if node is None:
+        node = OmegaConf.load(source)
     try:
-        return MapConditioning(**(OmegaConf.to_container(node) if node is not None else {}))
+        return MapConditioning(**OmegaConf.to_container(node))
     except (TypeError, ValueError) as exc:
-        raise FloorplanError(f"{config_dir() / 'spaces.yaml'}: map_conditioning: {exc}"
-                             ) from None
+        raise FloorplanError(f"config group map_conditioning ({source} or its overrides): "
+                             f"{exc}") from None
 
 
 def slam_style(name: str, resolution: float) -> SlamStyle:
@@ -116,50 +130,63 @@ def cached_slam_map(source: Space, style: SlamStyle, name: str) -> Floorplan:
 
 
 def registry() -> dict[str, Space]:
-    """The procedural spaces (train, then holdout), in config order."""
+    """The procedural spaces (train, holdout, then novel), in config order."""
     cfg = OmegaConf.load(config_dir() / "spaces.yaml")
     check_ranges(cfg, "spaces")
     spaces = {}
     for split in SPLITS:
-        for name, style in cfg[split].items():
+        for name, style in (cfg.get(split) or {}).items():
             spaces[str(name)] = Space(str(name), split, str(style), float(cfg.resolution),
                                       float(cfg.min_passage))
     return spaces
 
 
-def slam_corpus() -> dict[str, Space]:
-    """The SLAM-style maps of conf/spaces.yaml's ``slam`` section, ``slam_SPACE_CM``."""
+SLAM_SPLITS = {"slam": "spaces", "slam_train": "tuning"}  # split: its list in spaces.yaml
+
+
+def slam_corpus(conditioning: MapConditioning | None = None) -> dict[str, Space]:
+    """The SLAM-style maps of conf/spaces.yaml's ``slam`` section, ``slam_SPACE_CM``: split
+    ``slam`` (of holdout spaces, for reporting) and ``slam_train`` (of train spaces, for
+    tuning), conditioned by ``conditioning`` (None: :func:`map_conditioning`'s default)."""
     cfg = OmegaConf.load(config_dir() / "spaces.yaml")
     procedural = registry()
-    conditioning = _conditioning(cfg)
+    conditioning = map_conditioning() if conditioning is None else conditioning
     corpus = cfg.get("slam") or {}
     out = {}
-    for source in corpus.get("spaces", []):
-        for resolution in corpus.get("resolutions", []):
-            name = f"slam_{source}_{round(100 * float(resolution)):02d}"
-            origin = procedural[str(source)]
-            out[name] = Space(name, "slam", origin.style, float(resolution),
-                              origin.min_passage, slam_of=origin, conditioning=conditioning)
+    for split, key in SLAM_SPLITS.items():
+        for source in corpus.get(key, []):
+            origin = procedural.get(str(source))
+            if origin is None:
+                raise FloorplanError(f"{config_dir() / 'spaces.yaml'}: slam.{key} names "
+                                     f"{source!r}, not a space of the file")
+            for resolution in corpus.get("resolutions", []):
+                name = f"slam_{source}_{round(100 * float(resolution)):02d}"
+                out[name] = Space(name, split, origin.style, float(resolution),
+                                  origin.min_passage, slam_of=origin,
+                                  conditioning=conditioning)
     return out
 
 
-def named_spaces() -> dict[str, Space]:
+def named_spaces(conditioning: MapConditioning | None = None) -> dict[str, Space]:
     """Every space a name selects: :func:`registry` then :func:`slam_corpus`."""
-    return {**registry(), **slam_corpus()}
+    return {**registry(), **slam_corpus(conditioning)}
 
 
-def resolve_spaces(selection: str | list[str] | tuple[str, ...]) -> list[Space]:
-    """``train``, ``holdout``, ``all`` (train and holdout), ``slam`` (the SLAM-style corpus),
-    space names or paths to ROS map YAML files → spaces."""
-    known = named_spaces()
+def resolve_spaces(selection: str | list[str] | tuple[str, ...],
+                   conditioning: MapConditioning | None = None) -> list[Space]:
+    """``train``, ``holdout``, ``novel``, ``all`` (train and holdout), ``slam`` /
+    ``slam_train`` (the SLAM-style corpora), space names or paths to ROS map YAML files →
+    spaces; maps conditioned by ``conditioning`` (None: conf/map_conditioning/default.yaml)."""
+    conditioning = map_conditioning() if conditioning is None else conditioning
+    known = named_spaces(conditioning)
     items = [selection] if isinstance(selection, str) else list(selection)
     out: list[Space] = []
     for item in items:
         item = str(item)
-        if item in (*SPLITS, "slam"):
+        if item in (*SPLITS, *SLAM_SPLITS):
             out += [s for s in known.values() if s.split == item]
         elif item == "all":
-            out += [s for s in known.values() if s.split in SPLITS]
+            out += [s for s in known.values() if s.split in ("train", "holdout")]
         elif item in known:
             out.append(known[item])
         elif item.endswith((".yaml", ".yml")):
@@ -167,13 +194,12 @@ def resolve_spaces(selection: str | list[str] | tuple[str, ...]) -> list[Space]:
             if not path.is_file():
                 raise FloorplanError(f"{path}: map YAML file does not exist")
             out.append(Space(path.stem, "map", "map", map_path=str(path),
-                             conditioning=_conditioning(OmegaConf.load(config_dir()
-                                                                       / "spaces.yaml"))))
+                             conditioning=conditioning))
         else:
             names = ", ".join(n for n, s in known.items() if s.split in SPLITS)
-            raise FloorplanError(f"unknown space {item!r}: expected train, holdout, all, slam, "
-                                 f"a name from conf/spaces.yaml ({names}, slam_*) or a map "
-                                 ".yaml")
+            raise FloorplanError(f"unknown space {item!r}: expected train, holdout, novel, "
+                                 f"all, slam, slam_train, a name from conf/spaces.yaml ({names}, "
+                                 "slam_*) or a map .yaml")
     return out
 
 
@@ -225,7 +251,7 @@ def main(argv: list[str] | None = None) -> None:
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--split", default="all",
-                        help="all | train | holdout | slam | names | maps")
+                        help="all | train | holdout | novel | slam | slam_train | names | maps")
     parser.add_argument("--atlas", type=Path, default=Path("spaces_atlas.png"))
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)

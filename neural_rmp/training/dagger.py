@@ -29,7 +29,7 @@ from neural_rmp.data.shards import ShardRecord, read_manifest
 from neural_rmp.models.predictor import TorchPredictor
 from neural_rmp.scene import OpenWorld
 from neural_rmp.sim.episodes import HEADINGS
-from neural_rmp.sim.spaces import resolve_spaces
+from neural_rmp.sim.spaces import map_conditioning, resolve_spaces
 from neural_rmp.training.driving import dagger_round_scalars
 
 SCHEDULES = ("constant", "linear", "exponential", "growing")
@@ -148,7 +148,7 @@ def collect_round(cfg: DictConfig, params: DaggerParams, net, round_: int,
         return MixedAgent(learner, world.expert_agent(), beta, rng, params.takeover_distance)
 
     try:
-        spaces = resolve_spaces(params.spaces)
+        spaces = resolve_spaces(params.spaces, map_conditioning(part.get("map_conditioning")))
         results = [(s.name, generate_shard(s, part, show_progress, driver)) for s in spaces]
     finally:
         net.train(was_training)

@@ -31,7 +31,7 @@ from neural_rmp.models.predictor import TorchPredictor
 from neural_rmp.rollout import OUTCOMES
 from neural_rmp.scene import Scene
 from neural_rmp.sim.sensors import CameraParams
-from neural_rmp.sim.spaces import resolve_spaces
+from neural_rmp.sim.spaces import map_conditioning, resolve_spaces
 
 
 def outcome_percentages(outcomes: Sequence[str]) -> dict[str, float]:
@@ -61,7 +61,8 @@ class ClosedLoopCallback(L.Callback):
     def scenes(self, cfg: DictConfig) -> list[Scene]:
         """The spaces' scenes (planners built once per run); a holdout space is refused."""
         if self._scenes is None:
-            spaces = resolve_spaces(self.spaces)
+            spaces = resolve_spaces(self.spaces,
+                                    map_conditioning(cfg.get("map_conditioning")))
             held = [s.name for s in spaces if s.reporting_only]
             if held:
                 raise ConfigError(f"config key callbacks.closed_loop.spaces: {', '.join(held)} "
