@@ -71,6 +71,20 @@ def test_a_clean_map_is_the_space_rotated_and_shifted(home, clean):
     assert (clean.grid[under == UNKNOWN] != FREE).mean() > 0.999
 
 
+def test_the_mapping_tour_maps_every_room():
+    for name in ("slam_home_h1_05", "slam_lab_n1_10"):
+        space = named_spaces()[name]
+        rotate, shift = space.building_to_map()
+        plan = space.raw_floorplan
+        free = plan.cell_to_world(np.argwhere(plan.grid == FREE))
+        for x0, y0, x1, y1 in space.slam_of.layout.rooms:
+            corners = np.array([[x0, y0], [x1, y1]]) @ rotate.T + shift
+            centre = corners.mean(axis=0)
+            # a good share of every room's floor was seen
+            inside = np.linalg.norm(free - centre, axis=1) < 0.4 * min(x1 - x0, y1 - y0)
+            assert inside.sum() * plan.resolution**2 > 0.3 * (0.4 * min(x1 - x0, y1 - y0))**2
+
+
 def test_each_artefact_does_what_it_says(home, clean):
     truth = home.floorplan
     through = draw_slam_map(home, replace(CLEAN, pass_through=0.02), "through")

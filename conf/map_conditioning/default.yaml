@@ -1,10 +1,10 @@
 # ROS and SLAM maps on load (neural_rmp/sim/conditioning.py); the procedural spaces are never
-# conditioned. Settings chosen on the SLAM maps of train spaces (spaces=slam_train,
-# docs/results.md §14).
+# conditioned. Values chosen on the SLAM maps of train spaces (spaces=slam_train, seed 300,
+# docs/results.md §14); the dataclass defaults are the same.
 enabled: true       # false: maps are read and planned on as written
-speck_area: 0.02    # m²: grey (unknown) blobs up to this size inside free space become free
+speck_area: 0.08    # m²: grey (unknown) blobs up to this size inside free space become free
 min_obstacle: 0.0   # m: occupied blobs smaller than this across are grown to it (0: off)
 close_gaps: 0.12    # m: free gaps up to this wide between blocked cells are closed
 min_passage: null   # m: the planner plans through no gap narrower than this on maps (its
                     # inflation radius at least half of it); null: the planner as configured
-path_visibility: false  # true: the planner's visibility_along_path on maps
+path_visibility: true   # the planner's visibility_along_path on maps (false: as configured)

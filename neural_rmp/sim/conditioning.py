@@ -41,11 +41,11 @@ class MapConditioning:
     ``visibility_along_path`` on maps."""
 
     enabled: bool = True
-    speck_area: float = 0.02
+    speck_area: float = 0.08
     min_obstacle: float = 0.0
     close_gaps: float = 0.12
     min_passage: float | None = None
-    path_visibility: bool = False
+    path_visibility: bool = True
 
     def __post_init__(self) -> None:
         if self.speck_area < 0 or self.close_gaps < 0 or self.min_obstacle < 0:

@@ -121,16 +121,24 @@ def _home_rooms(rng):
 
 
 def _office_rooms(rng):
-    w, h = _snap(rng.uniform(14.0, 20.0)), _snap(rng.uniform(8.5, 12.0))
-    corridor = _snap(rng.uniform(1.3, 1.9))
-    yc = _snap(h * rng.uniform(0.4, 0.55))
+    return _rooms_along_corridor(rng, (14.0, 20.0), (8.5, 12.0), (1.3, 1.9), (0.4, 0.55),
+                                 (2.8, 5.0), 2.5)
+
+
+def _rooms_along_corridor(rng, length, depth, corridor, at, room_width, last_min):
+    """A corridor along x (width drawn from ``corridor``, its lower side at a fraction ``at`` of
+    the depth) with rooms of ``room_width`` on both sides, a last room narrower than
+    ``last_min`` merged into its neighbour; rooms[0] is the corridor (ranges in m)."""
+    w, h = _snap(rng.uniform(*length)), _snap(rng.uniform(*depth))
+    corridor = _snap(rng.uniform(*corridor))
+    yc = _snap(h * rng.uniform(*at))
     rooms = [(0.0, yc, w, yc + corridor)]
     splits = [_Split("x", yc, 0.0, w), _Split("x", yc + corridor, 0.0, w)]
     for y0, y1 in ((0.0, yc), (yc + corridor, h)):
         x = 0.0
         while x < w - 0.1:
-            width = _snap(rng.uniform(2.8, 5.0))
-            if w - (x + width) < 2.5:
+            width = _snap(rng.uniform(*room_width))
+            if w - (x + width) < last_min:
                 width = w - x
             rooms.append((x, y0, x + width, y1))
             if x + width < w - 0.01:
@@ -157,24 +165,9 @@ def _hall_rooms(rng):
 
 
 def _corridor_rooms(rng):
-    """A long corridor along x at mid-height with narrow rooms on both sides; rooms[0] is the
-    corridor."""
-    w, h = _snap(rng.uniform(26.0, 36.0)), _snap(rng.uniform(8.0, 11.0))
-    corridor = _snap(rng.uniform(1.4, 2.0))
-    yc = _snap(h * rng.uniform(0.42, 0.5))
-    rooms = [(0.0, yc, w, yc + corridor)]
-    splits = [_Split("x", yc, 0.0, w), _Split("x", yc + corridor, 0.0, w)]
-    for y0, y1 in ((0.0, yc), (yc + corridor, h)):
-        x = 0.0
-        while x < w - 0.1:
-            width = _snap(rng.uniform(2.4, 3.6))
-            if w - (x + width) < 2.4:
-                width = w - x
-            rooms.append((x, y0, x + width, y1))
-            if x + width < w - 0.01:
-                splits.append(_Split("y", x + width, y0, y1))
-            x += width
-    return rooms, splits, (0.0, 0.0, w, h), []
+    """A long corridor with narrow rooms on both sides; rooms[0] is the corridor."""
+    return _rooms_along_corridor(rng, (26.0, 36.0), (8.0, 11.0), (1.4, 2.0), (0.42, 0.5),
+                                 (2.4, 3.6), 2.4)
 
 
 def _corridor_doors(rooms, rng) -> list[Door]:
@@ -189,12 +182,7 @@ def _corridor_doors(rooms, rng) -> list[Door]:
                 continue
             if other is not corridor and (other < room or rng.random() >= 0.2):
                 continue
-            axis, at, lo, hi = shared
-            width = _snap(rng.triangular(DOOR_WIDTH[0], DOOR_MODE, DOOR_WIDTH[1]))
-            width = min(width, np.floor((hi - lo - 0.5) / 0.05) * 0.05)
-            centre = _snap(rng.uniform(lo + 0.25 + width / 2, hi - 0.25 - width / 2))
-            x, y = (centre, at) if axis == "x" else (at, centre)
-            doors.append(Door(x, y, width, axis))
+            doors.append(_door_in(shared, rng))
     return doors
 
 
@@ -332,16 +320,22 @@ def _doors(rooms, rng, extra: float) -> list[Door]:
 
     doors = []
     for e in order:
-        i, j, (axis, at, lo, hi) = edges[e]
+        i, j, shared = edges[e]
         joins = find(i) != find(j)
         if joins or rng.random() < extra:
             parent[find(i)] = find(j)
-            width = _snap(rng.triangular(DOOR_WIDTH[0], DOOR_MODE, DOOR_WIDTH[1]))
-            width = min(width, np.floor((hi - lo - 0.5) / 0.05) * 0.05)
-            centre = _snap(rng.uniform(lo + 0.25 + width / 2, hi - 0.25 - width / 2))
-            x, y = (centre, at) if axis == "x" else (at, centre)
-            doors.append(Door(x, y, width, axis))
+            doors.append(_door_in(shared, rng))
     return doors
+
+
+def _door_in(shared, rng) -> Door:
+    """A door of random width at a random place of the wall ``shared`` (axis, at, lo, hi)."""
+    axis, at, lo, hi = shared
+    width = _snap(rng.triangular(DOOR_WIDTH[0], DOOR_MODE, DOOR_WIDTH[1]))
+    width = min(width, np.floor((hi - lo - 0.5) / 0.05) * 0.05)
+    centre = _snap(rng.uniform(lo + 0.25 + width / 2, hi - 0.25 - width / 2))
+    x, y = (centre, at) if axis == "x" else (at, centre)
+    return Door(x, y, width, axis)
 
 
 def _walls(bounds, splits, doors, outside) -> list[Box]:

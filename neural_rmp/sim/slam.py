@@ -1,6 +1,7 @@
 """Maps of a space drawn the way a SLAM system writes them (nothing downloaded).
 
-A robot drives a tour of the space (planned paths between random free points); every
+A robot drives a tour of the space (planned paths through every room and random free points,
+as someone mapping a building walks it all); every
 ``scan_spacing`` m its 360° laser (``beams`` rays, ``max_range``) casts against the space's
 true geometry, and each ray writes what an occupancy mapper writes: free cells along the ray,
 an occupied cell where it ended. What no ray reached stays unknown — beyond the outer walls
@@ -37,7 +38,7 @@ class SlamStyle:
     resolution: float = 0.05
     rotation: float = 0.0
     origin: tuple[float, float] = (0.0, 0.0)
-    stops: int = 14               # random points the mapping tour visits
+    stops: int = 14               # random points the mapping tour visits besides every room
     scan_spacing: float = 0.4     # m driven between scans
     beams: int = 360
     max_range: float = 8.0
@@ -55,14 +56,21 @@ class SlamStyle:
 
 
 def mapping_tour(floorplan: Floorplan, stops: int, spacing: float,
-                 rng: np.random.Generator) -> np.ndarray:
+                 rng: np.random.Generator, visit: np.ndarray | None = None) -> np.ndarray:
     """Scan positions (N, 2) m every ``spacing`` m along planned paths that visit ``stops``
-    random free points of ``floorplan`` in turn."""
+    random free points of ``floorplan`` and the free cells nearest to the points ``visit``
+    (K, 2) m (e.g. the room centres), all in a random order."""
     planner = Planner(floorplan, PlannerParams())
     free = np.argwhere(np.isfinite(planner.cost))
     if len(free) == 0:
         raise FloorplanError(f"{floorplan.name}: no free cell to drive a mapping tour through")
     points = floorplan.cell_to_world(free[rng.choice(len(free), size=max(stops, 2))])
+    if visit is not None and len(visit):
+        centres = floorplan.cell_to_world(free)
+        near = np.argmin(np.linalg.norm(centres[None] - np.asarray(visit)[:, None], axis=-1),
+                         axis=1)
+        points = np.concatenate((points, centres[near]))
+        points = points[rng.permutation(len(points))]
     legs = []
     for a, b in itertools.pairwise(points):
         try:
@@ -164,7 +172,9 @@ def draw_slam_map(space, style: SlamStyle, name: str) -> Floorplan:
 
     rng = np.random.default_rng([style.seed, 3])
     truth = space.floorplan
-    scan_at = mapping_tour(truth, style.stops, style.scan_spacing, rng)
+    rooms = None if space.layout is None else np.array(
+        [(0.5 * (x0 + x1), 0.5 * (y0 + y1)) for x0, y0, x1, y1 in space.layout.rooms])
+    scan_at = mapping_tour(truth, style.stops, style.scan_spacing, rng, rooms)
     angles = np.linspace(-np.pi, np.pi, style.beams, endpoint=False)
     with World.from_space(space) as world:
         headings = rng.uniform(-np.pi, np.pi, len(scan_at))[:, None]

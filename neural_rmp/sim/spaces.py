@@ -10,6 +10,8 @@ top-down atlas PNG of all of them.
 from __future__ import annotations
 
 import argparse
+import hashlib
+import inspect
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -19,6 +21,7 @@ from omegaconf import OmegaConf
 
 from neural_rmp.config import config_dir
 from neural_rmp.ranges import check_ranges
+from neural_rmp.sim import slam as slam_module
 from neural_rmp.sim.conditioning import MapConditioning, condition
 from neural_rmp.sim.floorplan import Floorplan, FloorplanError
 from neural_rmp.sim.generator import clearance_map, connected_at, generate, stable_seed
@@ -27,6 +30,9 @@ from neural_rmp.sim.rosmap import read_ros_map, write_ros_map
 from neural_rmp.sim.slam import SlamStyle, draw_slam_map, map_frame
 
 SPLITS = ("train", "holdout", "novel")  # novel: building types train and holdout never use
+# the SLAM drawing code as imported: a process keys its cached maps by the code it runs, not by
+# a slam.py edited on disk since
+SLAM_CODE = hashlib.sha1(inspect.getsource(slam_module).encode()).hexdigest()
 
 
 @dataclass(frozen=True)
@@ -111,15 +117,9 @@ def slam_style(name: str, resolution: float) -> SlamStyle:
 
 def cached_slam_map(source: Space, style: SlamStyle, name: str) -> Floorplan:
     """:func:`draw_slam_map`, kept as a ROS map under ``data/maps/`` (of the working directory,
-    like the data profiles) keyed by the style and the drawing code (a changed style or
-    slam.py draws it anew)."""
-    import hashlib
-    import inspect
-
-    from neural_rmp.sim import slam
-
-    key = hashlib.sha1((repr((source.name, style)) + inspect.getsource(slam)).encode()
-                       ).hexdigest()[:12]
+    like the data profiles) keyed by the style and the drawing code this process runs (a
+    changed style or slam.py draws it anew)."""
+    key = hashlib.sha1((repr((source.name, style)) + SLAM_CODE).encode()).hexdigest()[:12]
     path = Path("data") / "maps" / f"{name}-{key}.yaml"
     if path.is_file():
         return read_ros_map(path, name=name)
