@@ -289,6 +289,18 @@ def test_truncated_and_corrupt_shards_are_named(shards, tmp_path, expert):
         ShardDataset(tmp_path / "empty", expert)
 
 
+def test_slam_maps_of_train_spaces_make_training_data_and_holdout_maps_do_not(tmp_path):
+    generate(tiny(tmp_path, "data.spaces=[slam_home_01_10]", "data.episodes_per_space=2",
+                  "data.cars=2", "data.max_steps=60"))
+    [shard] = list(tmp_path.glob("*.h5"))
+    assert check_shard(shard) > 0
+    with h5py.File(shard, "r") as f:
+        assert f["images"].shape[0] > 0 and np.isfinite(f["scan"][:]).all()
+    for held in ("slam_home_h1_10", "home_h1", "lab_n1"):
+        with pytest.raises(ConfigError, match="reporting only"):
+            generate(tiny(tmp_path / held, f"data.spaces=[{held}]"))
+
+
 def test_bad_generation_config_is_one_clear_error(tmp_path):
     with pytest.raises(ConfigError, match=r"data\.worker"):
         generate(tiny(tmp_path, "data.worker=2"))

@@ -3,7 +3,7 @@
 name: cpu
 dir: data/${data.name}      # shards + manifest.json (relative paths: the working directory)
 source: expert              # expert (generated when missing) | logs (imported recorded logs)
-spaces: train               # train | holdout | all | a list of names or ROS map .yaml paths
+spaces: train               # train | slam_train | a list of names or ROS map .yaml paths (not holdout)
 episodes_per_space: 134     # sampled start/goal pairs per space and round (all workers)
 workers: 1                  # shards per space and round; run worker=0..workers-1 (Hydra -m)
 worker: 0                   # this process's share of the episodes

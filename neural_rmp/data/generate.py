@@ -233,6 +233,11 @@ def generate(cfg: DictConfig) -> list[tuple[str, ShardRecord | None]]:
     spaces = resolve_spaces(OmegaConf.to_object(cfg.data.spaces)
                             if not isinstance(cfg.data.spaces, str) else cfg.data.spaces,
                             map_conditioning(cfg.get("map_conditioning")))
+    held = [s.name for s in spaces if s.reporting_only]
+    if held:
+        raise ConfigError(f"config key data.spaces: {', '.join(held)} are for reporting only "
+                          "(holdout or novel spaces, or maps drawn from them): never training "
+                          "data; train spaces and slam_train maps are")
     if gen.n_jobs == 1:
         records = [generate_shard(s, cfg) for s in spaces]
     else:
