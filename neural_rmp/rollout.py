@@ -234,7 +234,7 @@ class Rollout:
             moved = integrate(cars, np.asarray(controls, dtype=float), self.vehicle, p.dt)
             travelled[idx] += np.hypot(moved.x - cars.x, moved.y - cars.y)
             min_speed[idx] = np.minimum(min_speed[idx], moved.speed)
-            state = _scatter(state, idx, moved)
+            state = state.scatter(idx, moved)
             steps[idx] += 1
             if p.record:
                 for k, i in enumerate(idx):
@@ -387,12 +387,3 @@ def _nearest_ahead(points, offsets, cars, here, start, ahead):  # pragma: no cov
                 best, best_d = k, d
         out[b] = best - offsets[cars[b]]
     return out
-
-
-def _scatter(state: CarState, idx: np.ndarray, part: CarState) -> CarState:
-    fields = {}
-    for name in ("x", "y", "theta", "speed", "steering", "yaw_rate"):
-        values = np.array(getattr(state, name), dtype=float, copy=True)
-        values[idx] = getattr(part, name)
-        fields[name] = values
-    return CarState(**fields)

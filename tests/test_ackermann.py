@@ -139,3 +139,16 @@ def test_frame_transforms_round_trip(rng):
     car = CarState.at_rest(1.0, 2.0, np.pi / 2)
     np.testing.assert_allclose(car.to_world_frame(np.array([[1.0, 0.0]])), [[1.0, 3.0]],
                                atol=1e-12)
+
+
+def test_scatter_replaces_the_chosen_cars_and_leaves_the_batch_alone():
+    batch = CarState.at_rest(np.arange(5.0), np.zeros(5), np.zeros(5))
+    part = CarState(np.array([10.0, 11.0]), np.array([1.0, 2.0]), np.array([0.1, 0.2]),
+                    np.array([0.5, 0.6]), np.array([0.01, 0.02]), np.array([0.3, 0.4]))
+    out = batch.scatter(np.array([1, 3]), part)
+    chosen = out.select(np.array([1, 3]))
+    for name in ("x", "y", "theta", "speed", "steering", "yaw_rate"):
+        np.testing.assert_array_equal(getattr(chosen, name), getattr(part, name))
+        np.testing.assert_array_equal(getattr(out.select(np.array([0, 2, 4])), name),
+                                      getattr(batch.select(np.array([0, 2, 4])), name))
+    assert batch.x[1] == 1.0  # the batch itself is unchanged

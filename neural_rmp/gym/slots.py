@@ -56,12 +56,7 @@ class CarSlots:
     def start(self, slot: int, episode: EpisodeSpec) -> None:
         """Put slot ``slot``'s car at rest at the episode's start."""
         x, y, theta = (float(v) for v in episode.start)
-        fields = {name: np.array(getattr(self.state, name), dtype=float, copy=True)
-                  for name in ("x", "y", "theta", "speed", "steering", "yaw_rate")}
-        for name, value in zip(("x", "y", "theta", "speed", "steering", "yaw_rate"),
-                               (x, y, theta, 0.0, 0.0, 0.0), strict=True):
-            fields[name][slot] = value
-        self.state = CarState(**fields)
+        self.state = self.state.scatter(slot, CarState.at_rest(x, y, theta))
         self.episodes[slot] = episode
         self.goals[slot] = episode.goal
         self.steps[slot] = 0
@@ -105,12 +100,7 @@ class CarSlots:
             cars = self.state.select(idx)
             moved = integrate(cars, np.asarray(controls, dtype=float)[idx],
                               self.rollout.vehicle, self.rollout.params.dt)
-            fields = {}
-            for name in ("x", "y", "theta", "speed", "steering", "yaw_rate"):
-                values = np.array(getattr(self.state, name), dtype=float, copy=True)
-                values[idx] = getattr(moved, name)
-                fields[name] = values
-            self.state = CarState(**fields)
+            self.state = self.state.scatter(idx, moved)
             self.steps[idx] += 1
             hit, reached, stuck = self.rollout.judge(moved, self.goals[idx], self.progress, idx,
                                                      self._packed, self.step_count)

@@ -152,6 +152,15 @@ class CarState:
         """The cars at ``index`` of the batch."""
         return CarState(*(np.asarray(getattr(self, f))[index] for f in _FIELDS))
 
+    def scatter(self, index: np.ndarray | slice | int, part: CarState) -> CarState:
+        """A copy of the batch with the cars at ``index`` replaced by ``part``."""
+        fields = []
+        for name in _FIELDS:
+            values = np.array(getattr(self, name), dtype=float, copy=True)
+            values[index] = getattr(part, name)
+            fields.append(values)
+        return CarState(*fields)
+
 
 _FIELDS = ("x", "y", "theta", "speed", "steering", "yaw_rate")
 
