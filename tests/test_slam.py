@@ -172,3 +172,16 @@ def test_building_episodes_are_the_same_pairs_whatever_the_conditioning():
                                                       "slam_episodes=map"]),
                                  default, Scene.from_config(cfg, default))
     assert all(joined for _, joined in on_map)
+
+
+def test_evaluate_counts_pairs_a_map_cannot_join_as_unreachable(tmp_path):
+    from neural_rmp.eval.closed_loop import evaluate
+
+    cfg = compose("evaluate", ["spaces=[slam_home_01_10]", "episodes=3", "seed=2",
+                               "map_conditioning.min_passage=3.0", "plot_episodes=3",
+                               f"output_dir={tmp_path}"])
+    metrics = evaluate(cfg)
+    assert metrics["mean"]["unreachable"] == 1.0 and metrics["mean"]["reached"] == 0.0
+    rows = metrics["spaces"]["slam_home_01_10"]["rows"]
+    assert [r["outcome"] for r in rows] == ["unreachable"] * 3
+    assert (tmp_path / "trajectories_slam_home_01_10.png").is_file()

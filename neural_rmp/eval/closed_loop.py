@@ -141,8 +141,8 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
         for result, guarded in zip(driven, getattr(agent, "guarded", ()), strict=False):
             result.guarded_steps = int(guarded)
     results = with_unreachable(pairs, driven)
-    if film is not None:
-        write_films(film, space, results, expert, camera_params, params.dt, out_dir,
+    if film is not None:  # the film numbers the driven episodes
+        write_films(film, space, driven, expert, camera_params, params.dt, out_dir,
                     str(cfg.agent))
     summary = summarise(results, params.dt)
     if out_dir is not None and cfg.plot_episodes > 0:
