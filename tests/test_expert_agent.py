@@ -97,3 +97,57 @@ def test_creeping_back_and_forth_counts_as_standstill_below_escape_speed(escape_
             used.append(agent.waypoints(obs, agent.obstacles(obs)[0]))
         assert np.allclose(used[0], waypoint)
         assert (not np.allclose(used[-1], waypoint)) == escapes
+
+
+def test_brake_guard_caps_the_speed_at_what_the_free_distance_ahead_can_shed():
+    from neural_rmp.rmp.expert import brake_guard_controls
+
+    controls = np.array([[1.0, 0.2], [1.0, 0.0], [5.0, 0.0], [-1.0, 0.0]])
+    speed = np.array([2.0, 2.0, 0.5, -0.3])
+    points = np.array([[[1.0, 0.0]], [[1.0, 0.5]], [[0.6, 0.05]], [[0.4, 0.0]]])
+    out = brake_guard_controls(controls, speed, points, None, front=0.18, half_width=0.08,
+                               decel=1.0, dt=0.1)
+    after = speed + 0.1 * out[:, 0]
+    assert after[0] <= np.sqrt(2.0 * (1.0 - 0.18 - 0.05)) + 1e-9 and out[0, 1] == 0.2
+    assert out[1, 0] == 1.0                       # beside the strip: no cap
+    assert after[2] == pytest.approx(np.sqrt(2.0 * (0.6 - 0.18 - 0.05)))
+    assert out[3, 0] == -1.0                      # backing up: not this guard's business
+
+
+def test_the_brake_guard_stops_the_expert_before_a_closed_door_the_map_shows_open(tmp_path):
+    from neural_rmp.config import compose
+    from neural_rmp.rollout import Rollout
+    from neural_rmp.scene import Scene
+    from neural_rmp.sim.episodes import EpisodeSpec
+    from neural_rmp.sim.floorplan import FREE, OCCUPIED
+    from neural_rmp.sim.rosmap import write_ros_map
+    from neural_rmp.sim.spaces import resolve_spaces
+
+    res = 0.05
+    n = lambda m: round(m / res)  # noqa: E731
+
+    def room(door_open: bool) -> np.ndarray:
+        grid = np.full((n(4.0), n(10.0)), OCCUPIED, np.int8)
+        grid[n(0.1):n(3.9), n(0.1):n(9.9)] = FREE
+        grid[:, n(4.95):n(5.05)] = OCCUPIED
+        if door_open:
+            grid[n(1.5):n(2.5), n(4.9):n(5.1)] = FREE
+        return grid
+
+    path = write_ros_map(Floorplan(room(True), res, name="open"), tmp_path / "open.yaml")
+    [space] = resolve_spaces([str(path)])
+    outcomes = {}
+    for guard in ("null", "1.0"):
+        cfg = compose("evaluate", [f"expert.brake_guard={guard}"])
+        scene = Scene.from_config(cfg, space)
+        plan = scene.planner.plan(np.array([1.0, 2.0]), np.array([9.0, 2.0]))
+        with World(Floorplan(room(False), res, name="closed"), name="closed") as world:
+            lp = scene.laser_params
+            rollout = Rollout(world, scene.planner, scene.expert.vehicle,
+                              Laser(world, scene.expert.vehicle.laser_mount, lp),
+                              scene.rollout_params)
+            agent = ExpertAgent(scene.expert, world, rollout.params.dt, lp.fov_min,
+                                lp.fov_step, lp.beams)
+            [result] = rollout.run(agent, [EpisodeSpec((1.0, 2.0, 0.0), (9.0, 2.0), plan)])
+        outcomes[guard] = result.outcome
+    assert outcomes == {"null": "collision", "1.0": "stuck"}

@@ -28,6 +28,8 @@ escape_time: 2.0               # s spent backing out
 escape_speed: 0.02             # m/s: slower than this counts as standing still
 reverse_speed_limit: null      # m/s: no command reverses faster, every head's too (null: no limit)
 reverse_limit_time: 0.1        # s: ... measured this long ahead (the control period, rollout.dt)
+brake_guard: null              # m/s²: cap the forward speed at what this deceleration sheds within
+                               # the free distance straight ahead (an unmapped wall stops the car)
 # Leaf RMPs added from config, NAME: {_target_: CLASS, points: [indices], ...}; e.g.
 #   slow: {_target_: neural_rmp.rmp.leaves.SpeedLimitRMP, points: [0, 1, 11], max_speed: 0.5}
 extra_rmps: {}

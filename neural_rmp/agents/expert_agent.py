@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from neural_rmp.rmp.expert import Expert
+from neural_rmp.rmp.expert import Expert, brake_guard_controls
 from neural_rmp.rollout import Observation
 
 ESCAPE_TARGET = (-1.0, 0.6)  # m, robot frame at escape start: behind, away from the waypoint
@@ -182,6 +182,14 @@ class ExpertAgent:
 
     def act(self, obs: Observation) -> np.ndarray:
         self.last = inputs = self.inputs(obs)
-        self.last_controls = self.expert.solve_state(obs.state, inputs.obstacles,
-                                                     inputs.waypoint, inputs.mask).controls
+        controls = self.expert.solve_state(obs.state, inputs.obstacles, inputs.waypoint,
+                                           inputs.mask).controls
+        decel = self.expert.params.brake_guard
+        if decel is not None:
+            vehicle = self.expert.vehicle
+            controls = brake_guard_controls(
+                controls, obs.state.speed, inputs.obstacles, inputs.mask,
+                float(vehicle.points[:, 0].max()), float(np.abs(vehicle.points[:, 1]).max()),
+                decel, self.dt)
+        self.last_controls = controls
         return self.last_controls

@@ -315,3 +315,25 @@ def limit_reverse_speed(controls: np.ndarray, speed: np.ndarray, yaw_rate: np.nd
     out = np.array(controls, dtype=float, copy=True)
     out[..., 0] = np.maximum(out[..., 0], (-limit - projected) / period)
     return out
+
+
+def brake_guard_controls(controls: np.ndarray, speed: np.ndarray, obstacles: np.ndarray,
+                         valid: np.ndarray | None, front: float, half_width: float,
+                         decel: float, dt: float, margin: float = 0.05) -> np.ndarray:
+    """Controls (B, 2) [v̇ m/s², ψ̇ rad/s] with v̇ lowered so that a car moving forwards can
+    stop at ``decel`` m/s² before the nearest obstacle point (B, M, 2), robot frame, in the
+    strip ahead (|y| ≤ ``half_width`` + ``margin``, x > 0): its speed after this step is at most
+    √(2 · decel · (free distance − ``margin``)), the free distance counted from the car's
+    ``front`` (m); a copy. ``valid`` (B, M) marks real points (None: all)."""
+    out = np.array(controls, dtype=float, copy=True)
+    pts = np.asarray(obstacles, dtype=float)
+    ahead = (pts[..., 0] > 0.0) & (np.abs(pts[..., 1]) <= half_width + margin)
+    if valid is not None:
+        ahead &= np.asarray(valid, dtype=bool)
+    nearest = np.where(ahead, pts[..., 0], np.inf).min(axis=-1)
+    free = np.maximum(nearest - front - margin, 0.0)
+    allowed = np.sqrt(2.0 * decel * free)
+    cap = (allowed - np.asarray(speed, dtype=float)) / dt
+    forward = np.asarray(speed, dtype=float) >= 0.0
+    out[..., 0] = np.where(forward & np.isfinite(cap), np.minimum(out[..., 0], cap), out[..., 0])
+    return out

@@ -40,7 +40,10 @@ class ExpertParams:
     head_damping (s m/rad) replaces the vehicle's heading-RMP damping D when not None;
     reverse_speed_limit (m/s or None): the commanded v̇ is raised where needed so that the speed
     ``reverse_limit_time`` s later (the control period, rollout.dt) is no faster backwards
-    (:func:`limit_reverse_speed`; every head's command passes through it).
+    (:func:`limit_reverse_speed`; every head's command passes through it);
+    brake_guard (m/s² or None): the ExpertAgent caps the forward speed at what it can shed at
+    this deceleration within the free distance straight ahead (:func:`brake_guard_controls`) —
+    a wall the map does not show (a closed door) stops the car instead of meeting it.
     """
 
     name: str = "reference"
@@ -68,6 +71,7 @@ class ExpertParams:
     escape_speed: float = 0.02
     reverse_speed_limit: float | None = None
     reverse_limit_time: float = 0.1
+    brake_guard: float | None = None
     extra_rmps: tuple[tuple[str, ExtraRMP], ...] = ()
 
     @classmethod
@@ -111,6 +115,7 @@ class ExpertParams:
             escape_speed=check.number("escape_speed", positive=True),
             reverse_speed_limit=check.optional_number("reverse_speed_limit", positive=True),
             reverse_limit_time=check.number("reverse_limit_time", positive=True),
+            brake_guard=check.optional_number("brake_guard", positive=True),
             extra_rmps=_extra_rmps(check, num_points),
         )
 
