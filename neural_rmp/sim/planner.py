@@ -206,7 +206,7 @@ def _furthest_visible(clearance, origin, path, lo, hi, threshold, stride, along_
     > 1: every k-th candidate from hi down until one is clear, then the k − 1 above it. With
     ``along_path`` the segment to path[j] need keep at most the path's own least clearance
     over [lo, j] less one cell."""
-    limits = np.full(hi - lo + 1, threshold)
+    limits = np.full(hi - lo + 1 if along_path else 0, threshold)  # none in the default form
     if along_path:
         h, w = clearance.shape
         least = np.inf
@@ -219,14 +219,14 @@ def _furthest_visible(clearance, origin, path, lo, hi, threshold, stride, along_
     above = hi + 1  # the lowest candidate tested and found blocked
     j = hi
     while not _segment_clear(clearance, origin[0], origin[1], path[j, 0], path[j, 1],
-                             limits[j - lo]):
+                             limits[j - lo] if along_path else threshold):
         if j <= lo:
             return -1
         above = j
         j = max(j - stride, lo)
     for k in range(above - 1, j, -1):
         if _segment_clear(clearance, origin[0], origin[1], path[k, 0], path[k, 1],
-                          limits[k - lo]):
+                          limits[k - lo] if along_path else threshold):
             return k
     return j
 
