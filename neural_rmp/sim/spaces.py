@@ -146,7 +146,7 @@ SLAM_SPLITS = {"slam": "spaces", "slam_train": "tuning"}  # split: its list in s
 
 def slam_corpus(conditioning: MapConditioning | None = None) -> dict[str, Space]:
     """The SLAM-style maps of conf/spaces.yaml's ``slam`` section, ``slam_SPACE_CM``: split
-    ``slam`` (of holdout spaces, for reporting) and ``slam_train`` (of train spaces, for
+    ``slam`` (of holdout and novel spaces, for reporting) and ``slam_train`` (of train spaces, for
     tuning), conditioned by ``conditioning`` (None: :func:`map_conditioning`'s default)."""
     cfg = OmegaConf.load(config_dir() / "spaces.yaml")
     procedural = registry()
