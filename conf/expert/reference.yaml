@@ -18,8 +18,12 @@ backend: fused                 # fused (the whole solve compiled per car; with e
                                # numba (arrays, compiled obstacle sums) | numpy: equal to rounding
 # Improvements over the authors' expert, all off here (see conf/expert/default.yaml):
 rear_sensing: none             # none | map (cast the laser's blind sector on the known map) | memory
+                               # | seen (only what the camera has seen: the realizable labels)
 rear_beams: 25                 # beams filling the blind sector (4.8 deg apart, like the laser's)
 memory_time: 3.0               # s of past scan points kept in the world frame (rear_sensing=memory)
+seen_fov: 118.6                # deg: the camera's horizontal field of view (rear_sensing=seen)
+seen_range: 4.0                # m: how far a beam in view sweeps space seen free (rear_sensing=seen)
+seen_margin: 0.2               # m around the footprint taken as seen at the start (rear_sensing=seen)
 all_points_avoid: false        # obstacle RMPs on every control point, the rear ones too
 rear_obstacle_gain: 1.0        # obstacle accel gain of the points the vehicle table leaves blind
 head_damping: null             # s m/rad, replaces the vehicle's heading-RMP damping D (null: keep it)
@@ -28,6 +32,8 @@ escape_time: 2.0               # s spent backing out
 escape_speed: 0.02             # m/s: slower than this counts as standing still
 reverse_speed_limit: null      # m/s: no command reverses faster, every head's too (null: no limit)
 reverse_limit_time: 0.1        # s: ... measured this long ahead (the control period, rollout.dt)
+forward_turn: null             # deg: a waypoint further round than this, with less than ...
+forward_turn_clearance: 1.0    # ... m free straight behind, becomes a point ahead on its side
 brake_guard: null              # m/s²: cap the forward speed at what this deceleration sheds within
                                # the free distance straight ahead (an unmapped wall stops the car)
 # Leaf RMPs added from config, NAME: {_target_: CLASS, points: [indices], ...}; e.g.

@@ -7,6 +7,9 @@ it reverses blind (docs/reference.md §9: all its collisions). Per config (``con
   the known map (the car localises on that map to plan, as the paper's car does);
   ``rear_sensing: memory`` carries the scan points of the last ``memory_time`` s in the world
   frame and offers those behind the laser's field of view;
+  ``rear_sensing: seen`` (the realizable-label expert) keeps only the beams inside the camera's
+  field of view and, for every other bearing, the first place those beams have not swept free
+  this episode (``agents.seen_space``): it never uses a point the camera has not shown;
 - ``all_points_avoid`` lets every control point, the rear ones too, feel obstacles;
 - ``escape_after`` > 0: a car standing still (|v| < ``escape_speed``) that long, away from its goal,
   drives for ``escape_time`` s toward a point 1 m behind it on the side away from its waypoint
@@ -23,10 +26,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from neural_rmp.agents.seen_space import SeenSpace
 from neural_rmp.rmp.expert import Expert, brake_guard_controls
 from neural_rmp.rollout import Observation
 
 ESCAPE_TARGET = (-1.0, 0.6)  # m, robot frame at escape start: behind, away from the waypoint
+SEEN_FAN = 4  # rays per gap between neighbouring beams in view that sweep the seen space
 
 
 @dataclass(frozen=True)
@@ -57,7 +62,33 @@ class ExpertAgent:
         start = fov_min + fov_step * beams  # first angle past the laser's last beam
         self.rear_angles = np.deg2rad(start + fov_step * np.arange(p.rear_beams))
         self.half_fov = np.deg2rad(max(abs(fov_min), abs(fov_min + fov_step * (beams - 1))))
+        self._seen_geometry(np.deg2rad(fov_min + fov_step * np.arange(beams)),
+                            np.deg2rad(fov_step))
         self.reset(0)
+
+    def _seen_geometry(self, angles: np.ndarray, step: float) -> None:
+        """rear_sensing=seen: the beams in view, the fan of rays between them that sweeps the
+        seen space (each with its two neighbouring beams), the bearings out of view (rad,
+        robot frame, ``step`` apart) and the footprint grown by seen_margin (points, m)."""
+        p = self.expert.params
+        self.scan_in_view = p.scan_in_view(angles)
+        if self.scan_in_view is None:
+            self.out_of_view = np.zeros(0)
+            return
+        view = np.flatnonzero(self.scan_in_view)
+        lo = np.repeat(view[:-1], SEEN_FAN)
+        frac = np.tile(np.arange(SEEN_FAN) / SEEN_FAN, len(view) - 1)
+        self.fan_lo = np.append(lo, view[-1])
+        self.fan_hi = np.append(np.minimum(lo + 1, view[-1]), view[-1])
+        self.fan_angles = np.append(angles[lo] + frac * step, angles[view[-1]])
+        half = np.deg2rad(p.seen_fov) / 2
+        self.out_of_view = np.arange(half + step / 2, 2 * np.pi - half, step)
+        pts = self.expert.vehicle.points
+        (x0, y0), (x1, y1) = pts.min(axis=0) - p.seen_margin, pts.max(axis=0) + p.seen_margin
+        spacing = 0.02
+        gx, gy = np.meshgrid(np.arange(x0, x1 + spacing, spacing),
+                             np.arange(y0, y1 + spacing, spacing))
+        self.footprint = np.stack((gx.ravel(), gy.ravel()), -1)
 
     def reset(self, cars: int) -> None:
         p = self.expert.params
@@ -68,6 +99,7 @@ class ExpertAgent:
         self.memory: np.ndarray | None = None  # (cars, steps, beams, 2) world frame
         self.memory_valid: np.ndarray | None = None
         self.memory_head = 0
+        self.seen = SeenSpace(max_range=p.seen_range)
         self.last: ExpertInputs | None = None
         self.last_controls: np.ndarray | None = None
 
@@ -80,6 +112,7 @@ class ExpertAgent:
         self.escape_left[known] = 0.0
         if self.memory_valid is not None:
             self.memory_valid[cars[cars < len(self.memory_valid)]] = False
+        self.seen.forget(cars)
 
     def obstacles(self, obs: Observation) -> tuple[np.ndarray, np.ndarray | None]:
         """Obstacle points (B, M, 2) robot frame and their validity mask (or None)."""
@@ -97,7 +130,32 @@ class ExpertAgent:
             return np.concatenate((points, rear), axis=1), None
         if p.rear_sensing == "memory":
             return self._remember(obs)
+        if p.rear_sensing == "seen":
+            return self._seen(obs)
         return points, None
+
+    def _seen(self, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
+        """The beams in view, then one point per bearing out of view where the space seen free
+        ends (robot frame), with the mask that drops the beams out of view."""
+        state = obs.state
+        slots, new = self.seen.slots(obs.car_index, state.position)
+        if new.any():
+            cars = state.select(np.flatnonzero(new))
+            self.seen.mark_points(slots[new], cars.to_world_frame(
+                np.broadcast_to(self.footprint, (int(new.sum()), *self.footprint.shape))))
+        mx, my = self.expert.vehicle.laser_mount
+        c, s = np.cos(state.theta), np.sin(state.theta)
+        origin = np.stack((state.x + c * mx - s * my, state.y + s * mx + c * my), -1)
+        fan_ranges = np.minimum(obs.ranges[:, self.fan_lo], obs.ranges[:, self.fan_hi])
+        self.seen.mark(slots, origin, state.theta[:, None] + self.fan_angles, fan_ranges)
+        free = self.seen.free_range(slots, origin, state.theta[:, None] + self.out_of_view,
+                                    self.seen.max_range)
+        rear = np.stack((mx + free * np.cos(self.out_of_view),
+                         my + free * np.sin(self.out_of_view)), -1)
+        points = np.concatenate((obs.obstacles, rear), axis=1)
+        mask = np.concatenate((np.broadcast_to(self.scan_in_view, obs.ranges.shape),
+                               np.ones(free.shape, bool)), axis=1)
+        return points, mask
 
     def _remember(self, obs: Observation) -> tuple[np.ndarray, np.ndarray]:
         state = obs.state
@@ -173,6 +231,8 @@ class ExpertAgent:
             return p.rear_beams
         if p.rear_sensing == "memory":
             return max(round(p.memory_time / self.dt), 1) * beams
+        if p.rear_sensing == "seen":
+            return len(self.out_of_view)
         return 0
 
     def inputs(self, obs: Observation) -> ExpertInputs:

@@ -31,6 +31,7 @@ class Labeller:
         self.angles = np.asarray(angles, dtype=float)
         self.mount = np.asarray(mount, dtype=float)
         self._cos, self._sin = np.cos(self.angles), np.sin(self.angles)
+        self.scan_in_view = expert.params.scan_in_view(self.angles)  # None: every beam
 
     def obstacles(self, batch: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray | None]:
         """The expert's obstacle points (B, M, 2) and validity mask (None when all valid)."""
@@ -41,9 +42,11 @@ class Labeller:
         if extra.shape[1] == 0:
             return points, None
         points = np.concatenate((points, extra), axis=1)
-        if valid.all():
+        if valid.all() and self.scan_in_view is None:
             return points, None
-        return points, np.concatenate((np.ones(batch["scan"].shape, bool), valid), axis=1)
+        scan_valid = np.broadcast_to(True if self.scan_in_view is None else self.scan_in_view,
+                                     batch["scan"].shape)
+        return points, np.concatenate((scan_valid, valid), axis=1)
 
     def decide(self, batch: dict[str, np.ndarray]) -> ExpertOutput:
         obstacles, mask = self.obstacles(batch)

@@ -33,6 +33,7 @@ from neural_rmp.rmp.leaves import LeafInputs, ObstacleParams, goal_rmp, heading_
 from neural_rmp.rmp.obstacle_sums import Workspace, obstacle_sums_buffered, obstacle_sums_compiled
 from neural_rmp.rmp.vehicle import Vehicle
 
+TURN_TARGET = (0.8, 0.8)  # m, robot frame: where a forward turn-round steers (side mirrored)
 
 @dataclass(frozen=True)
 class ExpertOutput:
@@ -263,6 +264,9 @@ class Expert:
         """
         steering = np.asarray(steering, dtype=float)
         local_velocity = np.asarray(local_velocity, dtype=float)
+        if self.params.forward_turn is not None and obstacles is not None \
+                and waypoint is not None:
+            waypoint = self.turn_round(waypoint, obstacles, obstacle_mask)
         if self.params.backend == "fused" and not self.params.extra_rmps:
             goal, goal_on = _goal(waypoint, has_goal, np.shape(yaw_rate))
             accel, metric, controls, raw = decide(*self._decision, steering, yaw_rate,
@@ -275,6 +279,24 @@ class Expert:
         controls, raw = self.controls_from_rmps(accel, metric, steering, yaw_rate,
                                                 local_velocity)
         return ExpertOutput(accel, metric, controls, raw)
+
+    def turn_round(self, waypoint: np.ndarray, obstacles: np.ndarray,
+                   mask: np.ndarray | None) -> np.ndarray:
+        """``forward_turn``: the waypoint (..., 2), robot frame, of a car whose waypoint lies
+        further round than forward_turn degrees from straight ahead and which has less than
+        forward_turn_clearance m free straight behind it (obstacles (..., M, 2), validity
+        ``mask``) becomes ``TURN_TARGET`` on the waypoint's side: the car turns round forwards
+        instead of reversing. A copy; the other waypoints unchanged."""
+        p = self.params
+        waypoint = np.asarray(waypoint, dtype=float)
+        half_width = float(np.abs(self.vehicle.points[:, 1]).max())
+        rear = float(-self.vehicle.points[:, 0].min())
+        free_behind = nearest_in_strip(obstacles, mask, half_width, behind=True) - rear
+        bearing = np.abs(np.arctan2(waypoint[..., 1], waypoint[..., 0]))
+        turn = (bearing > np.deg2rad(p.forward_turn)) & (free_behind < p.forward_turn_clearance)
+        side = np.where(waypoint[..., 1] >= 0.0, 1.0, -1.0)
+        target = np.stack((np.full(side.shape, TURN_TARGET[0]), side * TURN_TARGET[1]), -1)
+        return np.where(turn[..., None], target, waypoint)
 
     def solve_state(
         self,
@@ -317,6 +339,19 @@ def limit_reverse_speed(controls: np.ndarray, speed: np.ndarray, yaw_rate: np.nd
     return out
 
 
+def nearest_in_strip(obstacles: np.ndarray, valid: np.ndarray | None, half_width: float,
+                     behind: bool = False) -> np.ndarray:
+    """(B,) m: the distance along x to the nearest obstacle point (B, M, 2), robot frame, in
+    the strip |y| ≤ ``half_width`` ahead of the rear axle (x > 0; ``behind``: x < 0); inf when
+    there is none. ``valid`` (B, M) marks real points (None: all)."""
+    pts = np.asarray(obstacles, dtype=float)
+    along = -pts[..., 0] if behind else pts[..., 0]
+    inside = (along > 0.0) & (np.abs(pts[..., 1]) <= half_width)
+    if valid is not None:
+        inside &= np.asarray(valid, dtype=bool)
+    return np.where(inside, along, np.inf).min(axis=-1)
+
+
 def brake_guard_controls(controls: np.ndarray, speed: np.ndarray, obstacles: np.ndarray,
                          valid: np.ndarray | None, front: float, half_width: float,
                          decel: float, dt: float, margin: float = 0.05) -> np.ndarray:
@@ -326,11 +361,7 @@ def brake_guard_controls(controls: np.ndarray, speed: np.ndarray, obstacles: np.
     √(2 · decel · (free distance − ``margin``)), the free distance counted from the car's
     ``front`` (m); a copy. ``valid`` (B, M) marks real points (None: all)."""
     out = np.array(controls, dtype=float, copy=True)
-    pts = np.asarray(obstacles, dtype=float)
-    ahead = (pts[..., 0] > 0.0) & (np.abs(pts[..., 1]) <= half_width + margin)
-    if valid is not None:
-        ahead &= np.asarray(valid, dtype=bool)
-    nearest = np.where(ahead, pts[..., 0], np.inf).min(axis=-1)
+    nearest = nearest_in_strip(obstacles, valid, half_width + margin)
     free = np.maximum(nearest - front - margin, 0.0)
     allowed = np.sqrt(2.0 * decel * free)
     cap = (allowed - np.asarray(speed, dtype=float)) / dt
