@@ -29,6 +29,8 @@ camera:
   mount_x: 0.065            # m ahead of the rear axle
   mount_z: 0.228            # m above the floor
   renderer: tiny            # tiny | egl (falls back to tiny)
+  views: [front]            # front | left | rear | right | yaw deg: views side by side in one
+                            # image (H, W x views); [front, rear] sees what the car backs into
 lighting:                   # one random light per episode (the paper's lighting randomisation)
   randomise: true
   ambient: [0.4, 0.8]       # TinyRenderer ambient coefficient range

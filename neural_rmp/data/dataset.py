@@ -19,6 +19,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset, default_collate
 
+from neural_rmp.camera_views import camera_image_shape
 from neural_rmp.data.augment import AugmentParams, augment_batch, sample_uniforms
 from neural_rmp.data.labels import Labeller
 from neural_rmp.data.shards import FRAME_DATASETS, ShardError, check_shard, read_manifest
@@ -347,6 +348,13 @@ def dataset_from_config(cfg, augment: bool = True, rounds: Sequence[int] | None 
         rounds = [int(r) for r in data.rounds]
     model = cfg.get("model") or {}
     structured = str((model.get("net") or {}).get("rmp_form", "full")) == "obstacle"
-    return ShardDataset(str(data.dir), Expert.from_config(cfg), params, int(data.seed), rounds,
-                        verify=str(data.verify), on_corrupt=str(data.on_corrupt), run=run,
-                        obstacle_rmps=structured)
+    dataset = ShardDataset(str(data.dir), Expert.from_config(cfg), params, int(data.seed),
+                           rounds, verify=str(data.verify), on_corrupt=str(data.on_corrupt),
+                           run=run, obstacle_rmps=structured)
+    expected = camera_image_shape(data.camera)
+    if tuple(dataset.image_shape) != expected:
+        raise ShardError(f"{data.dir}: images are {list(dataset.image_shape)} but data.camera "
+                         f"(views {list(data.camera.get('views') or ['front'])}) makes "
+                         f"{list(expected)}; set data.camera to the camera the shards were "
+                         "made with")
+    return dataset

@@ -7,9 +7,9 @@ collided and short episodes dropped. With ``data.looks`` = K > 1 the episodes ar
 looks of the space (its own and K − 1 other colour, texture and light styles of the same
 geometry, drawn per round and worker): domain randomisation for the image. A shard already
 complete in the manifest is skipped, so a re-run after an interruption finishes only what is
-missing (a complete shard made with other ``data.looks`` is an error, not skipped). Spread it
-over processes with Hydra: ``python -m neural_rmp.data.generate -m data.workers=4
-data.worker=0,1,2,3``.
+missing (a complete shard made with other ``data.looks`` or camera views is an error, not
+skipped). Spread it over processes with Hydra: ``python -m neural_rmp.data.generate -m
+data.workers=4 data.worker=0,1,2,3``.
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from neural_rmp.agents.expert_agent import ExpertAgent
+from neural_rmp.camera_views import camera_image_shape
 from neural_rmp.config import Checker, ConfigError, config_dir, group_file, one_line
 from neural_rmp.data.recorder import EpisodeRecorder
 from neural_rmp.data.shards import (
@@ -117,19 +118,24 @@ class GenerationParams:
                    count("looks") if "looks" in node else 1)
 
 
-def check_looks(path: Path, looks: int) -> None:
-    """Raise ShardError when the complete shard at ``path`` was made with other looks (shard
-    names do not carry them; shards from before data.looks existed have one)."""
+def check_complete_shard(path: Path, looks: int, image_shape: tuple[int, int, int]) -> None:
+    """Raise ShardError when the complete shard at ``path`` was made with other looks or
+    another camera (shard names carry neither; shards from before data.looks existed have
+    one)."""
     import h5py
 
     try:
         with h5py.File(path, "r") as f:
             stored = int(f.attrs.get("looks", 1))
-    except OSError as exc:
+            images = tuple(int(n) for n in f["images"].shape[1:])
+    except (OSError, KeyError) as exc:
         raise ShardError(f"{path}: cannot be opened ({exc})") from None
     if stored != looks:
         raise ShardError(f"{path}: generated with data.looks={stored}, but the config asks for "
                          f"data.looks={looks}; give such data its own data.dir")
+    if images != tuple(image_shape):
+        raise ShardError(f"{path}: holds images {list(images)}, but data.camera makes "
+                         f"{list(image_shape)}; give such data its own data.dir")
 
 
 def expert_driver(world: OpenWorld) -> ExpertAgent:
@@ -152,7 +158,8 @@ def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
 
     with writing(gen.directory, name, waiting):
         if is_complete(gen.directory, name):
-            check_looks(gen.directory / name, gen.looks)
+            check_complete_shard(gen.directory / name, gen.looks,
+                                 camera_image_shape(cfg.data.camera))
             return None
         remove_stale_temporaries(gen.directory, name)
         return _write_shard(space, cfg, gen, name, show_progress, driver)
@@ -187,7 +194,7 @@ def _write_shard(space: Space, cfg: DictConfig, gen: GenerationParams, name: str
                 agent = driver(world)
                 if writer is None:
                     labeller = agent if isinstance(agent, ExpertAgent) else agent.expert
-                    writer = ShardWriter(tmp, (cam.height, cam.width, 3), laser_params.beams,
+                    writer = ShardWriter(tmp, cam.image_shape, laser_params.beams,
                                          labeller.extra_points(laser_params.beams),
                                          gen.compression)
 

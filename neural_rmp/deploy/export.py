@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import DictConfig
 
+from neural_rmp.camera_views import camera_image_shape
 from neural_rmp.config import ConfigError
 from neural_rmp.deploy.onnx_export import export_onnx, parity
 from neural_rmp.deploy.tensorrt import (
@@ -49,9 +50,9 @@ def parity_frames(cfg: DictConfig, loaded: LoadedNetwork, count: int) -> dict[st
 
 
 def engine_spec(cfg: DictConfig, loaded: LoadedNetwork) -> EngineSpec:
-    camera = loaded.cfg.data.camera
+    height, width, _ = camera_image_shape(loaded.cfg.data.camera)
     sizes = {"waypoint": (2,), "local_velocity": (2,), "yaw_rate": (), "steering": ()}
-    shapes = {"image": (3, int(camera.height), int(camera.width)),
+    shapes = {"image": (3, height, width),
               **{name: sizes[name] for name in loaded.net.inputs}}
     t = cfg.tensorrt
     return EngineSpec(shapes, int(t.min_batch), int(t.opt_batch), int(t.max_batch),

@@ -21,6 +21,7 @@ import torch
 from omegaconf import OmegaConf
 from torch import nn
 
+from neural_rmp.camera_views import camera_image_shape
 from neural_rmp.io import atomic_path
 from neural_rmp.models.checkpoint import LoadedNetwork
 from neural_rmp.models.network import NavigationNet
@@ -96,8 +97,7 @@ def export_onnx(loaded: LoadedNetwork, path: str | Path, opset: int = 17,
                           f"{image_dtype!r}")
     path = Path(path)
     wrapper = ExportedNetwork(loaded.net.cpu().eval())
-    camera = loaded.cfg.data.camera
-    inputs = example_inputs(loaded.net, (int(camera.height), int(camera.width)),
+    inputs = example_inputs(loaded.net, camera_image_shape(loaded.cfg.data.camera)[:2],
                             image_dtype=image_dtype)
     names = list(wrapper.input_names)
     dynamic = {name: {0: "batch"} for name in [*names, OUTPUT]}

@@ -91,7 +91,7 @@ class Navigation:
         cam = self.camera_params
         odometry = np.array([MAX_SPEED, vehicle.steering_limit, MAX_YAW_RATE], np.float32)
         far = np.full(2, MAX_WAYPOINT, np.float32)
-        boxes = {"image": gspaces.Box(0, 255, (cam.height, cam.width, 3), np.uint8),
+        boxes = {"image": gspaces.Box(0, 255, cam.image_shape, np.uint8),
                  "scan": gspaces.Box(0.0, laser.max_range, (laser.beams,), np.float32),
                  "odometry": gspaces.Box(-odometry, odometry),
                  "waypoint": gspaces.Box(-far, far)}

@@ -10,13 +10,21 @@ from neural_rmp.models.network import NavigationNet
 from neural_rmp.rmp.vehicle import Vehicle
 
 
+def camera_views(cfg: DictConfig) -> int:
+    """How many camera views ``cfg.data.camera`` sets side by side (1 without ``views``)."""
+    camera = cfg.get("data", {}).get("camera", {}) or {}
+    return len(camera.get("views", None) or ("front",))
+
+
 def build_net(cfg: DictConfig) -> NavigationNet:
     """The network of ``cfg.model.net`` (its ``_target_``) for the control points of
-    ``cfg.vehicle``; a config that cannot be built is one ConfigError naming the group."""
+    ``cfg.vehicle`` and the camera views of ``cfg.data.camera``; a config that cannot be built
+    is one ConfigError naming the group."""
     vehicle = Vehicle.from_config(cfg.vehicle)
     try:
         return instantiate(cfg.model.net, points=vehicle.num_points,
-                           inputs=tuple(cfg.model.net.inputs), widths=tuple(cfg.model.net.widths))
+                           inputs=tuple(cfg.model.net.inputs), widths=tuple(cfg.model.net.widths),
+                           views=camera_views(cfg))
     except Exception as exc:
         cause = exc.__cause__ or exc
         raise ConfigError(f"config group model ({cfg.model.name}): {cause}") from None

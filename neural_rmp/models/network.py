@@ -1,6 +1,8 @@
 """The navigation network (docs/reference.md §8, the paper's section IV), readable top to bottom.
 
 image (B, 3, H, W) uint8 ─► /255, ImageNet normalisation ─► backbone ─► linear to 512
+    (V camera views side by side in the width: each view through the same backbone, the V
+    feature vectors concatenated before the linear layer)
 waypoint (B, 2) m, local velocity (B, 2) m/s, yaw rate (B, 1) rad/s (+ optional steering) ─►
     each normalised by its data statistics ─► its own 2-layer MLP to 256
 concatenate (512 + 256 k) ─► two branches Linear-ReLU-Linear-ReLU (640, 640) ─► head outputs
@@ -44,14 +46,15 @@ class NavigationNet(nn.Module):
     points P; beams of the scan; metric: raw | cholesky | log (rmp head, see
     :mod:`neural_rmp.models.heads`); rmp_form: full (the paper: every point's combined RMP) |
     obstacle (only the obstacle RMPs; the goal and heading RMPs are added in closed form at
-    run time, :meth:`neural_rmp.rmp.expert.Expert.controls_from_obstacle_rmps`)."""
+    run time, :meth:`neural_rmp.rmp.expert.Expert.controls_from_obstacle_rmps`); views: camera
+    views side by side in the image's width, one backbone shared over them."""
 
     def __init__(self, head: str = "rmp", backbone: str = "small_cnn", points: int = 12,
                  beams: int = 50, metric: str = "raw", inputs: tuple[str, ...] = (
                      "waypoint", "local_velocity", "yaw_rate"), image_features: int = 512,
                  encoder: int = 256, hidden: int = 640, weights: str | None = None,
                  widths: tuple[int, ...] = (32, 64, 128, 256, 512),
-                 rmp_form: str = "full") -> None:
+                 rmp_form: str = "full", views: int = 1) -> None:
         super().__init__()
         if metric not in METRICS:
             raise ValueError(f"metric must be one of {', '.join(METRICS)}; got {metric!r}")
@@ -64,8 +67,12 @@ class NavigationNet(nn.Module):
         self.head, self.metric, self.inputs = head, metric, tuple(inputs)
         self.rmp_form = rmp_form if head == "rmp" else "full"
         self.points, self.beams = points, beams
+        if int(views) < 1:
+            raise ValueError(f"views must be at least 1; got {views!r}")
+        self.views = int(views)
         self.label_shape = label_shape(head, points, beams)
         self.backbone, features = build_backbone(backbone, weights, tuple(widths))
+        features *= self.views
         self.project = (nn.Identity() if features == image_features
                         else nn.Linear(features, image_features))
         self.encoders = nn.ModuleDict({name: mlp([ODOMETRY[name], encoder, encoder])
@@ -97,12 +104,26 @@ class NavigationNet(nn.Module):
     def features(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         image = batch["image"].float().div_(255.0)
         image = (image - self.image_mean) / self.image_std
-        parts = [self.project(self.backbone(image))]
+        parts = [self.project(self.image_features(image))]
         for name in self.inputs:
             x = batch[name].float().reshape(image.shape[0], -1)  # shape[0]: batch stays dynamic
             mean, std = getattr(self, f"{name}_mean"), getattr(self, f"{name}_std")
             parts.append(self.encoders[name]((x - mean) / std))
         return torch.cat(parts, dim=-1)
+
+    def image_features(self, image: torch.Tensor) -> torch.Tensor:
+        """Backbone features (B, V · F) of normalised images (B, 3, H, V · W): each view's F
+        features, in the views' order."""
+        if self.views == 1:
+            return self.backbone(image)
+        _, channels, height, width = image.shape
+        if width % self.views:
+            raise ValueError(f"image width {width} does not split into {self.views} views")
+        per_view = image.reshape(-1, channels, height, self.views, width // self.views)
+        per_view = per_view.permute(0, 3, 1, 2, 4).reshape(-1, channels, height,
+                                                          width // self.views)
+        features = self.backbone(per_view)
+        return features.reshape(-1, self.views * features.shape[-1])
 
     def forward(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         """Normalised predictions (B, *label_shape)."""

@@ -36,6 +36,7 @@ import yaml
 
 from neural_rmp.agents.failsafe import BRAKE_DECEL, brake_controls
 from neural_rmp.agents.heads import controls_from_prediction
+from neural_rmp.camera_views import camera_image_shape
 from neural_rmp.compiled import HAVE_NUMBA
 from neural_rmp.config import human
 from neural_rmp.rmp.expert import Expert
@@ -191,7 +192,7 @@ class Controller:
                      image_time: float | None, now: float) -> str | None:
         """Why these inputs cannot be trusted (one line), or None."""
         g = self.guard
-        shape = (int(self.camera["height"]), int(self.camera["width"]), 3)
+        shape = camera_image_shape(self.camera)
         if image is None:
             return "input: no camera image"
         image = np.asarray(image)

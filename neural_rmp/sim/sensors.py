@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
+from neural_rmp.camera_views import view_yaws
 from neural_rmp.geometry2d import beam_end_points
 from neural_rmp.rmp.ackermann import CarState
 
@@ -104,7 +105,9 @@ class Laser:
 
 @dataclass(frozen=True)
 class CameraParams:
-    """width/height in pixels; fov_horizontal/vertical in degrees; mount x, z and near/far in m."""
+    """width/height in pixels (of each view); fov_horizontal/vertical in degrees; mount x, z
+    and near/far in m; views: what the car's cameras look at (names of VIEW_YAWS or yaws in
+    degrees), all from the same mount, side by side in one image (H, W · len(views), 3)."""
 
     width: int = 64
     height: int = 64
@@ -115,10 +118,23 @@ class CameraParams:
     near: float = 0.02
     far: float = 30.0
     renderer: str = "tiny"  # tiny | egl (falls back to tiny when EGL does not load)
+    views: tuple = ("front",)
 
     def __post_init__(self) -> None:
         if not (16 <= self.width <= 1024 and 16 <= self.height <= 1024):
             raise ValueError(f"camera size must be 16..1024 px, got {self.width}x{self.height}")
+        object.__setattr__(self, "views", tuple(self.views))
+        view_yaws(self.views)  # raises for an unknown view
+
+    @property
+    def yaws(self) -> tuple[float, ...]:
+        """Each view's yaw about the mount, degrees."""
+        return view_yaws(self.views)
+
+    @property
+    def image_shape(self) -> tuple[int, int, int]:
+        """(H, W · views, 3) of the rendered image."""
+        return self.height, self.width * len(self.views), 3
 
     def project(self, points: np.ndarray, z: float | np.ndarray = 0.0) -> tuple[np.ndarray,
                                                                                 np.ndarray]:
@@ -138,7 +154,7 @@ class CameraParams:
 
 
 class Camera:
-    """Pinhole camera looking along the car's x axis; uint8 RGB images (H, W, 3)."""
+    """Pinhole camera (one per view) at the car's mount; uint8 RGB images (H, W · views, 3)."""
 
     def __init__(self, world, params: CameraParams | None = None) -> None:
         self.client = client = world.client
@@ -166,11 +182,19 @@ class Camera:
 
     def render(self, x: float, y: float, theta: float,
                light: Lighting | None = None) -> np.ndarray:
-        """The image seen by a car at world pose (x, y, θ), lit by ``light`` (None: the
-        space's own light)."""
+        """The image (H, W · views, 3) seen by a car at world pose (x, y, θ), lit by ``light``
+        (None: the space's own light): each view side by side, in the order of ``views``."""
         p = self.params
         c, s = np.cos(theta), np.sin(theta)
         eye = [x + c * p.mount_x, y + s * p.mount_x, p.mount_z]
+        views = [self._render_view(eye, theta + np.deg2rad(yaw), light) for yaw in p.yaws]
+        return views[0] if len(views) == 1 else np.concatenate(views, axis=1)
+
+    def _render_view(self, eye: list[float], heading: float,
+                     light: Lighting | None) -> np.ndarray:
+        """One view (H, W, 3) from world point ``eye`` looking along world ``heading`` rad."""
+        p = self.params
+        c, s = np.cos(heading), np.sin(heading)
         target = [eye[0] + c, eye[1] + s, p.mount_z]
         view = pb.computeViewMatrix(eye, target, [0, 0, 1], physicsClientId=self.client)
         extra = {} if light is None else light.pybullet_args()
@@ -183,7 +207,8 @@ class Camera:
 
     def render_batch(self, state: CarState,
                      lights: list[Lighting] | None = None) -> np.ndarray:
-        """Images (B, H, W, 3) for B cars (rendering is per car); ``lights`` one per car."""
+        """Images (B, H, W · views, 3) for B cars (rendering is per car); ``lights`` one per
+        car."""
         xs, ys, ts = (np.atleast_1d(v) for v in (state.x, state.y, state.theta))
         per_car = lights if lights is not None else [None] * len(xs)
         return np.stack([self.render(float(a), float(b), float(t), light) for a, b, t, light in
