@@ -151,3 +151,44 @@ def test_the_brake_guard_stops_the_expert_before_a_closed_door_the_map_shows_ope
             [result] = rollout.run(agent, [EpisodeSpec((1.0, 2.0, 0.0), (9.0, 2.0), plan)])
         outcomes[guard] = result.outcome
     assert outcomes == {"null": "collision", "1.0": "stuck"}
+
+
+@pytest.mark.parametrize("curvature", [2.0, -2.0, 0.6, 1e-4])
+def test_the_arc_guard_finds_where_the_car_driving_its_circle_first_reaches_a_point(curvature):
+    """Brute force: move the car's front part (x in [0, front], |y| <= w, robot frame) along the
+    circle in 1 mm steps; the first step at which a point lies inside it is the free distance
+    (within 5 mm; inf for points not reached within half a turn)."""
+    from neural_rmp.rmp.expert import free_on_arc
+
+    rng = np.random.default_rng(4)
+    front, w = 0.18, 0.13
+    points = rng.uniform([-1.0, -2.0], [3.0, 2.0], size=(400, 2))
+    if abs(curvature) > 1e-3:  # and 400 more about the circle, inside and outside the band
+        r = 1 / abs(curvature) + rng.uniform(-w - 0.1, w + 0.15, 400)
+        turn = rng.uniform(-0.5, np.pi + 0.5, 400)
+        sign = np.sign(curvature)
+        around = np.stack((r * np.sin(turn), sign * (1 / abs(curvature) - r * np.cos(turn))), -1)
+        points = np.concatenate((points, around))
+    got = np.array([free_on_arc(p[None, None], None, np.array([curvature]), w, front)[0]
+                    for p in points])
+    s = np.arange(0.0, np.pi / abs(curvature) if abs(curvature) > 1e-3 else 4.0, 0.001)
+    if abs(curvature) > 1e-3:
+        heading = curvature * s
+        x = np.sin(heading) / curvature
+        y = (1 - np.cos(heading)) / curvature
+    else:
+        heading, x, y = np.zeros_like(s), s, np.zeros_like(s)
+    hits = []
+    for p in points:
+        dx, dy = p[0] - x, p[1] - y
+        local_x = np.cos(heading) * dx + np.sin(heading) * dy
+        local_y = -np.sin(heading) * dx + np.cos(heading) * dy
+        inside = (local_x >= 0) & (local_x <= front) & (np.abs(local_y) <= w)
+        hits.append(s[np.argmax(inside)] if inside.any() else np.inf)
+    hits = np.array(hits)
+    half_turn = np.pi / abs(curvature) if abs(curvature) > 1e-3 else np.inf
+    reached = np.isfinite(hits) & (hits > 0) & (hits < half_turn - 0.4)
+    assert reached.sum() > (100 if abs(curvature) > 1e-3 else 15)
+    np.testing.assert_allclose(got[reached], hits[reached], atol=0.005)
+    never = ~np.isfinite(hits)
+    assert never.sum() > 100 and np.all(~np.isfinite(got[never]) | (got[never] > half_turn - 0.4))

@@ -36,6 +36,7 @@ forward_turn: null             # deg: a waypoint further round than this, with l
 forward_turn_clearance: 1.0    # ... m free straight behind, becomes a point ahead on its side
 brake_guard: null              # m/s²: cap the forward speed at what this deceleration sheds within
                                # the free distance straight ahead (an unmapped wall stops the car)
+brake_guard_path: strip        # strip (straight ahead) | arc (the band swept along the steered circle)
 # Leaf RMPs added from config, NAME: {_target_: CLASS, points: [indices], ...}; e.g.
 #   slow: {_target_: neural_rmp.rmp.leaves.SpeedLimitRMP, points: [0, 1, 11], max_speed: 0.5}
 extra_rmps: {}

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from neural_rmp.agents.seen_space import SeenSpace
+from neural_rmp.rmp.ackermann import yaw_rate
 from neural_rmp.rmp.expert import Expert, brake_guard_controls
 from neural_rmp.rollout import Observation
 
@@ -247,9 +248,11 @@ class ExpertAgent:
         decel = self.expert.params.brake_guard
         if decel is not None:
             vehicle = self.expert.vehicle
+            curvature = (yaw_rate(1.0, obs.state.steering, vehicle.wheelbase)
+                         if self.expert.params.brake_guard_path == "arc" else None)
             controls = brake_guard_controls(
                 controls, obs.state.speed, inputs.obstacles, inputs.mask,
                 float(vehicle.points[:, 0].max()), float(np.abs(vehicle.points[:, 1]).max()),
-                decel, self.dt)
+                decel, self.dt, curvature=curvature)
         self.last_controls = controls
         return self.last_controls

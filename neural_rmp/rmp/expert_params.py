@@ -16,6 +16,7 @@ from neural_rmp.rmp.ackermann import JACOBIAN_MODES, JacobianMode
 from neural_rmp.rmp.leaves import ExtraRMP
 
 BACKENDS = ("numba", "numpy", "fused")
+GUARD_PATHS = ("strip", "arc")
 REAR_SENSING = ("none", "map", "memory", "seen")
 
 
@@ -53,7 +54,9 @@ class ExpertParams:
     not seen (the realizable-label expert's start manoeuvre);
     brake_guard (m/s² or None): the ExpertAgent caps the forward speed at what it can shed at
     this deceleration within the free distance straight ahead (:func:`brake_guard_controls`) —
-    a wall the map does not show (a closed door) stops the car instead of meeting it.
+    a wall the map does not show (a closed door) stops the car instead of meeting it;
+    brake_guard_path: ``strip`` (straight ahead) or ``arc`` (the band the car sweeps along the
+    circle its steering drives).
     """
 
     name: str = "reference"
@@ -87,6 +90,7 @@ class ExpertParams:
     forward_turn: float | None = None
     forward_turn_clearance: float = 1.0
     brake_guard: float | None = None
+    brake_guard_path: str = "strip"
     extra_rmps: tuple[tuple[str, ExtraRMP], ...] = ()
 
     def scan_in_view(self, angles: np.ndarray) -> np.ndarray | None:
@@ -143,6 +147,7 @@ class ExpertParams:
             forward_turn=check.optional_number("forward_turn", positive=True),
             forward_turn_clearance=check.number("forward_turn_clearance", nonnegative=True),
             brake_guard=check.optional_number("brake_guard", positive=True),
+            brake_guard_path=check.choice("brake_guard_path", GUARD_PATHS),
             extra_rmps=_extra_rmps(check, num_points),
         )
 
