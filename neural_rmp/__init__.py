@@ -19,7 +19,8 @@ import-linter contract in ``pyproject.toml`` holds this order, top to bottom:
 ``sim``                 spaces, floorplans, ROS maps, pybullet world, sensors, planner, episodes
 ``rmp``                 the RMP mathematics and the expert (the paper's section III)
 ``config``, ``io``,      config access and errors, atomic files and figures,
-``threads``, ``geometry2d``  compiled-loop threads, 2-D geometry and laser end points
+``threads``, ``geometry2d``,  compiled-loop threads, 2-D geometry and laser end points,
+``camera_views``        the camera views and the image they make side by side
 ``compiled``            numba's njit/prange, or plain Python where numba is not installed
 ====================  =========================================================================
 
