@@ -21,7 +21,9 @@ import numpy as np
 
 
 @numba.njit(cache=True, nogil=True)
-def _mark(seen, slots, ox, oy, angles, ranges, x0, y0, cell):  # pragma: no cover - compiled
+def _walk(seen, slots, ox, oy, angles, limits, x0, y0, cell, mark, out):  # pragma: no cover
+    """Along each ray, in half-cell steps up to its limit (m): mark the cells it crosses seen
+    (``mark``), or stop at the first cell not seen; ``out``: the distance walked."""
     ny, nx = seen.shape[1], seen.shape[2]
     step = 0.5 * cell
     for i in range(ox.shape[0]):
@@ -29,29 +31,19 @@ def _mark(seen, slots, ox, oy, angles, ranges, x0, y0, cell):  # pragma: no cove
         for j in range(angles.shape[1]):
             dx = math.cos(angles[i, j])
             dy = math.sin(angles[i, j])
-            n = int(ranges[i, j] / step)
-            for k in range(n + 1):
-                t = min(k * step, ranges[i, j])
-                col = math.floor((ox[i] + t * dx - x0[i]) / cell)
-                row = math.floor((oy[i] + t * dy - y0[i]) / cell)
-                if 0 <= col < nx and 0 <= row < ny:
-                    seen[s, row, col] = True
-
-
-@numba.njit(cache=True, nogil=True)
-def _free_range(seen, slots, ox, oy, angles, limit, x0, y0, cell, out):  # pragma: no cover
-    ny, nx = seen.shape[1], seen.shape[2]
-    step = 0.5 * cell
-    for i in range(ox.shape[0]):
-        s = slots[i]
-        for j in range(angles.shape[1]):
-            dx = math.cos(angles[i, j])
-            dy = math.sin(angles[i, j])
+            limit = limits[i, j]
             t = 0.0
-            while t < limit:
-                col = math.floor((ox[i] + t * dx - x0[i]) / cell)
-                row = math.floor((oy[i] + t * dy - y0[i]) / cell)
-                if not (0 <= col < nx and 0 <= row < ny) or not seen[s, row, col]:
+            while True:
+                here = min(t, limit)
+                col = math.floor((ox[i] + here * dx - x0[i]) / cell)
+                row = math.floor((oy[i] + here * dy - y0[i]) / cell)
+                inside = 0 <= col < nx and 0 <= row < ny
+                if mark:
+                    if inside:
+                        seen[s, row, col] = True
+                elif not inside or not seen[s, row, col]:
+                    break
+                if t >= limit:
                     break
                 t += step
             out[i, j] = min(t, limit)
@@ -105,9 +97,11 @@ class SeenSpace:
              ranges: np.ndarray) -> None:
         """Mark free the cells swept by rays from ``origins`` (B, 2) at world ``angles``
         (B, R) rad that ended after ``ranges`` (B, R) m."""
+        ox, oy, angles = self._rays(origins, angles)
         reach = np.clip(np.asarray(ranges, float) - self.clearance, 0.0, self.max_range)
-        _mark(self.grids, slots, *self._rays(origins, angles), reach, self.corner[slots, 0],
-              self.corner[slots, 1], self.cell)
+        _walk(self.grids, slots, ox, oy, angles, np.ascontiguousarray(reach),
+              self.corner[slots, 0], self.corner[slots, 1], self.cell, True,
+              np.empty(angles.shape))
 
     def mark_points(self, slots: np.ndarray, points: np.ndarray) -> None:
         """Mark free the cells holding world ``points`` (B, K, 2) (the car's own footprint)."""
@@ -120,8 +114,8 @@ class SeenSpace:
         ``limit``)."""
         ox, oy, angles = self._rays(origins, angles)
         out = np.empty(angles.shape)
-        _free_range(self.grids, slots, ox, oy, angles, float(limit), self.corner[slots, 0],
-                    self.corner[slots, 1], self.cell, out)
+        _walk(self.grids, slots, ox, oy, angles, np.full(angles.shape, float(limit)),
+              self.corner[slots, 0], self.corner[slots, 1], self.cell, False, out)
         return out
 
     def is_seen(self, slots: np.ndarray, points: np.ndarray) -> np.ndarray:
