@@ -100,7 +100,7 @@ def test_creeping_back_and_forth_counts_as_standstill_below_escape_speed(escape_
 
 
 def test_brake_guard_caps_the_speed_at_what_the_free_distance_ahead_can_shed():
-    from neural_rmp.rmp.expert import brake_guard_controls
+    from neural_rmp.rmp.brake_guard import brake_guard_controls
 
     controls = np.array([[1.0, 0.2], [1.0, 0.0], [5.0, 0.0], [-1.0, 0.0]])
     speed = np.array([2.0, 2.0, 0.5, -0.3])
@@ -158,7 +158,7 @@ def test_the_arc_guard_finds_where_the_car_driving_its_circle_first_reaches_a_po
     """Brute force: move the car's front part (x in [0, front], |y| <= w, robot frame) along the
     circle in 1 mm steps; the first step at which a point lies inside it is the free distance
     (within 5 mm; inf for points not reached within half a turn)."""
-    from neural_rmp.rmp.expert import free_on_arc
+    from neural_rmp.rmp.brake_guard import free_on_arc
 
     rng = np.random.default_rng(4)
     front, w = 0.18, 0.13

@@ -28,7 +28,8 @@ import numpy as np
 
 from neural_rmp.agents.seen_space import SeenSpace
 from neural_rmp.rmp.ackermann import yaw_rate
-from neural_rmp.rmp.expert import Expert, brake_guard_controls
+from neural_rmp.rmp.brake_guard import brake_guard_controls
+from neural_rmp.rmp.expert import Expert
 from neural_rmp.rollout import Observation
 
 ESCAPE_TARGET = (-1.0, 0.6)  # m, robot frame at escape start: behind, away from the waypoint

@@ -53,7 +53,7 @@ class ExpertParams:
     ahead on its side — the car turns round forwards instead of reversing into what it has
     not seen (the realizable-label expert's start manoeuvre);
     brake_guard (m/s² or None): the ExpertAgent caps the forward speed at what it can shed at
-    this deceleration within the free distance straight ahead (:func:`brake_guard_controls`) —
+    this deceleration within the free distance straight ahead (``rmp.brake_guard``) —
     a wall the map does not show (a closed door) stops the car instead of meeting it;
     brake_guard_path: ``strip`` (straight ahead) or ``arc`` (the band the car sweeps along the
     circle its steering drives).
