@@ -123,8 +123,7 @@ class ExpertAgent:
         if p.rear_sensing == "map":
             state = obs.state
             mx, my = self.expert.vehicle.laser_mount
-            c, s = np.cos(state.theta), np.sin(state.theta)
-            origin = np.stack((state.x + c * mx - s * my, state.y + s * mx + c * my), -1)
+            origin = state.to_world_frame(np.array([[mx, my]]))[:, 0]
             ranges = self.world.raycaster.cast(origin, state.theta[:, None] + self.rear_angles,
                                                float(obs.ranges.max(initial=50.0)))
             rear = np.stack((mx + ranges * np.cos(self.rear_angles),
@@ -146,8 +145,7 @@ class ExpertAgent:
             self.seen.mark_points(slots[new], cars.to_world_frame(
                 np.broadcast_to(self.footprint, (int(new.sum()), *self.footprint.shape))))
         mx, my = self.expert.vehicle.laser_mount
-        c, s = np.cos(state.theta), np.sin(state.theta)
-        origin = np.stack((state.x + c * mx - s * my, state.y + s * mx + c * my), -1)
+        origin = state.to_world_frame(np.array([[mx, my]]))[:, 0]
         fan_ranges = np.minimum(obs.ranges[:, self.fan_lo], obs.ranges[:, self.fan_hi])
         self.seen.mark(slots, origin, state.theta[:, None] + self.fan_angles, fan_ranges)
         free = self.seen.free_range(slots, origin, state.theta[:, None] + self.out_of_view,
