@@ -32,8 +32,12 @@ def view_yaws(views: Iterable[Any]) -> tuple[float, ...]:
     return tuple(out)
 
 
+def camera_views(camera: Mapping[str, Any]) -> tuple[Any, ...]:
+    """The views of a camera config node or dict (one without ``views`` has the front view)."""
+    return tuple(camera.get("views", None) or ("front",))
+
+
 def camera_image_shape(camera: Mapping[str, Any]) -> tuple[int, int, int]:
     """(H, W · views, 3): the image of a camera config node or dict (views side by side,
-    in their order; a node without ``views`` has the front view alone)."""
-    views = camera.get("views", None) or ("front",)
-    return int(camera["height"]), int(camera["width"]) * len(views), 3
+    in their order)."""
+    return int(camera["height"]), int(camera["width"]) * len(camera_views(camera)), 3

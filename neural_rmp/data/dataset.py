@@ -19,7 +19,7 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset, default_collate
 
-from neural_rmp.camera_views import camera_image_shape
+from neural_rmp.camera_views import camera_image_shape, camera_views
 from neural_rmp.data.augment import AugmentParams, augment_batch, sample_uniforms
 from neural_rmp.data.labels import Labeller
 from neural_rmp.data.shards import FRAME_DATASETS, ShardError, check_shard, read_manifest
@@ -354,7 +354,7 @@ def dataset_from_config(cfg, augment: bool = True, rounds: Sequence[int] | None 
     expected = camera_image_shape(data.camera)
     if tuple(dataset.image_shape) != expected:
         raise ShardError(f"{data.dir}: images are {list(dataset.image_shape)} but data.camera "
-                         f"(views {list(data.camera.get('views') or ['front'])}) makes "
+                         f"(views {list(camera_views(data.camera))}) makes "
                          f"{list(expected)}; set data.camera to the camera the shards were "
                          "made with")
     return dataset

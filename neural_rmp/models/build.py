@@ -5,15 +5,15 @@ from __future__ import annotations
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
+from neural_rmp.camera_views import camera_views
 from neural_rmp.config import ConfigError
 from neural_rmp.models.network import NavigationNet
 from neural_rmp.rmp.vehicle import Vehicle
 
 
-def camera_views(cfg: DictConfig) -> int:
+def view_count(cfg: DictConfig) -> int:
     """How many camera views ``cfg.data.camera`` sets side by side (1 without ``views``)."""
-    camera = cfg.get("data", {}).get("camera", {}) or {}
-    return len(camera.get("views", None) or ("front",))
+    return len(camera_views(cfg.get("data", {}).get("camera", {}) or {}))
 
 
 def build_net(cfg: DictConfig) -> NavigationNet:
@@ -24,7 +24,7 @@ def build_net(cfg: DictConfig) -> NavigationNet:
     try:
         return instantiate(cfg.model.net, points=vehicle.num_points,
                            inputs=tuple(cfg.model.net.inputs), widths=tuple(cfg.model.net.widths),
-                           views=camera_views(cfg))
+                           views=view_count(cfg))
     except Exception as exc:
         cause = exc.__cause__ or exc
         raise ConfigError(f"config group model ({cfg.model.name}): {cause}") from None

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
-from neural_rmp.camera_views import view_yaws
+from neural_rmp.camera_views import camera_image_shape, view_yaws
 from neural_rmp.geometry2d import beam_end_points
 from neural_rmp.rmp.ackermann import CarState
 
@@ -134,7 +134,8 @@ class CameraParams:
     @property
     def image_shape(self) -> tuple[int, int, int]:
         """(H, W · views, 3) of the rendered image."""
-        return self.height, self.width * len(self.views), 3
+        return camera_image_shape({"height": self.height, "width": self.width,
+                                   "views": self.views})
 
     def project(self, points: np.ndarray, z: float | np.ndarray = 0.0) -> tuple[np.ndarray,
                                                                                 np.ndarray]:
