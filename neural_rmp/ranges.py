@@ -261,6 +261,7 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     ("rollout.recovery_attempts", count(0)),
     ("rollout.backup_time", POSITIVE),
     ("rollout.backup_speed", POSITIVE),
+    ("rollout.backup_turn_within", Range(low=0, high=180)),
     ("rollout.replan_radius", POSITIVE),
     ("rollout.replan_penalty", NONNEGATIVE),
     # the vehicle

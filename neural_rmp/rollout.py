@@ -9,6 +9,7 @@ for ``stuck_time`` seconds, or runs out of time. World frame: metres, radians, s
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -22,7 +23,8 @@ from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.sim.collision import FootprintChecker
 from neural_rmp.sim.episodes import EpisodeSpec
 from neural_rmp.sim.planner import Planner
-from neural_rmp.sim.recovery import RECOVERY_KINDS, backup_controls, replan_avoiding
+from neural_rmp.sim.recovery import (RECOVERY_KINDS, backup_controls, replan_avoiding,
+                                     turning_backup_steering)
 from neural_rmp.sim.sensors import Camera, Laser
 from neural_rmp.threads import compiled_threads
 
@@ -116,10 +118,13 @@ class RolloutParams:
     collision_margin: float = 0.0
     record: bool = True
     threads: int = 1
-    recovery: str = "none"         # none (the paper: no progress ends it) | backup_replan
+    recovery: str = "none"         # none (the paper: no progress ends it) | backup_replan |
+                                   # backup_turn (backing up with the wheels turned)
     recovery_attempts: int = 3     # recoveries per episode before it counts as stuck
     backup_time: float = 1.5       # s of backing up per recovery
     backup_speed: float = 0.25     # m/s backwards
+    backup_turn_within: float = 15.0  # deg: backup_turn backs up straight when the waypoint
+                                      # lies within this of dead ahead
     replan_radius: float = 0.6     # m around the stuck place that the new plan avoids
     replan_penalty: float = 500.0  # extra cost per step there (the only way stays open)
 
@@ -241,7 +246,8 @@ class Rollout:
                     poses[i].append(np.array([moved.x[k], moved.y[k], moved.theta[k]]))
             hit, reached, stuck = self.judge(moved, goals[idx], prog, idx, packed, step)
             if recovery is not None and stuck.any():
-                stuck = recovery.start(idx, stuck, moved.position, prog, step)
+                stuck = recovery.start(idx, stuck, moved.position, obs.waypoint, self.vehicle,
+                                       prog, step)
             for k in np.flatnonzero(hit):
                 outcome[idx[k]] = "collision"
                 collision_at[idx[k]] = (float(moved.x[k]), float(moved.y[k]))
@@ -321,22 +327,30 @@ class Rollout:
 
 
 class _Recovery:
-    """The recovery state of one run's episodes (``rollout.recovery=backup_replan``): attempts
-    made, steps of backing up left, the places each avoids, and who needs a new plan."""
+    """The recovery state of one run's episodes (``rollout.recovery=backup_replan`` or
+    ``backup_turn``): attempts made, steps of backing up left, the steering angle to back up
+    with (rad; 0 for ``backup_replan``), the places each avoids, and who needs a new plan."""
 
     def __init__(self, n: int, params: RolloutParams) -> None:
         self.params = params
         self.count = np.zeros(n, dtype=int)
         self.backing = np.zeros(n, dtype=int)
+        self.steering = np.zeros(n)
         self.due = np.zeros(n, dtype=bool)
         self.avoid: list[list[np.ndarray]] = [[] for _ in range(n)]
 
     def start(self, idx: np.ndarray, stuck: np.ndarray, positions: np.ndarray,
-              prog: Progress, step: int) -> np.ndarray:
-        """Stuck cars with attempts left start a recovery (back up, then re-plan); returns
-        which of ``stuck`` (B,) stay stuck."""
+              waypoints: np.ndarray, vehicle: Vehicle, prog: Progress, step: int) -> np.ndarray:
+        """Stuck cars with attempts left start a recovery (back up, then re-plan); with
+        ``backup_turn`` they back up turning the nose toward their waypoint (``waypoints``
+        (B, 2), robot frame, m). Returns which of ``stuck`` (B,) stay stuck."""
         p = self.params
         out = stuck.copy()
+        if p.recovery == "backup_turn":
+            steering = turning_backup_steering(waypoints, vehicle.steering_limit,
+                                               math.radians(p.backup_turn_within))
+        else:
+            steering = np.zeros(len(stuck))
         for k in np.flatnonzero(stuck):
             i = idx[k]
             if self.count[i] >= p.recovery_attempts:
@@ -344,6 +358,7 @@ class _Recovery:
             self.count[i] += 1
             self.avoid[i].append(positions[k].copy())
             self.backing[i] = max(round(p.backup_time / p.dt), 1)
+            self.steering[i] = steering[k]
             prog.last_improved[i] = step
             out[k] = False
         return out
@@ -359,8 +374,16 @@ class _Recovery:
         controls = np.array(controls, dtype=float, copy=True)
         recovering = cars.select(rows)
         back = backup_controls(recovering, self.params.backup_speed,
-                               vehicle.steering_rate_limit, self.params.dt)
+                               vehicle.steering_rate_limit, self.params.dt,
+                               steering=self.steering[idx[rows]])
         stop = blocked(recovering, back)
+        turning = stop & (self.steering[idx[rows]] != 0.0)
+        if turning.any():  # no room to back up turning: straight back, if there is room
+            straight = backup_controls(recovering.select(np.flatnonzero(turning)),
+                                       self.params.backup_speed, vehicle.steering_rate_limit,
+                                       self.params.dt)
+            back[turning] = straight
+            stop[turning] = blocked(recovering.select(np.flatnonzero(turning)), straight)
         self.backing[idx[rows[stop]]] = 1  # no room behind: stop here and re-plan
         last = self.backing[idx[rows]] == 1
         if last.any():  # the last step of a recovery brings the car to rest

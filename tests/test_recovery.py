@@ -1,6 +1,8 @@
 """Recovery when a car makes no progress (rollout.recovery=backup_replan): a scripted dead end
 triggers a recovery that backs up, re-plans around the place and succeeds; recovery=none keeps
-the paper's rule; a car with no way out uses its attempts and is stuck; no backing into walls."""
+the paper's rule; a car with no way out uses its attempts and is stuck; no backing into walls.
+backup_turn: backing up with the wheels turned swings the nose toward the waypoint, so a car
+nose-on to a wall beside a turn takes it after one recovery where straight back does not."""
 
 from __future__ import annotations
 
@@ -8,12 +10,13 @@ import numpy as np
 import pytest
 
 from neural_rmp.config import compose
-from neural_rmp.rmp.ackermann import CarState
+from neural_rmp.rmp.ackermann import CarState, integrate
+from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.rollout import Observation
 from neural_rmp.scene import Scene
 from neural_rmp.sim.episodes import EpisodeSpec
 from neural_rmp.sim.floorplan import FREE, OCCUPIED, Floorplan
-from neural_rmp.sim.recovery import backup_controls
+from neural_rmp.sim.recovery import backup_controls, turning_backup_steering
 from neural_rmp.sim.rosmap import write_ros_map
 from neural_rmp.sim.spaces import resolve_spaces
 
@@ -124,3 +127,74 @@ def test_backup_controls_drive_straight_back_within_limits():
     u = backup_controls(cars, speed=0.25, steering_rate_limit=1.0, dt=0.1, accel_limit=2.0)
     assert u[:, 0] == pytest.approx([-2.0, -2.0, 0.0])
     assert u[:, 1] == pytest.approx([-1.0, 0.0, 1.0])
+
+
+def test_backing_up_with_turned_wheels_swings_the_nose_toward_the_waypoint():
+    vehicle = Vehicle.from_config(compose("evaluate", ["vehicle=minirccar"]).vehicle)
+    bearings = np.radians([60.0, -60.0, 120.0, -150.0, 10.0])
+    waypoints = 2.0 * np.stack((np.cos(bearings), np.sin(bearings)), -1)  # robot frame, m
+    steering = turning_backup_steering(waypoints, vehicle.steering_limit, np.radians(15.0))
+    assert steering[-1] == 0.0  # nearly dead ahead: straight back
+    cars = CarState.at_rest(np.zeros(5), np.zeros(5), np.zeros(5))
+    for _ in range(15):  # 1.5 s at 0.25 m/s
+        cars = integrate(cars, backup_controls(cars, 0.25, vehicle.steering_rate_limit, 0.1,
+                                               steering=steering), vehicle, 0.1)
+    assert np.all(cars.speed < 0)
+    to_goal = waypoints - cars.position  # the waypoints are fixed in the world (start frame)
+    after = np.arctan2(to_goal[:, 1], to_goal[:, 0]) - cars.theta
+    after = np.abs((after + np.pi) % (2 * np.pi) - np.pi)
+    assert np.all(after[:4] < np.abs(bearings[:4]) - np.radians(20.0))  # the nose swung round
+    assert abs(cars.theta[-1]) < 1e-9
+
+
+def nose_to_wall(tmp_path):
+    """A 0.7 m bay, closed at x = 3 m, with a 0.7 m corridor leaving it to the north at its
+    closed end; the car starts in the bay facing the end wall, its nose 5 cm from it."""
+    n = lambda metres: round(metres / RES)  # noqa: E731
+    grid = np.full((n(6.0), n(4.0)), OCCUPIED, np.int8)
+    grid[n(0.5):n(1.2), n(2.0):n(3.0)] = FREE
+    grid[n(0.5):n(5.5), n(2.3):n(3.0)] = FREE
+    path = write_ros_map(Floorplan(grid, RES, name="nose_to_wall"), tmp_path / "bay.yaml")
+    [space] = resolve_spaces([str(path)])
+    return space
+
+
+class GuardedPursuit(Pursuit):
+    """:class:`Pursuit` without the dead end, that brakes when its controls held for 0.5 s
+    would touch a wall (it never reverses by itself)."""
+
+    collides = None
+
+    def act(self, obs: Observation) -> np.ndarray:
+        s = obs.state
+        bearing = np.arctan2(obs.waypoint[:, 1], obs.waypoint[:, 0])
+        steer = np.clip(1.5 * bearing, -0.36, 0.36)
+        speed = np.where(np.abs(bearing) < 0.5, 0.5, 0.2)
+        u = np.stack((np.clip((speed - s.speed) / self.dt, -2.0, 2.0),
+                      np.clip((steer - s.steering) / self.dt, -self.rate_limit,
+                              self.rate_limit)), -1)
+        ahead, hit = s, np.zeros(len(bearing), dtype=bool)
+        for _ in range(5):
+            ahead = integrate(ahead, u, self.vehicle, self.dt)
+            hit |= self.collides(ahead)
+        u[hit, 0] = np.clip(-s.speed[hit] / self.dt, -4.0, 4.0)
+        return u
+
+
+@pytest.mark.parametrize("recovery, outcome", [("none", "stuck"), ("backup_replan", "stuck"),
+                                               ("backup_turn", "reached")])
+def test_a_turn_too_tight_is_taken_after_backing_up_turning(tmp_path, recovery, outcome):
+    space = nose_to_wall(tmp_path)
+    start, goal = (2.77, 0.85, 0.0), (2.65, 5.0)
+    cfg = compose("evaluate", ["vehicle=minirccar", "rollout.max_steps=1000",
+                               "rollout.stuck_time=4.0", f"rollout.recovery={recovery}",
+                               "rollout.recovery_attempts=1"])
+    scene = Scene.from_config(cfg, space)
+    path = scene.planner.plan(np.array(start[:2]), np.array(goal))
+    with scene.open() as world:
+        v = scene.expert.vehicle
+        agent = GuardedPursuit(v.wheelbase, v.steering_rate_limit, scene.rollout_params.dt)
+        agent.vehicle, agent.collides = v, world.rollout.collision.collides
+        [result] = world.rollout.run(agent, [EpisodeSpec(start, goal, path)])
+    assert result.outcome == outcome
+    assert result.recoveries == (0 if recovery == "none" else 1)

@@ -8,8 +8,11 @@ collision_margin: 0.0  # m added around the footprint
 threads: 1             # numba threads for the compiled batch loops (same results for any count)
 recovery: none         # no progress for stuck_time: none ends the episode as stuck (the paper's
                        # protocol) | backup_replan (Nav2-like: back up, re-plan avoiding the place)
+                       # | backup_turn (the same, backing up with the wheels turned away from the
+                       # waypoint: the nose swings toward it, a three-point turn's reversing leg)
 recovery_attempts: 3   # recoveries per episode before it counts as stuck
 backup_time: 1.5       # s backing up per recovery
 backup_speed: 0.25     # m/s backwards
+backup_turn_within: 15.0  # deg: backup_turn backs up straight when the waypoint is this near ahead
 replan_radius: 0.6     # m around the stuck place the new plan avoids
 replan_penalty: 500.0  # extra cost per step there (a finite cost: the only way stays open)

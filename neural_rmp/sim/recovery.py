@@ -1,8 +1,11 @@
 """Recovery when a car makes no progress, as Nav2's recovery behaviours do it: back up a little,
 then re-plan from where the car is with the place where it got stuck costed, so the next path
 goes another way if there is one; each further attempt costs one more place. Used by the
-rollout with ``rollout.recovery=backup_replan``; ``none`` keeps the paper's rule (no progress
-for ``stuck_time`` ends the episode as stuck). World frame, metres, seconds, radians."""
+rollout with ``rollout.recovery=backup_replan`` (backing up straight) or ``backup_turn``
+(backing up with the wheels turned away from the waypoint, the reversing leg of a three-point
+turn: the nose swings toward where the car must go, so an Ackermann car that stands before a
+turn too tight for it takes the turn on the next try); ``none`` keeps the paper's rule (no
+progress for ``stuck_time`` ends the episode as stuck). World frame, metres, seconds, radians."""
 
 from __future__ import annotations
 
@@ -11,16 +14,28 @@ import numpy as np
 from neural_rmp.rmp.ackermann import CarState
 from neural_rmp.sim.planner import NoPathError, Planner
 
-RECOVERY_KINDS = ("none", "backup_replan")
+RECOVERY_KINDS = ("none", "backup_replan", "backup_turn")
 
 
 def backup_controls(cars: CarState, speed: float, steering_rate_limit: float, dt: float,
-                    accel_limit: float = 2.0) -> np.ndarray:
-    """[v̇ m/s², ψ̇ rad/s] (B, 2) that drive the cars straight backwards at ``speed`` m/s:
-    the speed toward −speed within ``accel_limit``, the steering toward zero."""
+                    accel_limit: float = 2.0, steering: np.ndarray | float = 0.0) -> np.ndarray:
+    """[v̇ m/s², ψ̇ rad/s] (B, 2) that drive the cars backwards at ``speed`` m/s: the speed
+    toward −speed within ``accel_limit``, the steering angle toward ``steering`` rad (scalar or
+    (B,); 0: straight back) within ``steering_rate_limit``."""
     accel = np.clip((-speed - cars.speed) / dt, -accel_limit, accel_limit)
-    steer = np.clip(-cars.steering / dt, -steering_rate_limit, steering_rate_limit)
+    steer = np.clip((steering - cars.steering) / dt, -steering_rate_limit, steering_rate_limit)
     return np.stack((accel, steer), -1)
+
+
+def turning_backup_steering(waypoints: np.ndarray, steering_limit: float,
+                            straight_within: float) -> np.ndarray:
+    """Steering angle (B,) rad to back up with so that the nose turns toward ``waypoints``
+    (B, 2, robot frame, m): full lock away from the waypoint's side (reversing, the heading
+    turns toward the side the wheels point away from), straight back when the waypoint lies
+    within ``straight_within`` rad of dead ahead."""
+    bearing = np.arctan2(waypoints[:, 1], waypoints[:, 0])
+    side = np.where(np.abs(bearing) <= straight_within, 0.0, np.sign(bearing))
+    return -side * steering_limit
 
 
 def nearest_passable(planner: Planner, xy: np.ndarray, reach: float = 1.0) -> np.ndarray | None:
