@@ -23,8 +23,12 @@ from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.sim.collision import FootprintChecker
 from neural_rmp.sim.episodes import EpisodeSpec
 from neural_rmp.sim.planner import Planner
-from neural_rmp.sim.recovery import (RECOVERY_KINDS, backup_controls, replan_avoiding,
-                                     turning_backup_steering)
+from neural_rmp.sim.recovery import (
+    RECOVERY_KINDS,
+    backup_controls,
+    replan_avoiding,
+    turning_backup_steering,
+)
 from neural_rmp.sim.sensors import Camera, Laser
 from neural_rmp.threads import compiled_threads
 

@@ -287,3 +287,36 @@ def test_dagger_start_heading_is_read_and_checked():
     assert params.start_heading == "behind"
     with pytest.raises(ConfigError, match=r"dagger\.start_heading must be one of"):
         check_dagger(compose("train", ["dagger.start_heading=sideways"]).dagger)
+
+
+def test_channels_last_changes_the_layout_not_the_numbers():
+    """model.module.channels_last: the same loss and gradients as the default layout (to float
+    rounding), with the convolution weights held channels-last while fitting."""
+    import copy
+
+    from neural_rmp.models.module import NavigationModule
+
+    cfg = compose("train", ["experiment=smoke", "model=rmp"])
+    torch.manual_seed(0)
+    net = build_net(cfg)
+    size = int(cfg.data.camera.height)
+    batch = {"image": torch.randint(0, 256, (4, 3, size, size), dtype=torch.uint8),
+             "waypoint": torch.randn(4, 2), "local_velocity": torch.randn(4, 2),
+             "yaw_rate": torch.randn(4), "rmp": torch.randn(4, *net.label_shape)}
+    plain, fast = NavigationModule(net), NavigationModule(copy.deepcopy(net), channels_last=True)
+    fast.on_fit_start()
+    convs = [m.weight for m in fast.net.modules() if isinstance(m, torch.nn.Conv2d)]
+    assert convs and all(w.is_contiguous(memory_format=torch.channels_last) and
+                         not w.is_contiguous() for w in convs)
+    losses = [module.losses(batch)["loss"] for module in (plain, fast)]
+    for loss in losses:
+        loss.backward()
+    assert losses[1].detach().item() == pytest.approx(losses[0].detach().item(), rel=1e-5)
+    for a, b in zip(plain.net.parameters(), fast.net.parameters(), strict=True):
+        if a.grad is not None:
+            assert torch.allclose(a.grad, b.grad, rtol=1e-3, atol=1e-5)
+
+
+def test_smoke_training_with_channels_last(tmp_path, base_data):
+    metrics, objects = train(smoke_cfg(tmp_path, base_data, "model.module.channels_last=true"))
+    assert np.isfinite(metrics["val/loss"]) and (objects["checkpoints"] / "last.ckpt").is_file()

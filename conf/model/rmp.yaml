@@ -22,3 +22,5 @@ module:
   step_size: 1              # StepLR: every epoch ...
   gamma: 0.7                # ... times 0.7
   log_images_every: 1       # epochs between TensorBoard prediction pictures
+  channels_last: false      # weights and images in the channels-last layout while fitting
+                            # (same numbers; faster convolutions on this CPU, docs/results.md §9)

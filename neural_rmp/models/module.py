@@ -2,7 +2,10 @@
 docs/reference.md §8), per-component losses and pictures in TensorBoard.
 
 The loss is the squared error summed over a sample's outputs and averaged over the batch, on
-labels normalised by the training statistics stored in the network's buffers. A non-finite
+labels normalised by the training statistics stored in the network's buffers. With
+``channels_last`` the network's weights and the training images are held in the channels-last
+memory layout while fitting (the same numbers, a faster convolution on this CPU:
+benchmarks/train_precision.py). A non-finite
 loss stops the run with an error naming the epoch and step (the last good checkpoint stays).
 """
 
@@ -22,7 +25,7 @@ class NonFiniteLossError(FloatingPointError):
 class NavigationModule(L.LightningModule):
     def __init__(self, net: NavigationNet, lr: float = 3e-4, weight_decay: float = 0.0,
                  step_size: int = 1, gamma: float = 0.7, log_images_every: int = 1,
-                 image_samples: int = 6) -> None:
+                 image_samples: int = 6, channels_last: bool = False) -> None:
         super().__init__()
         self.net = net
         self.save_hyperparameters(ignore=["net"], logger=False)  # train() logs the whole config
@@ -45,10 +48,17 @@ class NavigationModule(L.LightningModule):
             batch = datamodule.statistics_batch()
             self.net.set_statistics(batch, batch[self.net.label_key])
 
+    def on_fit_start(self) -> None:
+        if self.hparams.channels_last:
+            self.net.to(memory_format=torch.channels_last)
+
     def forward(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         return self.net(batch)
 
     def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        if self.hparams.channels_last:
+            batch = {**batch, "image": batch["image"].contiguous(
+                memory_format=torch.channels_last)}
         error = (self.net(batch) - self.net.normalise(batch[self.net.label_key].float())) ** 2
         error = error.reshape(len(error), -1, error.shape[-1]) if error.ndim > 2 else \
             error.reshape(len(error), 1, -1)
