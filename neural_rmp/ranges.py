@@ -119,6 +119,8 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     ("min_passage", POSITIVE),
     ("slam.resolutions", Range(low=0.005, high=1.0, items=True)),
     ("map_conditioning.speck_area", NONNEGATIVE),
+    ("map_conditioning.occupied_speck_area", NONNEGATIVE),
+    ("map_conditioning.occupied_speck_isolation", NONNEGATIVE),
     ("map_conditioning.close_gaps", NONNEGATIVE),
     ("map_conditioning.min_obstacle", NONNEGATIVE),
     ("map_conditioning.min_passage", Range(low=0, low_open=True, optional=True)),

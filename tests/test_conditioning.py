@@ -148,3 +148,37 @@ def test_a_small_occupied_speck_is_grown_to_min_obstacle_and_walls_are_not(res):
     walls = (grid == OCCUPIED)
     assert np.array_equal(conditioned.grid[walls], grid[walls])
     assert passable(conditioned.grid, res, LEFT, RIGHT)
+
+
+@pytest.mark.parametrize("res", [0.03, 0.05, 0.10])
+def test_an_occupied_speck_in_a_doorway_is_cleared_a_wall_fragment_kept(res):
+    """occupied_speck_area: an isolated occupied blob (a person's legs in a doorway while
+    mapping) opens again; a piece of a broken wall, with wall within the isolation distance,
+    stays, and the wall stays closed."""
+    grid = two_rooms(res, door=0.8)
+    k = max(1, round(0.1 / res))
+    r, c = cell(res, 3.0, 2.0)
+    grid[r - k // 2:r - k // 2 + k, c - k // 2:c - k // 2 + k] = OCCUPIED  # in the doorway
+    assert door_clearance(grid, res) <= 0.22  # as written: two gaps of 0.35 m
+    wall = round(2.95 / res)
+    lost = slice(*(cell(res, 0, y)[0] for y in (0.5, 0.62)))
+    fragment = cell(res, 0, 0.62)[0]
+    grid[lost, wall] = FREE  # the middle wall lost cells ...
+    grid[fragment + 1:fragment + 1 + max(1, round(0.05 / res)), wall] = FREE  # ... either side
+    assert grid[fragment, wall] == OCCUPIED
+    speckless = MapConditioning(occupied_speck_area=0.04)
+    out, report = condition(Floorplan(grid, res), speckless)
+    assert report.occupied_specks_cleared >= k * k
+    assert door_clearance(out.grid, res) > 0.3  # the whole door again
+    assert out.grid[fragment, wall] == OCCUPIED  # the wall's fragment stays
+    assert np.all(out.grid[lost, wall] != FREE)  # and the gaps beside it are closed again
+    kept, _ = condition(Floorplan(grid, res), ON)  # off by default: the speck stays
+    assert door_clearance(kept.grid, res) <= 0.22
+
+
+def door_clearance(grid: np.ndarray, res: float) -> float:
+    """The least clearance (m) along the planned path from the left room to the right one."""
+    planner = Planner(Floorplan(grid, res))
+    path = planner.plan(np.array(LEFT), np.array(RIGHT))
+    cells = planner.floorplan.world_to_cell(path)
+    return float(planner.clearance[cells[:, 0], cells[:, 1]].min())

@@ -4,7 +4,12 @@ resolution:
 
 1. **grey specks**: connected unknown blobs of at most ``speck_area`` m² whose every neighbour
    is free become free (noise of the mapper, not obstacles; a speck in a doorway would close
-   it). Occupied specks stay: a table leg is as small.
+   it). **Occupied specks** stay unless ``occupied_speck_area`` > 0: then occupied blobs of at
+   most that many m² with nothing else blocked within ``occupied_speck_isolation`` m become
+   free too (a person's legs or the mapper's noise in a doorway; a fragment of a broken wall
+   has wall within that distance and stays). A real table leg goes with them: on a car the
+   laser still sees it and the obstacle RMPs avoid it, but in simulation the world is the
+   conditioned map, so it is gone from both.
 2. **small obstacles**: connected occupied blobs smaller than ``min_obstacle`` m across are
    grown to that size (a square around the blob's centre, into free cells): a chair leg or a
    pole the map holds as a cell or two is drawn as large as the laser (beams 4.8° apart)
@@ -36,20 +41,25 @@ from neural_rmp.sim.planner import PlannerParams
 
 @dataclass(frozen=True)
 class MapConditioning:
-    """``enabled``; ``speck_area`` m²; ``min_obstacle``, ``close_gaps`` m (0: off);
+    """``enabled``; ``speck_area``, ``occupied_speck_area`` m² (0: off);
+    ``occupied_speck_isolation`` m; ``min_obstacle``, ``close_gaps`` m (0: off);
     ``min_passage`` m (None: the planner as configured); ``path_visibility``: the planner's
     ``visibility_along_path`` on maps."""
 
     enabled: bool = True
     speck_area: float = 0.08
+    occupied_speck_area: float = 0.0
+    occupied_speck_isolation: float = 0.15
     min_obstacle: float = 0.0
     close_gaps: float = 0.12
     min_passage: float | None = None
     path_visibility: bool = True
 
     def __post_init__(self) -> None:
-        if self.speck_area < 0 or self.close_gaps < 0 or self.min_obstacle < 0:
-            raise ValueError("speck_area, min_obstacle and close_gaps must be >= 0")
+        if min(self.speck_area, self.close_gaps, self.min_obstacle, self.occupied_speck_area,
+               self.occupied_speck_isolation) < 0:
+            raise ValueError("speck_area, occupied_speck_area, occupied_speck_isolation, "
+                             "min_obstacle and close_gaps must be >= 0")
         if self.min_passage is not None and not self.min_passage > 0:
             raise ValueError("min_passage must be > 0 or null")
 
@@ -75,28 +85,40 @@ class ConditioningReport:
     specks_cleared: int
     gap_cells_closed: int
     obstacle_cells_grown: int = 0
+    occupied_specks_cleared: int = 0
 
 
-def clear_grey_specks(grid: np.ndarray, max_cells: int) -> tuple[np.ndarray, int]:
-    """Unknown blobs of at most ``max_cells`` cells surrounded by free cells → free."""
-    unknown = (grid == UNKNOWN).astype(np.uint8)
-    count, labels, stats, _ = cv2.connectedComponentsWithStats(unknown, connectivity=8)
+def clear_specks(grid: np.ndarray, value: int, max_cells: int, ring_cells: int = 1
+                 ) -> tuple[np.ndarray, int]:
+    """Blobs (8-connected) of cells equal to ``value`` of at most ``max_cells`` cells whose
+    every cell within ``ring_cells`` (a square ring) is free → free; returns the grid and the
+    cells cleared. Blobs touching the grid's edge stay."""
+    same = (grid == value).astype(np.uint8)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(same, connectivity=8)
     out = grid.copy()
     cleared = 0
-    ring = np.ones((3, 3), np.uint8)
+    ring = np.ones((2 * ring_cells + 1, 2 * ring_cells + 1), np.uint8)
     for label in range(1, count):
         x, y, w, h, area = stats[label]
         if area > max_cells:
             continue
-        r0, r1 = max(y - 1, 0), min(y + h + 1, grid.shape[0])
-        c0, c1 = max(x - 1, 0), min(x + w + 1, grid.shape[1])
+        touches_edge = (y < ring_cells or x < ring_cells or y + h + ring_cells > grid.shape[0]
+                        or x + w + ring_cells > grid.shape[1])
+        if touches_edge:
+            continue
+        r0, r1 = y - ring_cells, y + h + ring_cells
+        c0, c1 = x - ring_cells, x + w + ring_cells
         blob = (labels[r0:r1, c0:c1] == label).astype(np.uint8)
         border = cv2.dilate(blob, ring).astype(bool) & ~blob.astype(bool)
-        touches_edge = y == 0 or x == 0 or y + h == grid.shape[0] or x + w == grid.shape[1]
-        if not touches_edge and np.all(grid[r0:r1, c0:c1][border] == FREE):
+        if np.all(grid[r0:r1, c0:c1][border] == FREE):
             out[r0:r1, c0:c1][blob.astype(bool)] = FREE
             cleared += int(area)
     return out, cleared
+
+
+def clear_grey_specks(grid: np.ndarray, max_cells: int) -> tuple[np.ndarray, int]:
+    """Unknown blobs of at most ``max_cells`` cells surrounded by free cells → free."""
+    return clear_specks(grid, UNKNOWN, max_cells)
 
 
 def grow_small_obstacles(grid: np.ndarray, size: float, resolution: float
@@ -157,6 +179,12 @@ def condition(plan: Floorplan, params: MapConditioning) -> tuple[Floorplan, Cond
         return plan, ConditioningReport(0, 0)
     res = plan.resolution
     grid, cleared = clear_grey_specks(plan.grid, int(params.speck_area / res**2))
+    occupied_cleared = 0
+    if params.occupied_speck_area > 0:
+        grid, occupied_cleared = clear_specks(
+            grid, OCCUPIED, int(params.occupied_speck_area / res**2 + 1e-9),
+            max(1, int(np.ceil(params.occupied_speck_isolation / res - 1e-9))))
     grid, grown = grow_small_obstacles(grid, params.min_obstacle, res)
     grid, closed = close_gaps(grid, params.close_gaps, res)
-    return replace(plan, grid=grid), ConditioningReport(cleared, closed, grown)
+    return replace(plan, grid=grid), ConditioningReport(cleared, closed, grown,
+                                                        occupied_cleared)
