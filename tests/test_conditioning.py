@@ -11,6 +11,7 @@ from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan
 from neural_rmp.sim.planner import NoPathError, Planner
 
 ON = MapConditioning()
+KEEP_OCCUPIED = MapConditioning(occupied_speck_area=0.0)
 LEFT, RIGHT, OUTSIDE = (1.0, 1.0), (5.0, 1.0), (3.0, 5.2)
 
 
@@ -82,7 +83,7 @@ def test_a_ray_carved_through_the_outer_wall_is_closed(res):
 
 
 @pytest.mark.parametrize("res", [0.03, 0.05, 0.10])
-def test_grey_specks_in_a_doorway_are_cleared_occupied_ones_kept(res):
+def test_grey_specks_in_a_doorway_are_cleared_and_occupied_ones_kept_when_asked(res):
     grid = two_rooms(res, door=0.4)
     assert passable(grid, res, LEFT, RIGHT)
     r = cell(res, 0, 2.0)[0]
@@ -92,9 +93,10 @@ def test_grey_specks_in_a_doorway_are_cleared_occupied_ones_kept(res):
     assert not passable(grid, res, LEFT, RIGHT)  # as written, the doorway is closed
     leg = cell(res, 1.5, 3.0)
     grid[leg] = OCCUPIED  # a table leg
-    conditioned, report = condition(Floorplan(grid, res), ON)
+    conditioned, report = condition(Floorplan(grid, res), KEEP_OCCUPIED)
     assert report.specks_cleared > 0 and passable(conditioned.grid, res, LEFT, RIGHT)
     assert conditioned.grid[leg] == OCCUPIED
+    assert condition(Floorplan(grid, res), ON)[0].grid[leg] == FREE  # the default clears it
     # a large unknown region (the outside) is not a speck: it stays unknown
     assert conditioned.grid[-1, 0] == UNKNOWN
 
@@ -134,7 +136,7 @@ def test_a_small_occupied_speck_is_grown_to_min_obstacle_and_walls_are_not(res):
     grid = two_rooms(res)
     r, c = cell(res, 1.5, 1.0)
     grid[r, c] = OCCUPIED  # a chair leg, one cell
-    params = MapConditioning(min_obstacle=0.1)
+    params = MapConditioning(min_obstacle=0.1, occupied_speck_area=0.0)
     conditioned, report = condition(Floorplan(grid, res), params)
     blob = np.argwhere((conditioned.grid == OCCUPIED) & (grid == FREE))
     side = int(np.ceil(0.1 / res - 1e-9))
@@ -166,13 +168,12 @@ def test_an_occupied_speck_in_a_doorway_is_cleared_a_wall_fragment_kept(res):
     grid[lost, wall] = FREE  # the middle wall lost cells ...
     grid[fragment + 1:fragment + 1 + max(1, round(0.05 / res)), wall] = FREE  # ... either side
     assert grid[fragment, wall] == OCCUPIED
-    speckless = MapConditioning(occupied_speck_area=0.04)
-    out, report = condition(Floorplan(grid, res), speckless)
+    out, report = condition(Floorplan(grid, res), ON)
     assert report.occupied_specks_cleared >= k * k
     assert door_clearance(out.grid, res) > 0.3  # the whole door again
     assert out.grid[fragment, wall] == OCCUPIED  # the wall's fragment stays
     assert np.all(out.grid[lost, wall] != FREE)  # and the gaps beside it are closed again
-    kept, _ = condition(Floorplan(grid, res), ON)  # off by default: the speck stays
+    kept, _ = condition(Floorplan(grid, res), KEEP_OCCUPIED)  # switched off: it stays
     assert door_clearance(kept.grid, res) <= 0.22
 
 

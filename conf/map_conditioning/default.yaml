@@ -3,7 +3,7 @@
 # docs/results.md §14); the dataclass defaults are the same.
 enabled: true       # false: maps are read and planned on as written
 speck_area: 0.08    # m²: grey (unknown) blobs up to this size inside free space become free
-occupied_speck_area: 0.0   # m²: occupied blobs up to this size with nothing else blocked within
+occupied_speck_area: 0.04  # m²: occupied blobs up to this size with nothing else blocked within
                            # occupied_speck_isolation become free too (0: off, they stay)
 occupied_speck_isolation: 0.15  # m (more than close_gaps: a wall piece that close_gaps rejoins stays)
 min_obstacle: 0.0   # m: occupied blobs smaller than this across are grown to it (0: off)
