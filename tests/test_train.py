@@ -15,6 +15,7 @@ import pytest
 import torch
 from omegaconf import open_dict
 
+from neural_rmp.camera_views import camera_image_shape
 from neural_rmp.config import ConfigError, compose
 from neural_rmp.data.dataset import ShardDataset
 from neural_rmp.data.generate import generate
@@ -55,12 +56,14 @@ def test_every_experiment_composes_and_builds(experiment, head):
     assert cfg.model.net.head == head and cfg.name == f"{experiment}_{head}"
     net = build_net(cfg)
     assert net.head == head
-    size = int(cfg.data.camera.height)
-    batch = {"image": torch.zeros(2, 3, size, size, dtype=torch.uint8),
+    height, width, _ = camera_image_shape(cfg.data.camera)
+    batch = {"image": torch.zeros(2, 3, height, width, dtype=torch.uint8),
              "waypoint": torch.ones(2, 2), "local_velocity": torch.zeros(2, 2),
              "yaw_rate": torch.zeros(2)}
     with torch.no_grad():
         assert net.eval()(batch).shape == (2, *net.label_shape)
+    assert net.views == (2 if experiment == "cpu" else 1)  # the rear view: cpu; faithful: front
+    size = height
     if experiment == "paper":
         assert cfg.model.net.backbone == "resnet50" and size == 224
         assert cfg.trainer.precision == "16-mixed"

@@ -1,8 +1,10 @@
 # @package _global_
-# Trains a working agent on 2 CPU cores: the small CNN at 64 x 64 on the cpu data (about 2,000
-# expert trajectories), 6 epochs of 60,000 samples, DAgger from the second epoch.
+# Trains a working agent on 2 CPU cores: the small CNN on the cpu data (about 2,000 expert
+# trajectories) seen by a front and a rear 64 x 64 view (data=cpu_rear: one backbone shared over
+# the views), 6 epochs of 60,000 samples, DAgger from the second epoch. The front camera alone:
+# data=cpu (the rows of docs/results.md §6 measured so).
 defaults:
-  - override /data: cpu
+  - override /data: cpu_rear
 name: cpu_${model.name}
 data:
   loader:

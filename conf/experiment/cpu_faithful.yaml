@@ -13,3 +13,5 @@ model:
 data:
   looks: 1
   dir: data/cpu_looks1
+  camera:
+    views: [front]

@@ -5,14 +5,16 @@ resolution:
 1. **grey specks**: connected unknown blobs of at most ``speck_area`` m² whose every neighbour
    is free become free (noise of the mapper, not obstacles; a speck in a doorway would close
    it). **Occupied specks**: occupied blobs of at most ``occupied_speck_area`` m² (0: none)
-   with nothing else blocked within ``occupied_speck_isolation`` m become free too (a person's legs or the mapper's noise in a doorway; a fragment of a broken wall
-   has wall within that distance and stays). A real table leg goes with them: on a car the
-   laser still sees it and the obstacle RMPs avoid it, but in simulation the world is the
-   conditioned map, so it is gone from both.
+   with nothing else blocked within ``occupied_speck_isolation`` m become free too (a
+   person's legs or the mapper's noise in a doorway; a fragment of a broken wall has wall
+   within that distance and stays). A real table leg goes with them: on a car the laser still
+   sees it and the obstacle RMPs avoid it, but in simulation the world is the conditioned map,
+   so it is gone from both.
 2. **small obstacles**: connected occupied blobs (those left after 1) smaller than
-   ``min_obstacle`` m across are grown to that size (a square around the blob's centre, into free cells): a chair leg or a
-   pole the map holds as a cell or two is drawn as large as the laser (beams 4.8° apart)
-   must see it to brake in time. Walls and furniture, larger than that, are left alone.
+   ``min_obstacle`` m across are grown to that size (a square around the blob's centre, into
+   free cells): a chair leg or a pole the map holds as a cell or two is drawn as large as the
+   laser (beams 4.8° apart) must see it to brake in time. Walls and furniture, larger than
+   that, are left alone.
 3. **gaps and ray artefacts**: free cells in a gap at most ``close_gaps`` m wide between
    blocked cells along a row or a column (a wall cell lost to a missed return, a
    ray carved through unknown space) become occupied. Passages a car can drive through are
