@@ -9,7 +9,6 @@ for ``stuck_time`` seconds, or runs out of time. World frame: metres, radians, s
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -23,12 +22,7 @@ from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.sim.collision import FootprintChecker
 from neural_rmp.sim.episodes import EpisodeSpec
 from neural_rmp.sim.planner import Planner
-from neural_rmp.sim.recovery import (
-    RECOVERY_KINDS,
-    backup_controls,
-    replan_avoiding,
-    turning_backup_steering,
-)
+from neural_rmp.sim.recovery import RECOVERY_KINDS, RecoveryState, replan_avoiding
 from neural_rmp.sim.sensors import Camera, Laser
 from neural_rmp.threads import compiled_threads
 
@@ -208,7 +202,7 @@ class Rollout:
         active[:limit] = True
         waiting = limit  # the next episode to start
         agent.reset(n)
-        recovery = _Recovery(n, p) if p.recovery != "none" else None
+        recovery = RecoveryState(n, p) if p.recovery != "none" else None
         step = -1
         while True:
             step += 1
@@ -328,75 +322,6 @@ class Rollout:
         improved |= moved_on
         prog.last_improved[idx[improved]] = step
         return step - prog.last_improved[idx] >= window
-
-
-class _Recovery:
-    """The recovery state of one run's episodes (``rollout.recovery=backup_replan`` or
-    ``backup_turn``): attempts made, steps of backing up left, the steering angle to back up
-    with (rad; 0 for ``backup_replan``), the places each avoids, and who needs a new plan."""
-
-    def __init__(self, n: int, params: RolloutParams) -> None:
-        self.params = params
-        self.count = np.zeros(n, dtype=int)
-        self.backing = np.zeros(n, dtype=int)
-        self.steering = np.zeros(n)
-        self.due = np.zeros(n, dtype=bool)
-        self.avoid: list[list[np.ndarray]] = [[] for _ in range(n)]
-
-    def start(self, idx: np.ndarray, stuck: np.ndarray, positions: np.ndarray,
-              waypoints: np.ndarray, vehicle: Vehicle, prog: Progress, step: int) -> np.ndarray:
-        """Stuck cars with attempts left start a recovery (back up, then re-plan); with
-        ``backup_turn`` they back up turning the nose toward their waypoint (``waypoints``
-        (B, 2), robot frame, m). Returns which of ``stuck`` (B,) stay stuck."""
-        p = self.params
-        out = stuck.copy()
-        if p.recovery == "backup_turn":
-            steering = turning_backup_steering(waypoints, vehicle.steering_limit,
-                                               math.radians(p.backup_turn_within))
-        else:
-            steering = np.zeros(len(stuck))
-        for k in np.flatnonzero(stuck):
-            i = idx[k]
-            if self.count[i] >= p.recovery_attempts:
-                continue
-            self.count[i] += 1
-            self.avoid[i].append(positions[k].copy())
-            self.backing[i] = max(round(p.backup_time / p.dt), 1)
-            self.steering[i] = steering[k]
-            prog.last_improved[i] = step
-            out[k] = False
-        return out
-
-    def override(self, idx: np.ndarray, cars: CarState, controls: np.ndarray,
-                 vehicle: Vehicle, blocked) -> np.ndarray:
-        """The agent's controls (B, 2), replaced by backing up for cars that are recovering;
-        a car stops backing where ``blocked(cars, controls)`` says the motion would touch an
-        obstacle; the last step brakes it to rest, and then it is due for a new plan."""
-        rows = np.flatnonzero(self.backing[idx] > 0)
-        if rows.size == 0:
-            return controls
-        controls = np.array(controls, dtype=float, copy=True)
-        recovering = cars.select(rows)
-        back = backup_controls(recovering, self.params.backup_speed,
-                               vehicle.steering_rate_limit, self.params.dt,
-                               steering=self.steering[idx[rows]])
-        stop = blocked(recovering, back)
-        turning = stop & (self.steering[idx[rows]] != 0.0)
-        if turning.any():  # no room to back up turning: straight back, if there is room
-            straight = backup_controls(recovering.select(np.flatnonzero(turning)),
-                                       self.params.backup_speed, vehicle.steering_rate_limit,
-                                       self.params.dt)
-            back[turning] = straight
-            stop[turning] = blocked(recovering.select(np.flatnonzero(turning)), straight)
-        self.backing[idx[rows[stop]]] = 1  # no room behind: stop here and re-plan
-        last = self.backing[idx[rows]] == 1
-        if last.any():  # the last step of a recovery brings the car to rest
-            back[last] = np.stack((-recovering.speed[last] / self.params.dt,
-                                   np.zeros(int(last.sum()))), -1)
-        controls[rows] = back
-        self.backing[idx[rows]] -= 1
-        self.due[idx[rows]] |= self.backing[idx[rows]] == 0
-        return controls
 
 
 @numba.njit(cache=True, nogil=True)
