@@ -5,8 +5,8 @@ The loss is the squared error summed over a sample's outputs and averaged over t
 labels normalised by the training statistics stored in the network's buffers. With
 ``channels_last`` the network's weights and the training images are held in the channels-last
 memory layout while fitting (the same numbers, a faster convolution on this CPU:
-benchmarks/train_precision.py). A non-finite
-loss stops the run with an error naming the epoch and step (the last good checkpoint stays).
+benchmarks/train_precision.py). A non-finite loss stops the run with an error naming the epoch
+and step (the last good checkpoint stays).
 """
 
 from __future__ import annotations
