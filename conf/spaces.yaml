@@ -29,10 +29,16 @@ novel:              # building types train and holdout never use: for reporting 
   corridor_n1: corridor
   openplan_n1: openplan
   lab_n1: lab
+novel_tuning:       # the novel building types drawn anew: for tuning the expert on them (their SLAM
+                    # maps are in slam_train); never in training data, never reported
+  corridor_t1: corridor
+  openplan_t1: openplan
+  lab_t1: lab
 slam:               # the SLAM-style corpora (neural_rmp/sim/slam.py): each space mapped by a
                     # simulated robot at each resolution (m), as slam_SPACE_CM; rotation, origin
                     # and artefacts drawn from the map's name
   spaces: [home_h1, home_h2, office_h1, office_h2, hall_h1,    # spaces=slam: for reporting
            corridor_n1, openplan_n1, lab_n1]
-  tuning: [home_01, home_05, office_01, office_03, hall_01]   # spaces=slam_train: for tuning
+  tuning: [home_01, home_05, office_01, office_03, hall_01,    # spaces=slam_train: for tuning
+           corridor_t1, openplan_t1, lab_t1]
   resolutions: [0.03, 0.05, 0.10]

@@ -183,3 +183,32 @@ def door_clearance(grid: np.ndarray, res: float) -> float:
     path = planner.plan(np.array(LEFT), np.array(RIGHT))
     cells = planner.floorplan.world_to_cell(path)
     return float(planner.clearance[cells[:, 0], cells[:, 1]].min())
+
+
+@pytest.mark.parametrize("res", [0.03, 0.05, 0.10])
+def test_a_speck_with_its_ray_shadow_is_cleared_with_speck_shadows_a_box_and_walls_kept(res):
+    """speck_shadows: an occupied speck in a doorway with the unknown shadow the mapper's rays
+    left behind it is one blob and opens with the switch on (and only then); a 0.4 m box with
+    its shadow, the walls and the unknown outside stay."""
+    grid = two_rooms(res, door=0.8)
+    k = max(1, round(0.1 / res))
+    r, c = cell(res, 3.0, 2.0)
+    speck = np.zeros(grid.shape, bool)
+    speck[r - k // 2:r - k // 2 + k, c - k // 2:c - k // 2 + k + max(1, round(0.05 / res))] = True
+    grid[speck] = UNKNOWN  # the speck's shadow, right of it ...
+    grid[r - k // 2:r - k // 2 + k, c - k // 2:c - k // 2 + k] = OCCUPIED  # ... the speck
+    br, bc = cell(res, 1.5, 1.0)
+    b = round(0.4 / res)
+    grid[br:br + b, bc + b:bc + b + max(1, round(0.1 / res))] = UNKNOWN  # a box's shadow ...
+    grid[br:br + b, bc:bc + b] = OCCUPIED  # ... the box in the left room
+    walls = (grid == OCCUPIED) & ~speck  # the box and every wall
+    outside = (grid == UNKNOWN) & ~speck  # the box's shadow and the unknown outside
+    plain, _ = condition(Floorplan(grid, res), ON)
+    assert door_clearance(plain.grid, res) <= 0.22  # without the switch the speck stays
+    out, report = condition(Floorplan(grid, res), MapConditioning(speck_shadows=True))
+    assert report.occupied_specks_cleared >= k * k
+    assert door_clearance(out.grid, res) > 0.3  # the whole door again
+    assert np.all(out.grid[speck] == FREE)
+    assert np.all(out.grid[walls] == OCCUPIED)
+    assert np.all(out.grid[outside] == UNKNOWN)
+    assert not passable(out.grid, res, LEFT, OUTSIDE)

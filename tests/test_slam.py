@@ -116,8 +116,10 @@ def test_the_corpus_is_its_own_selection_and_never_trained_on():
 
 def test_the_tuning_corpus_maps_train_spaces_and_may_be_trained_on():
     tuning = resolve_spaces("slam_train")
-    assert len(tuning) == 15 and all(s.split == "slam_train" for s in tuning)
-    assert all(s.slam_of.split == "train" and not s.reporting_only for s in tuning)
+    assert len(tuning) == 24 and all(s.split == "slam_train" for s in tuning)
+    assert all(s.slam_of.split in ("train", "novel_tuning") and not s.reporting_only
+               for s in tuning)
+    assert {s.style for s in tuning} == {"home", "office", "hall", "corridor", "openplan", "lab"}
     assert not {s.name for s in tuning} & {s.name for s in resolve_spaces("slam")}
     ClosedLoopCallback(spaces=["slam_home_01_10"]).scenes(compose("train", ["experiment=smoke"]))
 

@@ -21,11 +21,11 @@ def test_same_name_same_space_and_different_names_differ():
         generate("x", "castle")
 
 
-def test_registry_has_15_train_5_holdout_and_3_novel_spaces():
+def test_registry_has_15_train_5_holdout_3_novel_and_3_novel_tuning_spaces():
     spaces = registry()
     splits = [s.split for s in spaces.values()]
     assert splits.count("train") == 15 and splits.count("holdout") == 5
-    assert splits.count("novel") == 3
+    assert splits.count("novel") == 3 and splits.count("novel_tuning") == 3
     assert {s.style for s in spaces.values()} == set(STYLES)
     assert len(resolve_spaces("holdout")) == 5 and len(resolve_spaces(["train"])) == 15
 
@@ -106,3 +106,14 @@ def test_novel_spaces_are_reporting_only_and_not_in_all():
     assert {s.style for s in novel} == {"corridor", "openplan", "lab"}
     assert all(s.reporting_only for s in novel)
     assert not {s.name for s in novel} & {s.name for s in resolve_spaces("all")}
+
+
+def test_novel_tuning_spaces_are_new_layouts_of_the_novel_types_for_tuning_only():
+    tuning = resolve_spaces("novel_tuning")
+    assert {s.style for s in tuning} == {"corridor", "openplan", "lab"}
+    assert not any(s.reporting_only for s in tuning)  # tuned on, so never reported
+    assert not {s.name for s in tuning} & {s.name for s in resolve_spaces(["all", "novel"])}
+    novel = {s.style: s for s in resolve_spaces("novel")}
+    for space in tuning:  # the same type, another building
+        other = novel[space.style].floorplan.grid
+        assert space.floorplan.grid.shape != other.shape or (space.floorplan.grid != other).any()

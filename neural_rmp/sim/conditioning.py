@@ -9,7 +9,9 @@ resolution:
    person's legs or the mapper's noise in a doorway; a fragment of a broken wall has wall
    within that distance and stays). A real table leg goes with them: on a car the laser still
    sees it and the obstacle RMPs avoid it, but in simulation the world is the conditioned map,
-   so it is gone from both.
+   so it is gone from both. With ``speck_shadows`` an occupied speck together with the unknown
+   ray shadow the mapper left behind it counts as one blob (at most ``speck_area`` m² in all,
+   at most ``occupied_speck_area`` of it occupied, isolated as above).
 2. **small obstacles**: connected occupied blobs (those left after 1) smaller than
    ``min_obstacle`` m across are grown to that size (a square around the blob's centre, into
    free cells): a chair leg or a pole the map holds as a cell or two is drawn as large as the
@@ -43,7 +45,8 @@ from neural_rmp.sim.planner import PlannerParams
 @dataclass(frozen=True)
 class MapConditioning:
     """``enabled``; ``speck_area``, ``occupied_speck_area`` m² (0: off);
-    ``occupied_speck_isolation`` m; ``min_obstacle``, ``close_gaps`` m (0: off);
+    ``occupied_speck_isolation`` m; ``speck_shadows``: occupied specks with their unknown
+    shadows cleared as one blob; ``min_obstacle``, ``close_gaps`` m (0: off);
     ``min_passage`` m (None: the planner as configured); ``path_visibility``: the planner's
     ``visibility_along_path`` on maps."""
 
@@ -51,6 +54,7 @@ class MapConditioning:
     speck_area: float = 0.08
     occupied_speck_area: float = 0.04
     occupied_speck_isolation: float = 0.15
+    speck_shadows: bool = False
     min_obstacle: float = 0.0
     close_gaps: float = 0.12
     min_passage: float | None = None
@@ -89,12 +93,13 @@ class ConditioningReport:
     occupied_specks_cleared: int = 0
 
 
-def clear_specks(grid: np.ndarray, value: int, max_cells: int, ring_cells: int = 1
-                 ) -> tuple[np.ndarray, int]:
-    """Blobs (8-connected) of cells equal to ``value`` of at most ``max_cells`` cells whose
-    every cell within ``ring_cells`` (a square ring) is free → free; returns the grid and the
-    cells cleared. Blobs touching the grid's edge stay."""
-    same = (grid == value).astype(np.uint8)
+def clear_specks(grid: np.ndarray, value: int | None, max_cells: int, ring_cells: int = 1,
+                 max_occupied: int | None = None) -> tuple[np.ndarray, int]:
+    """Blobs (8-connected) of cells equal to ``value`` (None: of any cell that is not free) of
+    at most ``max_cells`` cells, and at most ``max_occupied`` of them occupied (None: no such
+    bound), whose every cell within ``ring_cells`` (a square ring) is free → free; returns the
+    grid and the cells cleared. Blobs touching the grid's edge stay."""
+    same = (grid != FREE if value is None else grid == value).astype(np.uint8)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(same, connectivity=8)
     out = grid.copy()
     cleared = 0
@@ -109,10 +114,13 @@ def clear_specks(grid: np.ndarray, value: int, max_cells: int, ring_cells: int =
             continue
         r0, r1 = y - ring_cells, y + h + ring_cells
         c0, c1 = x - ring_cells, x + w + ring_cells
-        blob = (labels[r0:r1, c0:c1] == label).astype(np.uint8)
-        border = cv2.dilate(blob, ring).astype(bool) & ~blob.astype(bool)
-        if np.all(grid[r0:r1, c0:c1][border] == FREE):
-            out[r0:r1, c0:c1][blob.astype(bool)] = FREE
+        window = grid[r0:r1, c0:c1]
+        blob = labels[r0:r1, c0:c1] == label
+        if max_occupied is not None and int((window[blob] == OCCUPIED).sum()) > max_occupied:
+            continue
+        border = cv2.dilate(blob.astype(np.uint8), ring).astype(bool) & ~blob
+        if np.all(window[border] == FREE):
+            out[r0:r1, c0:c1][blob] = FREE
             cleared += int(area)
     return out, cleared
 
@@ -182,9 +190,13 @@ def condition(plan: Floorplan, params: MapConditioning) -> tuple[Floorplan, Cond
     grid, cleared = clear_grey_specks(plan.grid, int(params.speck_area / res**2))
     occupied_cleared = 0
     if params.occupied_speck_area > 0:
-        grid, occupied_cleared = clear_specks(
-            grid, OCCUPIED, int(params.occupied_speck_area / res**2 + 1e-9),
-            max(1, int(np.ceil(params.occupied_speck_isolation / res - 1e-9))))
+        occupied_cells = int(params.occupied_speck_area / res**2 + 1e-9)
+        isolation = max(1, int(np.ceil(params.occupied_speck_isolation / res - 1e-9)))
+        grid, occupied_cleared = clear_specks(grid, OCCUPIED, occupied_cells, isolation)
+        if params.speck_shadows:
+            grid, shadowed = clear_specks(grid, None, int(params.speck_area / res**2), isolation,
+                                          max_occupied=occupied_cells)
+            occupied_cleared += shadowed
     grid, grown = grow_small_obstacles(grid, params.min_obstacle, res)
     grid, closed = close_gaps(grid, params.close_gaps, res)
     return replace(plan, grid=grid), ConditioningReport(cleared, closed, grown,

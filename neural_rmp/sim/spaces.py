@@ -1,6 +1,7 @@
 """The registry of named spaces (``conf/spaces.yaml``), ROS maps as spaces, and their statistics.
 
-    python -m neural_rmp.sim.spaces [--split all|train|holdout|novel|slam|slam_train]
+    python -m neural_rmp.sim.spaces [--split all|train|holdout|novel|novel_tuning|
+                                            slam|slam_train]
                                     [--atlas PATH] [--json PATH]
 
 prints per space its free area, rooms, doors, narrowest passage and clutter, and writes a
@@ -29,7 +30,8 @@ from neural_rmp.sim.layout import Layout
 from neural_rmp.sim.rosmap import read_ros_map, write_ros_map
 from neural_rmp.sim.slam import SlamStyle, draw_slam_map, map_frame
 
-SPLITS = ("train", "holdout", "novel")  # novel: building types train and holdout never use
+# novel: building types train and holdout never use; novel_tuning: more of them, for tuning
+SPLITS = ("train", "holdout", "novel", "novel_tuning")
 # the SLAM drawing code as imported: a process keys its cached maps by the code it runs, not by
 # a slam.py edited on disk since
 SLAM_CODE = hashlib.sha1(inspect.getsource(slam_module).encode()).hexdigest()
@@ -41,7 +43,7 @@ class Space:
     SLAM-style map of another space (grid only; ``slam_of`` that space)."""
 
     name: str
-    split: str  # train | holdout | novel | slam | slam_train | map
+    split: str  # train | holdout | novel | novel_tuning | slam | slam_train | map
     style: str  # home | office | hall | map (a SLAM map keeps its source's style)
     resolution: float = 0.05
     min_passage: float = 0.55
@@ -198,8 +200,8 @@ def resolve_spaces(selection: str | list[str] | tuple[str, ...],
         else:
             names = ", ".join(n for n, s in known.items() if s.split in SPLITS)
             raise FloorplanError(f"unknown space {item!r}: expected train, holdout, novel, "
-                                 f"all, slam, slam_train, a name from conf/spaces.yaml ({names}, "
-                                 "slam_*) or a map .yaml")
+                                 f"novel_tuning, all, slam, slam_train, a name from "
+                                 f"conf/spaces.yaml ({names}, slam_*) or a map .yaml")
     return out
 
 
@@ -251,7 +253,8 @@ def main(argv: list[str] | None = None) -> None:
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--split", default="all",
-                        help="all | train | holdout | novel | slam | slam_train | names | maps")
+                        help="all | train | holdout | novel | novel_tuning | slam | slam_train "
+                             "| names | maps")
     parser.add_argument("--atlas", type=Path, default=Path("spaces_atlas.png"))
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
