@@ -22,7 +22,12 @@ from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.sim.collision import FootprintChecker
 from neural_rmp.sim.episodes import EpisodeSpec
 from neural_rmp.sim.planner import Planner
-from neural_rmp.sim.recovery import RECOVERY_KINDS, RecoveryState, replan_avoiding
+from neural_rmp.sim.recovery import (
+    RECOVERY_DIRECTIONS,
+    RECOVERY_KINDS,
+    RecoveryState,
+    replan_avoiding,
+)
 from neural_rmp.sim.sensors import Camera, Laser
 from neural_rmp.threads import compiled_threads
 
@@ -119,6 +124,8 @@ class RolloutParams:
     recovery: str = "none"         # none (the paper: no progress ends it) | backup_replan |
                                    # backup_turn (backing up with the wheels turned)
     recovery_attempts: int = 3     # recoveries per episode before it counts as stuck
+    recovery_direction: str = "back"  # back (always backwards) | away (forwards when the
+                                      # waypoint is behind the car)
     backup_time: float = 1.5       # s of backing up per recovery
     backup_speed: float = 0.25     # m/s backwards
     backup_turn_within: float = 15.0  # deg: backup_turn backs up straight when the waypoint
@@ -132,6 +139,9 @@ class RolloutParams:
         if self.recovery not in RECOVERY_KINDS:
             raise ValueError(f"rollout.recovery must be one of {', '.join(RECOVERY_KINDS)}, "
                              f"got {self.recovery!r}")
+        if self.recovery_direction not in RECOVERY_DIRECTIONS:
+            raise ValueError("rollout.recovery_direction must be one of "
+                             f"{', '.join(RECOVERY_DIRECTIONS)}, got {self.recovery_direction!r}")
 
     @classmethod
     def from_config(cls, node, **overrides) -> RolloutParams:

@@ -186,29 +186,38 @@ def door_clearance(grid: np.ndarray, res: float) -> float:
 
 
 @pytest.mark.parametrize("res", [0.03, 0.05, 0.10])
-def test_a_speck_with_its_ray_shadow_is_cleared_with_speck_shadows_a_box_and_walls_kept(res):
-    """speck_shadows: an occupied speck in a doorway with the unknown shadow the mapper's rays
-    left behind it is one blob and opens with the switch on (and only then); a 0.4 m box with
-    its shadow, the walls and the unknown outside stay."""
+def test_specks_side_by_side_in_a_doorway_clear_as_a_cluster_a_box_and_walls_kept(res):
+    """speck_clusters: an occupied speck touching a grey one and another occupied speck 0.1 m
+    beside them split a doorway; they guard each other from the single-speck rule and open as
+    one cluster with the switch on (only then); a 0.4 m box beside a grey speck, a broken
+    wall's fragment, the walls and the unknown outside stay."""
     grid = two_rooms(res, door=0.8)
     k = max(1, round(0.1 / res))
     r, c = cell(res, 3.0, 2.0)
-    speck = np.zeros(grid.shape, bool)
-    speck[r - k // 2:r - k // 2 + k, c - k // 2:c - k // 2 + k + max(1, round(0.05 / res))] = True
-    grid[speck] = UNKNOWN  # the speck's shadow, right of it ...
-    grid[r - k // 2:r - k // 2 + k, c - k // 2:c - k // 2 + k] = OCCUPIED  # ... the speck
+    specks = np.zeros(grid.shape, bool)
+    specks[r:r + k, c:c + 2 * k] = True
+    grid[r:r + k, c + k:c + 2 * k] = UNKNOWN  # a grey speck ...
+    grid[r:r + k, c:c + k] = OCCUPIED  # ... touching an occupied one
+    r2 = r - k - round(0.1 / res)
+    specks[r2:r2 + k, c:c + k] = True
+    grid[r2:r2 + k, c:c + k] = OCCUPIED  # another, 0.1 m away
     br, bc = cell(res, 1.5, 1.0)
     b = round(0.4 / res)
-    grid[br:br + b, bc + b:bc + b + max(1, round(0.1 / res))] = UNKNOWN  # a box's shadow ...
-    grid[br:br + b, bc:bc + b] = OCCUPIED  # ... the box in the left room
-    walls = (grid == OCCUPIED) & ~speck  # the box and every wall
-    outside = (grid == UNKNOWN) & ~speck  # the box's shadow and the unknown outside
+    grid[br:br + b, bc + b:bc + b + k] = UNKNOWN  # a grey speck beside ...
+    grid[br:br + b, bc:bc + b] = OCCUPIED  # ... a box in the left room
+    wall = round(2.95 / res)
+    fragment = cell(res, 0, 0.62)[0]
+    grid[cell(res, 0, 0.5)[0]:fragment, wall] = FREE  # the middle wall lost cells either side
+    grid[fragment + 1:fragment + 1 + max(1, round(0.05 / res)), wall] = FREE  # of a fragment
+    kept = (grid == OCCUPIED) & ~specks  # the box, the fragment and every wall
+    outside = (grid == UNKNOWN) & ~specks  # the grey beside the box and the unknown outside
     plain, _ = condition(Floorplan(grid, res), ON)
-    assert door_clearance(plain.grid, res) <= 0.22  # without the switch the speck stays
-    out, report = condition(Floorplan(grid, res), MapConditioning(speck_shadows=True))
-    assert report.occupied_specks_cleared >= k * k
+    assert door_clearance(plain.grid, res) <= 0.22  # the single-speck rule leaves them
+    out, report = condition(Floorplan(grid, res), MapConditioning(speck_clusters=True))
+    assert report.occupied_specks_cleared >= 3 * k * k
     assert door_clearance(out.grid, res) > 0.3  # the whole door again
-    assert np.all(out.grid[speck] == FREE)
-    assert np.all(out.grid[walls] == OCCUPIED)
+    assert np.all(out.grid[specks] == FREE)
+    assert np.all(out.grid[kept] == OCCUPIED)
     assert np.all(out.grid[outside] == UNKNOWN)
+    assert out.grid[fragment, wall] == OCCUPIED
     assert not passable(out.grid, res, LEFT, OUTSIDE)

@@ -12,7 +12,7 @@ import pytest
 from neural_rmp.config import compose
 from neural_rmp.rmp.ackermann import CarState, integrate
 from neural_rmp.rmp.vehicle import Vehicle
-from neural_rmp.rollout import Observation
+from neural_rmp.rollout import Observation, RolloutParams
 from neural_rmp.scene import Scene
 from neural_rmp.sim.episodes import EpisodeSpec
 from neural_rmp.sim.floorplan import FREE, OCCUPIED, Floorplan
@@ -198,3 +198,38 @@ def test_a_turn_too_tight_is_taken_after_backing_up_turning(tmp_path, recovery, 
         [result] = world.rollout.run(agent, [EpisodeSpec(start, goal, path)])
     assert result.outcome == outcome
     assert result.recoveries == (0 if recovery == "none" else 1)
+
+
+@pytest.mark.parametrize("direction", ["back", "away"])
+def test_a_car_stuck_reversing_toward_a_waypoint_behind_it_pulls_forwards_with_away(
+        tmp_path, direction):
+    """recovery_direction=away: a car whose waypoint lies behind it (it got stuck reversing
+    toward it) recovers by pulling forwards, straight; with ``back`` it backs up toward the
+    wall behind it and stops before it."""
+    space = two_ways(tmp_path)
+    start = (0.75, 1.0, np.pi)  # facing the west wall, 0.65 m off; the goal and path behind
+
+    class StandStill(Pursuit):
+        def act(self, obs):
+            return np.zeros((len(obs.car_index), 2))
+
+    cfg = compose("evaluate", ["rollout.stuck_time=2.0", "rollout.recovery=backup_replan",
+                               f"rollout.recovery_direction={direction}",
+                               "rollout.recovery_attempts=1", "rollout.max_steps=400"])
+    scene = Scene.from_config(cfg, space)
+    path = scene.planner.plan(np.array(start[:2]), np.array(GOAL))
+    with scene.open() as world:
+        [result] = world.rollout.run(StandStill(0.3, 1.0, 0.1),
+                                     [EpisodeSpec(start, GOAL, path)])
+    assert result.outcome == "stuck" and result.recoveries == 1
+    x = result.poses[:, 0]
+    assert np.abs(result.poses[:, 1] - start[1]).max() < 0.05  # straight
+    if direction == "away":  # forwards is toward the west wall: x decreases, never touching it
+        assert x.min() < start[0] - 0.2 and x.max() <= start[0] + 1e-9
+    else:  # backwards is toward the goal
+        assert x.max() > start[0] + 0.2 and x.min() >= start[0] - 1e-9
+
+
+def test_recovery_direction_is_checked():
+    with pytest.raises(ValueError, match="recovery_direction"):
+        RolloutParams(recovery="backup_replan", recovery_direction="sideways")

@@ -9,9 +9,10 @@ resolution:
    person's legs or the mapper's noise in a doorway; a fragment of a broken wall has wall
    within that distance and stays). A real table leg goes with them: on a car the laser still
    sees it and the obstacle RMPs avoid it, but in simulation the world is the conditioned map,
-   so it is gone from both. With ``speck_shadows`` an occupied speck together with the unknown
-   ray shadow the mapper left behind it counts as one blob (at most ``speck_area`` m² in all,
-   at most ``occupied_speck_area`` of it occupied, isolated as above).
+   so it is gone from both. With ``speck_clusters``, specks (grey or occupied) that touch or lie
+   within ``occupied_speck_isolation`` of one another count as one cluster, cleared when it is
+   at most ``speck_area`` m² in all and ``occupied_speck_area`` occupied, isolated as above
+   (specks side by side in a doorway would otherwise guard each other).
 2. **small obstacles**: connected occupied blobs (those left after 1) smaller than
    ``min_obstacle`` m across are grown to that size (a square around the blob's centre, into
    free cells): a chair leg or a pole the map holds as a cell or two is drawn as large as the
@@ -45,8 +46,8 @@ from neural_rmp.sim.planner import PlannerParams
 @dataclass(frozen=True)
 class MapConditioning:
     """``enabled``; ``speck_area``, ``occupied_speck_area`` m² (0: off);
-    ``occupied_speck_isolation`` m; ``speck_shadows``: occupied specks with their unknown
-    shadows cleared as one blob; ``min_obstacle``, ``close_gaps`` m (0: off);
+    ``occupied_speck_isolation`` m; ``speck_clusters``: specks near one another cleared
+    as one cluster; ``min_obstacle``, ``close_gaps`` m (0: off);
     ``min_passage`` m (None: the planner as configured); ``path_visibility``: the planner's
     ``visibility_along_path`` on maps."""
 
@@ -54,7 +55,7 @@ class MapConditioning:
     speck_area: float = 0.08
     occupied_speck_area: float = 0.04
     occupied_speck_isolation: float = 0.15
-    speck_shadows: bool = False
+    speck_clusters: bool = False
     min_obstacle: float = 0.0
     close_gaps: float = 0.12
     min_passage: float | None = None
@@ -93,13 +94,12 @@ class ConditioningReport:
     occupied_specks_cleared: int = 0
 
 
-def clear_specks(grid: np.ndarray, value: int | None, max_cells: int, ring_cells: int = 1,
-                 max_occupied: int | None = None) -> tuple[np.ndarray, int]:
-    """Blobs (8-connected) of cells equal to ``value`` (None: of any cell that is not free) of
-    at most ``max_cells`` cells, and at most ``max_occupied`` of them occupied (None: no such
-    bound), whose every cell within ``ring_cells`` (a square ring) is free → free; returns the
-    grid and the cells cleared. Blobs touching the grid's edge stay."""
-    same = (grid != FREE if value is None else grid == value).astype(np.uint8)
+def clear_specks(grid: np.ndarray, value: int, max_cells: int, ring_cells: int = 1
+                 ) -> tuple[np.ndarray, int]:
+    """Blobs (8-connected) of cells equal to ``value`` of at most ``max_cells`` cells whose
+    every cell within ``ring_cells`` (a square ring) is free → free; returns the grid and the
+    cells cleared. Blobs touching the grid's edge stay."""
+    same = (grid == value).astype(np.uint8)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(same, connectivity=8)
     out = grid.copy()
     cleared = 0
@@ -116,12 +116,52 @@ def clear_specks(grid: np.ndarray, value: int | None, max_cells: int, ring_cells
         c0, c1 = x - ring_cells, x + w + ring_cells
         window = grid[r0:r1, c0:c1]
         blob = labels[r0:r1, c0:c1] == label
-        if max_occupied is not None and int((window[blob] == OCCUPIED).sum()) > max_occupied:
-            continue
         border = cv2.dilate(blob.astype(np.uint8), ring).astype(bool) & ~blob
         if np.all(window[border] == FREE):
             out[r0:r1, c0:c1][blob] = FREE
             cleared += int(area)
+    return out, cleared
+
+
+def clear_speck_clusters(grid: np.ndarray, max_cells: int, max_occupied: int, ring_cells: int
+                         ) -> tuple[np.ndarray, int]:
+    """Clusters of small blocked blobs → free: blobs (8-connected cells that are not free, at
+    most ``max_cells`` each, off the grid's edge) closer than ``ring_cells`` to one another form
+    a cluster; a cluster of at most ``max_cells`` cells, ``max_occupied`` of them occupied,
+    whose every other cell within ``ring_cells`` is free is cleared. (Specks that touch or lie
+    side by side in a doorway guard each other from :func:`clear_specks`; a wall's fragments
+    have the wall beside them and stay.) Returns the grid and the cells cleared."""
+    blocked = (grid != FREE).astype(np.uint8)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(blocked, connectivity=8)
+    h, w = grid.shape
+    x, y, bw, bh, area = (stats[1:, i] for i in range(5))
+    small_label = np.zeros(count, dtype=bool)
+    small_label[1:] = ((area <= max_cells) & (x >= ring_cells) & (y >= ring_cells)
+                       & (x + bw + ring_cells <= w) & (y + bh + ring_cells <= h))
+    small = small_label[labels].astype(np.uint8)
+    half = max(1, (ring_cells + 1) // 2)
+    joined = cv2.dilate(small, np.ones((2 * half + 1, 2 * half + 1), np.uint8))
+    groups, group_of = cv2.connectedComponents(joined, connectivity=8)
+    ring = np.ones((2 * ring_cells + 1, 2 * ring_cells + 1), np.uint8)
+    out = grid.copy()
+    cleared = 0
+    for group in range(1, groups):
+        rows, cols = np.nonzero((group_of == group) & small.astype(bool))
+        if len(rows) == 0 or len(rows) > max_cells:
+            continue
+        r0, r1 = rows.min() - ring_cells, rows.max() + ring_cells + 1
+        c0, c1 = cols.min() - ring_cells, cols.max() + ring_cells + 1
+        if r0 < 0 or c0 < 0 or r1 > h or c1 > w:
+            continue
+        window = grid[r0:r1, c0:c1]
+        members = np.zeros(window.shape, dtype=bool)
+        members[rows - r0, cols - c0] = True
+        if int((window[members] == OCCUPIED).sum()) > max_occupied:
+            continue
+        border = cv2.dilate(members.astype(np.uint8), ring).astype(bool) & ~members
+        if np.all(window[border] == FREE):
+            out[r0:r1, c0:c1][members] = FREE
+            cleared += len(rows)
     return out, cleared
 
 
@@ -193,10 +233,10 @@ def condition(plan: Floorplan, params: MapConditioning) -> tuple[Floorplan, Cond
         occupied_cells = int(params.occupied_speck_area / res**2 + 1e-9)
         isolation = max(1, int(np.ceil(params.occupied_speck_isolation / res - 1e-9)))
         grid, occupied_cleared = clear_specks(grid, OCCUPIED, occupied_cells, isolation)
-        if params.speck_shadows:
-            grid, shadowed = clear_specks(grid, None, int(params.speck_area / res**2), isolation,
-                                          max_occupied=occupied_cells)
-            occupied_cleared += shadowed
+        if params.speck_clusters:
+            grid, clustered = clear_speck_clusters(grid, int(params.speck_area / res**2),
+                                                   occupied_cells, isolation)
+            occupied_cleared += clustered
     grid, grown = grow_small_obstacles(grid, params.min_obstacle, res)
     grid, closed = close_gaps(grid, params.close_gaps, res)
     return replace(plan, grid=grid), ConditioningReport(cleared, closed, grown,

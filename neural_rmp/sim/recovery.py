@@ -5,7 +5,10 @@ rollout with ``rollout.recovery=backup_replan`` (backing up straight) or ``backu
 (backing up with the wheels turned away from the waypoint, the reversing leg of a three-point
 turn: the nose swings toward where the car must go, so an Ackermann car that stands before a
 turn too tight for it takes the turn on the next try); ``none`` keeps the paper's rule (no
-progress for ``stuck_time`` ends the episode as stuck). World frame, metres, seconds, radians."""
+progress for ``stuck_time`` ends the episode as stuck). ``recovery_direction=away`` moves a car
+whose waypoint lies behind it forwards instead (straight): it got stuck reversing toward that
+waypoint, so backing up would push it further into what stopped it. World frame, metres,
+seconds, radians."""
 
 from __future__ import annotations
 
@@ -19,13 +22,16 @@ from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.sim.planner import NoPathError, Planner
 
 RECOVERY_KINDS = ("none", "backup_replan", "backup_turn")
+RECOVERY_DIRECTIONS = ("back", "away")  # always backwards | away from the waypoint's side
 
 
-def backup_controls(cars: CarState, speed: float, steering_rate_limit: float, dt: float,
-                    accel_limit: float = 2.0, steering: np.ndarray | float = 0.0) -> np.ndarray:
-    """[v̇ m/s², ψ̇ rad/s] (B, 2) that drive the cars backwards at ``speed`` m/s: the speed
-    toward −speed within ``accel_limit``, the steering angle toward ``steering`` rad (scalar or
-    (B,); 0: straight back) within ``steering_rate_limit``."""
+def backup_controls(cars: CarState, speed: np.ndarray | float, steering_rate_limit: float,
+                    dt: float, accel_limit: float = 2.0, steering: np.ndarray | float = 0.0
+                    ) -> np.ndarray:
+    """[v̇ m/s², ψ̇ rad/s] (B, 2) that drive the cars backwards at ``speed`` m/s (scalar or
+    (B,); negative: forwards): the speed toward −speed within ``accel_limit``, the steering
+    angle toward ``steering`` rad (scalar or (B,); 0: straight) within
+    ``steering_rate_limit``."""
     accel = np.clip((-speed - cars.speed) / dt, -accel_limit, accel_limit)
     steer = np.clip((steering - cars.steering) / dt, -steering_rate_limit, steering_rate_limit)
     return np.stack((accel, steer), -1)
@@ -87,6 +93,7 @@ class RecoveryParams(Protocol):
 
     recovery: str
     recovery_attempts: int
+    recovery_direction: str  # back | away
     backup_time: float       # s
     backup_speed: float      # m/s
     backup_turn_within: float  # deg
@@ -102,13 +109,16 @@ class StepProgress(Protocol):
 class RecoveryState:
     """The recovery state of one run's episodes (``rollout.recovery=backup_replan`` or
     ``backup_turn``): attempts made, steps of backing up left, the steering angle to back up
-    with (rad; 0 for ``backup_replan``), the places each avoids, and who needs a new plan."""
+    with (rad; 0 for ``backup_replan``), the speed (m/s, positive backwards; negative for a car
+    that pulls forwards with ``recovery_direction=away``), the places each avoids, and who
+    needs a new plan."""
 
     def __init__(self, n: int, params: RecoveryParams) -> None:
         self.params = params
         self.count = np.zeros(n, dtype=int)
         self.backing = np.zeros(n, dtype=int)
         self.steering = np.zeros(n)
+        self.speed = np.full(n, float(params.backup_speed))
         self.due = np.zeros(n, dtype=bool)
         self.avoid: list[list[np.ndarray]] = [[] for _ in range(n)]
 
@@ -117,7 +127,9 @@ class RecoveryState:
               ) -> np.ndarray:
         """Stuck cars (``stuck`` (B,) of episodes ``idx``) with attempts left start a recovery
         (back up, then re-plan); with ``backup_turn`` they back up turning the nose toward their
-        waypoint (``waypoints`` (B, 2), robot frame, m). Returns which of ``stuck`` stay stuck."""
+        waypoint (``waypoints`` (B, 2), robot frame, m); with ``recovery_direction=away`` those
+        whose waypoint is behind them pull forwards, straight. Returns which of ``stuck`` stay
+        stuck."""
         p = self.params
         out = stuck.copy()
         if p.recovery == "backup_turn":
@@ -125,6 +137,9 @@ class RecoveryState:
                                                math.radians(p.backup_turn_within))
         else:
             steering = np.zeros(len(stuck))
+        forwards = (np.asarray(waypoints)[:, 0] < 0.0 if p.recovery_direction == "away"
+                    else np.zeros(len(stuck), dtype=bool))
+        steering = np.where(forwards, 0.0, steering)
         for k in np.flatnonzero(stuck):
             i = idx[k]
             if self.count[i] >= p.recovery_attempts:
@@ -133,29 +148,30 @@ class RecoveryState:
             self.avoid[i].append(positions[k].copy())
             self.backing[i] = max(round(p.backup_time / p.dt), 1)
             self.steering[i] = steering[k]
+            self.speed[i] = -p.backup_speed if forwards[k] else p.backup_speed
             prog.last_improved[i] = step
             out[k] = False
         return out
 
     def override(self, idx: np.ndarray, cars: CarState, controls: np.ndarray,
                  vehicle: Vehicle, blocked) -> np.ndarray:
-        """The agent's controls (B, 2), replaced by backing up for cars that are recovering;
-        a car stops backing where ``blocked(cars, controls)`` says the motion would touch an
-        obstacle (turning first, then straight); the last step brakes it to rest, and then it
-        is due for a new plan."""
+        """The agent's controls (B, 2), replaced by backing up (or pulling forwards) for cars
+        that are recovering; a car stops where ``blocked(cars, controls)`` says the motion
+        would touch an obstacle (turning first, then straight); the last step brakes it to
+        rest, and then it is due for a new plan."""
         rows = np.flatnonzero(self.backing[idx] > 0)
         if rows.size == 0:
             return controls
         controls = np.array(controls, dtype=float, copy=True)
         recovering = cars.select(rows)
-        back = backup_controls(recovering, self.params.backup_speed,
-                               vehicle.steering_rate_limit, self.params.dt,
+        speed = self.speed[idx[rows]]
+        back = backup_controls(recovering, speed, vehicle.steering_rate_limit, self.params.dt,
                                steering=self.steering[idx[rows]])
         stop = blocked(recovering, back)
         turning = stop & (self.steering[idx[rows]] != 0.0)
         if turning.any():  # no room to back up turning: straight back, if there is room
             straight = backup_controls(recovering.select(np.flatnonzero(turning)),
-                                       self.params.backup_speed, vehicle.steering_rate_limit,
+                                       speed[turning], vehicle.steering_rate_limit,
                                        self.params.dt)
             back[turning] = straight
             stop[turning] = blocked(recovering.select(np.flatnonzero(turning)), straight)
