@@ -124,8 +124,8 @@ class RolloutParams:
     recovery: str = "none"         # none (the paper: no progress ends it) | backup_replan |
                                    # backup_turn (backing up with the wheels turned)
     recovery_attempts: int = 3     # recoveries per episode before it counts as stuck
-    recovery_direction: str = "back"  # back (always backwards) | away (forwards when the
-                                      # waypoint is behind the car)
+    recovery_direction: str = "away"  # away (forwards when the waypoint is behind the car,
+                                      # else backwards) | back (always backwards)
     backup_time: float = 1.5       # s of backing up per recovery
     backup_speed: float = 0.25     # m/s backwards
     backup_turn_within: float = 15.0  # deg: backup_turn backs up straight when the waypoint

@@ -189,8 +189,8 @@ def door_clearance(grid: np.ndarray, res: float) -> float:
 def test_specks_side_by_side_in_a_doorway_clear_as_a_cluster_a_box_and_walls_kept(res):
     """speck_clusters: an occupied speck touching a grey one and another occupied speck 0.1 m
     beside them split a doorway; they guard each other from the single-speck rule and open as
-    one cluster with the switch on (only then); a 0.4 m box beside a grey speck, a broken
-    wall's fragment, the walls and the unknown outside stay."""
+    one cluster with the switch on (the default; only then); a 0.4 m box beside a grey speck,
+    a broken wall's fragment, the walls and the unknown outside stay."""
     grid = two_rooms(res, door=0.8)
     k = max(1, round(0.1 / res))
     r, c = cell(res, 3.0, 2.0)
@@ -211,9 +211,9 @@ def test_specks_side_by_side_in_a_doorway_clear_as_a_cluster_a_box_and_walls_kep
     grid[fragment + 1:fragment + 1 + max(1, round(0.05 / res)), wall] = FREE  # of a fragment
     kept = (grid == OCCUPIED) & ~specks  # the box, the fragment and every wall
     outside = (grid == UNKNOWN) & ~specks  # the grey beside the box and the unknown outside
-    plain, _ = condition(Floorplan(grid, res), ON)
-    assert door_clearance(plain.grid, res) <= 0.22  # the single-speck rule leaves them
-    out, report = condition(Floorplan(grid, res), MapConditioning(speck_clusters=True))
+    single, _ = condition(Floorplan(grid, res), MapConditioning(speck_clusters=False))
+    assert door_clearance(single.grid, res) <= 0.22  # the single-speck rule leaves them
+    out, report = condition(Floorplan(grid, res), ON)  # speck_clusters: the default
     assert report.occupied_specks_cleared >= 3 * k * k
     assert door_clearance(out.grid, res) > 0.3  # the whole door again
     assert np.all(out.grid[specks] == FREE)

@@ -11,8 +11,9 @@ recovery: none         # no progress for stuck_time: none ends the episode as st
                        # | backup_turn (the same, backing up with the wheels turned away from the
                        # waypoint: the nose swings toward it, a three-point turn's reversing leg)
 recovery_attempts: 3   # recoveries per episode before it counts as stuck
-recovery_direction: back  # back (always backwards) | away (forwards, straight, when the waypoint
-                          # is behind the car: it got stuck reversing toward it)
+recovery_direction: away  # backup_replan: forwards, straight, when the waypoint is behind the car
+                          # (it got stuck reversing toward it), else backwards | back: always
+                          # backwards (backup_turn always reverses)
 backup_time: 1.5       # s backing up per recovery
 backup_speed: 0.25     # m/s backwards
 backup_turn_within: 15.0  # deg: backup_turn backs up straight when the waypoint is this near ahead

@@ -55,7 +55,7 @@ class MapConditioning:
     speck_area: float = 0.08
     occupied_speck_area: float = 0.04
     occupied_speck_isolation: float = 0.15
-    speck_clusters: bool = False
+    speck_clusters: bool = True
     min_obstacle: float = 0.0
     close_gaps: float = 0.12
     min_passage: float | None = None

@@ -5,9 +5,10 @@ rollout with ``rollout.recovery=backup_replan`` (backing up straight) or ``backu
 (backing up with the wheels turned away from the waypoint, the reversing leg of a three-point
 turn: the nose swings toward where the car must go, so an Ackermann car that stands before a
 turn too tight for it takes the turn on the next try); ``none`` keeps the paper's rule (no
-progress for ``stuck_time`` ends the episode as stuck). ``recovery_direction=away`` moves a car
-whose waypoint lies behind it forwards instead (straight): it got stuck reversing toward that
-waypoint, so backing up would push it further into what stopped it. World frame, metres,
+progress for ``stuck_time`` ends the episode as stuck). With ``backup_replan``,
+``recovery_direction=away`` moves a car whose waypoint lies behind it forwards instead
+(straight): it got stuck reversing toward that waypoint, so backing up would push it further
+into what stopped it. World frame, metres,
 seconds, radians."""
 
 from __future__ import annotations
@@ -127,9 +128,9 @@ class RecoveryState:
               ) -> np.ndarray:
         """Stuck cars (``stuck`` (B,) of episodes ``idx``) with attempts left start a recovery
         (back up, then re-plan); with ``backup_turn`` they back up turning the nose toward their
-        waypoint (``waypoints`` (B, 2), robot frame, m); with ``recovery_direction=away`` those
-        whose waypoint is behind them pull forwards, straight. Returns which of ``stuck`` stay
-        stuck."""
+        waypoint (``waypoints`` (B, 2), robot frame, m); with ``backup_replan`` and
+        ``recovery_direction=away`` those whose waypoint is behind them pull forwards, straight.
+        Returns which of ``stuck`` stay stuck."""
         p = self.params
         out = stuck.copy()
         if p.recovery == "backup_turn":
@@ -137,9 +138,10 @@ class RecoveryState:
                                                math.radians(p.backup_turn_within))
         else:
             steering = np.zeros(len(stuck))
-        forwards = (np.asarray(waypoints)[:, 0] < 0.0 if p.recovery_direction == "away"
-                    else np.zeros(len(stuck), dtype=bool))
-        steering = np.where(forwards, 0.0, steering)
+        if p.recovery == "backup_replan" and p.recovery_direction == "away":
+            forwards = np.asarray(waypoints)[:, 0] < 0.0
+        else:  # backup_turn reverses toward the turn: the reversing leg of a three-point turn
+            forwards = np.zeros(len(stuck), dtype=bool)
         for k in np.flatnonzero(stuck):
             i = idx[k]
             if self.count[i] >= p.recovery_attempts:
