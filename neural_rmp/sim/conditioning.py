@@ -141,14 +141,18 @@ def clear_speck_clusters(grid: np.ndarray, max_cells: int, max_occupied: int, ri
     small = small_label[labels].astype(np.uint8)
     half = max(1, (ring_cells + 1) // 2)
     joined = cv2.dilate(small, np.ones((2 * half + 1, 2 * half + 1), np.uint8))
-    groups, group_of = cv2.connectedComponents(joined, connectivity=8)
+    _, group_of = cv2.connectedComponents(joined, connectivity=8)
+    cells = np.flatnonzero(small)  # the member cells, grouped by cluster
+    order = np.argsort(group_of.flat[cells], kind="stable")
+    cells, groups = cells[order], group_of.flat[cells[order]]
+    starts = np.flatnonzero(np.diff(groups, prepend=-1))
     ring = np.ones((2 * ring_cells + 1, 2 * ring_cells + 1), np.uint8)
     out = grid.copy()
     cleared = 0
-    for group in range(1, groups):
-        rows, cols = np.nonzero((group_of == group) & small.astype(bool))
-        if len(rows) == 0 or len(rows) > max_cells:
+    for members_of in np.split(cells, starts[1:]):
+        if len(members_of) == 0 or len(members_of) > max_cells:
             continue
+        rows, cols = np.divmod(members_of, w)
         r0, r1 = rows.min() - ring_cells, rows.max() + ring_cells + 1
         c0, c1 = cols.min() - ring_cells, cols.max() + ring_cells + 1
         if r0 < 0 or c0 < 0 or r1 > h or c1 > w:

@@ -8,8 +8,7 @@ turn too tight for it takes the turn on the next try); ``none`` keeps the paper'
 progress for ``stuck_time`` ends the episode as stuck). With ``backup_replan``,
 ``recovery_direction=away`` moves a car whose waypoint lies behind it forwards instead
 (straight): it got stuck reversing toward that waypoint, so backing up would push it further
-into what stopped it. World frame, metres,
-seconds, radians."""
+into what stopped it. World frame, metres, seconds, radians."""
 
 from __future__ import annotations
 
@@ -23,7 +22,7 @@ from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.sim.planner import NoPathError, Planner
 
 RECOVERY_KINDS = ("none", "backup_replan", "backup_turn")
-RECOVERY_DIRECTIONS = ("back", "away")  # always backwards | away from the waypoint's side
+RECOVERY_DIRECTIONS = ("back", "away")  # always backwards | forwards when the waypoint is behind
 
 
 def backup_controls(cars: CarState, speed: np.ndarray | float, steering_rate_limit: float,
