@@ -230,7 +230,8 @@ class Rollout:
                         prog.best_path_index[i] = 0
                         prog.last_improved[i] = step
                 packed = self.planner.pack(paths)
-            cars = state.select(idx)
+            everyone = idx.size == n  # all cars drive: idx is 0 .. n-1
+            cars = state if everyone else state.select(idx)
             render = agent.needs_images or (observer is not None and self.camera is not None)
             obs, wp_index[idx] = self.sense(cars, packed, idx, wp_index[idx], render,
                                             None if lights is None else [lights[i] for i in idx])
@@ -247,7 +248,7 @@ class Rollout:
             moved = integrate(cars, np.asarray(controls, dtype=float), self.vehicle, p.dt)
             travelled[idx] += np.hypot(moved.x - cars.x, moved.y - cars.y)
             min_speed[idx] = np.minimum(min_speed[idx], moved.speed)
-            state = state.scatter(idx, moved)
+            state = moved if everyone else state.scatter(idx, moved)
             steps[idx] += 1
             if p.record:
                 for k, i in enumerate(idx):

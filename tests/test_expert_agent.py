@@ -192,3 +192,27 @@ def test_the_arc_guard_finds_where_the_car_driving_its_circle_first_reaches_a_po
     np.testing.assert_allclose(got[reached], hits[reached], atol=0.005)
     never = ~np.isfinite(hits)
     assert never.sum() > 100 and np.all(~np.isfinite(got[never]) | (got[never] > half_turn - 0.4))
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+@pytest.mark.parametrize("behind", [False, True])
+def test_nearest_in_strip_is_the_nearest_masked_point_in_the_strip(behind, compiled,
+                                                                   monkeypatch):
+    """The strip search (compiled, and the numpy form of an install without numba) against a
+    brute-force pass over every point (random points, a random validity mask, 2 × 3 cars)."""
+    from neural_rmp.rmp import brake_guard
+    from neural_rmp.rmp.brake_guard import nearest_in_strip
+
+    monkeypatch.setattr(brake_guard, "HAVE_NUMBA", compiled and brake_guard.HAVE_NUMBA)
+
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-3.0, 3.0, (2, 3, 40, 2))
+    valid = rng.random((2, 3, 40)) < 0.7
+    got = nearest_in_strip(pts, valid, 0.4, behind=behind)
+    unmasked = nearest_in_strip(pts, None, 0.4, behind=behind)
+    for index in np.ndindex(2, 3):
+        along = -pts[index][:, 0] if behind else pts[index][:, 0]
+        inside = (along > 0) & (np.abs(pts[index][:, 1]) <= 0.4)
+        assert got[index] == min(along[inside & valid[index]], default=np.inf)
+        assert unmasked[index] == min(along[inside], default=np.inf)
+    assert nearest_in_strip(np.zeros((1, 0, 2)), None, 0.4)[0] == np.inf

@@ -250,8 +250,7 @@ class ExpertAgent:
             curvature = (yaw_rate(1.0, obs.state.steering, vehicle.wheelbase)
                          if self.expert.params.brake_guard_path == "arc" else None)
             controls = brake_guard_controls(
-                controls, obs.state.speed, inputs.obstacles, inputs.mask,
-                float(vehicle.points[:, 0].max()), float(np.abs(vehicle.points[:, 1]).max()),
-                decel, self.dt, curvature=curvature)
+                controls, obs.state.speed, inputs.obstacles, inputs.mask, vehicle.front,
+                vehicle.half_width, decel, self.dt, curvature=curvature)
         self.last_controls = controls
         return self.last_controls

@@ -8,7 +8,7 @@ the heading; the reference point moves along the heading.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -173,8 +173,8 @@ def integrate(state: CarState, controls: np.ndarray, vehicle: Vehicle, dt: float
     optional speed cap); ω ← s·sin 2β(ψ_old)/L; ψ ← clip(ψ + clip(ψ̇)·dt, ±limit).
     """
     accel = controls[..., 0]
-    steer_rate = np.clip(controls[..., 1], -vehicle.steering_rate_limit,
-                         vehicle.steering_rate_limit)
+    rate_limit = vehicle.steering_rate_limit
+    steer_rate = np.minimum(np.maximum(controls[..., 1], -rate_limit), rate_limit)
     x = state.x + state.speed * np.cos(state.theta) * dt
     y = state.y + state.speed * np.sin(state.theta) * dt
     turn = state.yaw_rate * dt
@@ -184,6 +184,6 @@ def integrate(state: CarState, controls: np.ndarray, vehicle: Vehicle, dt: float
     if vehicle.speed_cap is not None:
         speed = np.clip(speed, -vehicle.speed_cap, vehicle.speed_cap)
     omega = yaw_rate(projected, state.steering, vehicle.wheelbase)
-    steering = np.clip(state.steering + steer_rate * dt, -vehicle.steering_limit,
-                       vehicle.steering_limit)
-    return replace(state, x=x, y=y, theta=theta, speed=speed, steering=steering, yaw_rate=omega)
+    limit = vehicle.steering_limit
+    steering = np.minimum(np.maximum(state.steering + steer_rate * dt, -limit), limit)
+    return CarState(x, y, theta, speed, steering, omega)

@@ -10,18 +10,43 @@ from __future__ import annotations
 
 import numpy as np
 
+from neural_rmp.compiled import HAVE_NUMBA, njit
+
 
 def nearest_in_strip(obstacles: np.ndarray, valid: np.ndarray | None, half_width: float,
                      behind: bool = False) -> np.ndarray:
     """(B,) m: the distance along x to the nearest obstacle point (B, M, 2), robot frame, in
     the strip |y| ≤ ``half_width`` ahead of the rear axle (x > 0; ``behind``: x < 0); inf when
     there is none. ``valid`` (B, M) marks real points (None: all)."""
-    pts = np.asarray(obstacles, dtype=float)
-    along = -pts[..., 0] if behind else pts[..., 0]
-    inside = (along > 0.0) & (np.abs(pts[..., 1]) <= half_width)
-    if valid is not None:
-        inside &= np.asarray(valid, dtype=bool)
-    return np.where(inside, along, np.inf).min(axis=-1)
+    pts = np.asarray(obstacles, dtype=np.float64)
+    if not HAVE_NUMBA:  # the car's install: the same search in numpy
+        along = -pts[..., 0] if behind else pts[..., 0]
+        inside = (along > 0.0) & (np.abs(pts[..., 1]) <= half_width)
+        if valid is not None:
+            inside &= np.asarray(valid, dtype=bool)
+        return np.where(inside, along, np.inf).min(axis=-1, initial=np.inf)
+    batch = pts.shape[:-2]
+    cars = int(np.prod(batch, dtype=np.int64))
+    flat = np.ascontiguousarray(pts.reshape(cars, pts.shape[-2], 2))
+    mask = (np.ones((1, 1), np.bool_) if valid is None else
+            np.ascontiguousarray(np.broadcast_to(valid, pts.shape[:-1]).reshape(flat.shape[:2]),
+                                 dtype=np.bool_))
+    out = _nearest_in_strip(flat, mask, valid is not None, float(half_width),
+                            -1.0 if behind else 1.0)
+    return out.reshape(batch)
+
+
+@njit(cache=True, nogil=True)
+def _nearest_in_strip(pts, mask, has_mask, half_width, sign):  # pragma: no cover - compiled
+    """The loop of :func:`nearest_in_strip` over cars (B,) and points (M,)."""
+    out = np.full(pts.shape[0], np.inf)
+    for b in range(pts.shape[0]):
+        for k in range(pts.shape[1]):
+            along = sign * pts[b, k, 0]
+            if (along > 0.0 and abs(pts[b, k, 1]) <= half_width and along < out[b]
+                    and (not has_mask or mask[b, k])):
+                out[b] = along
+    return out
 
 
 def free_on_arc(obstacles: np.ndarray, valid: np.ndarray | None, curvature: np.ndarray,

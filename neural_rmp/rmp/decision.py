@@ -221,8 +221,13 @@ def decide(consts: np.ndarray, table: np.ndarray, steering: np.ndarray, yaw_rate
         mask = np.ascontiguousarray(
             np.broadcast_to(obstacle_mask, (*batch, m)).reshape(cars, m), dtype=np.float64)
         has_mask = True
-    flat = lambda x, *tail: np.ascontiguousarray(  # noqa: E731
-        np.broadcast_to(np.asarray(x, dtype=np.float64), (*batch, *tail)).reshape(cars, *tail))
+    def flat(x, *tail: int) -> np.ndarray:
+        """``x`` broadcast to (*batch, *tail), as contiguous float64 (cars, *tail)."""
+        x = np.asarray(x, dtype=np.float64)
+        if x.shape != (*batch, *tail):
+            x = np.broadcast_to(x, (*batch, *tail))
+        return np.ascontiguousarray(x.reshape(cars, *tail))
+
     accel = np.empty((cars, k, 2))
     metric = np.empty((cars, k, 2, 2))
     controls = np.empty((cars, 2))

@@ -290,9 +290,8 @@ class Expert:
         instead of reversing. A copy; the other waypoints unchanged."""
         p = self.params
         waypoint = np.asarray(waypoint, dtype=float)
-        half_width = float(np.abs(self.vehicle.points[:, 1]).max())
-        rear = float(-self.vehicle.points[:, 0].min())
-        free_behind = nearest_in_strip(obstacles, mask, half_width, behind=True) - rear
+        free_behind = (nearest_in_strip(obstacles, mask, self.vehicle.half_width, behind=True)
+                       - self.vehicle.rear)
         bearing = np.abs(np.arctan2(waypoint[..., 1], waypoint[..., 0]))
         turn = (bearing > np.deg2rad(p.forward_turn)) & (free_behind < p.forward_turn_clearance)
         side = np.where(waypoint[..., 1] >= 0.0, 1.0, -1.0)

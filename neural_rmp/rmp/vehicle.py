@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -60,12 +61,27 @@ class Vehicle:
     def num_points(self) -> int:
         return int(self.points.shape[0])
 
-    @property
+    @cached_property
     def radius(self) -> float:
         """r = largest control point distance from the origin, m (the goal tolerance is 1.5 r)."""
         return float(np.max(np.hypot(self.points[:, 0], self.points[:, 1])))
 
-    @property
+    @cached_property
+    def front(self) -> float:
+        """How far the control points reach ahead of the origin, m (robot frame x)."""
+        return float(self.points[:, 0].max())
+
+    @cached_property
+    def rear(self) -> float:
+        """How far the control points reach behind the origin, m (positive)."""
+        return float(-self.points[:, 0].min())
+
+    @cached_property
+    def half_width(self) -> float:
+        """The control points' largest |y|, m."""
+        return float(np.abs(self.points[:, 1]).max())
+
+    @cached_property
     def head_distance(self) -> float:
         """Distance of the head point from the origin, m (the r of the heading RMP)."""
         return float(np.hypot(*self.points[self.head_index]))
