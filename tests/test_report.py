@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 from omegaconf import open_dict
 
 from neural_rmp.config import compose
 from neural_rmp.eval.closed_loop import evaluate
+from neural_rmp.eval.metrics import mean_interval, wilson_interval
 from neural_rmp.eval.report import ReportError, build_report, main
 from neural_rmp.eval.trajectories import load_results, save_results
 from neural_rmp.rollout import EpisodeResult
@@ -46,6 +48,19 @@ def test_report_from_stored_runs(tmp_path, capsys):
     assert both["reached"] == pytest.approx((stored["mean"]["reached"] + ref["mean"]["reached"])
                                             / 2)
     assert both["runs"] == 2 and "reached_std" in both
+    pooled = round(stored["mean"]["reached"] * stored["mean"]["episodes"]) + \
+        round(ref["mean"]["reached"] * ref["mean"]["episodes"])
+    assert both["reached_pooled_ci95"] == pytest.approx(
+        list(wilson_interval(pooled, 2 * stored["mean"]["episodes"])))
+    assert both["reached_runs_ci95"][0] <= both["reached"] <= both["reached_runs_ci95"][1]
+    # docs/eval keeps summary.json (no rows): a report is made from it alone
+    kept = tmp_path / "kept"
+    kept.mkdir()
+    (kept / "summary.json").write_text(json.dumps(
+        {**stored, "spaces": {n: {k: v for k, v in s.items() if k != "rows"}
+                              for n, s in stored["spaces"].items()}}))
+    assert main([f"expert={kept}", "--out", str(tmp_path / "from_summary")]) == 0
+    assert f"| expert | {cell} |" in (tmp_path / "from_summary" / "table.md").read_text()
     assert "± " in (tmp_path / "seeds" / "table.md").read_text()
     # runs of different episodes do not go in one table
     other = run(tmp_path, "other_seed", "seed=9")
@@ -70,3 +85,13 @@ def test_trajectories_round_trip(tmp_path, rng):
     (tmp_path / "bad.npz").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match=r"bad\.npz"):
         load_results(tmp_path / "bad.npz")
+
+
+def test_mean_interval_covers_the_true_mean_95_percent_of_the_time():
+    """Three normal draws per trial (three training seeds): the t interval holds the true mean
+    in about 95 % of 4,000 trials (a z interval would hold it in about 88 %)."""
+    rng = np.random.default_rng(3)
+    draws = rng.normal(0.9, 0.05, size=(4000, 3))
+    hits = [lo <= 0.9 <= hi for lo, hi in map(mean_interval, draws)]
+    assert np.mean(hits) == pytest.approx(0.95, abs=0.012)
+    assert mean_interval([0.4]) == (0.4, 0.4)

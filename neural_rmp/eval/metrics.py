@@ -21,6 +21,18 @@ def wilson_interval(successes: int, trials: int, z: float = 1.959964) -> tuple[f
     return (max(0.0, centre - half), min(1.0, centre + half))
 
 
+def mean_interval(values: Sequence[float], confidence: float = 0.95) -> tuple[float, float]:
+    """Student-t interval of the mean of a few runs (e.g. training seeds): the spread between
+    runs, which a pooled binomial interval leaves out. One run: (value, value)."""
+    from scipy.stats import t
+
+    x = np.asarray(values, dtype=float)
+    if len(x) < 2:
+        return (float(x.mean()), float(x.mean()))
+    half = t.ppf(0.5 + confidence / 2, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x))
+    return (float(x.mean() - half), float(x.mean() + half))
+
+
 def summarise(results: Sequence[EpisodeResult], dt: float) -> dict:
     """Per-space summary: episodes, fraction and interval of each outcome, SPL, guarded steps
     (a learned agent's safe commands), rows."""
@@ -65,6 +77,11 @@ def aggregate_runs(runs: Sequence[dict]) -> dict:
             values = np.array([float(i[key]) for i in items])
             out[key] = float(values.mean())
             out[f"{key}_std"] = float(values.std(ddof=1)) if len(values) > 1 else 0.0
+        for key in OUTCOMES:
+            counts = [round(float(i[key]) * int(i["episodes"])) for i in items]
+            out[f"{key}_pooled_ci95"] = list(wilson_interval(sum(counts), out["episodes"]))
+            lo, hi = mean_interval([float(i[key]) for i in items])
+            out[f"{key}_runs_ci95"] = [max(0.0, lo), min(1.0, hi)]
         return out
 
     first = runs[0]

@@ -30,12 +30,15 @@ class ReportError(ValueError):
 
 
 def read_run(run: Path) -> dict:
+    """A run's metrics.json, or the summary.json that docs/eval keeps of it (no rows)."""
     path = Path(run) / "metrics.json"
+    if not path.is_file() and (Path(run) / "summary.json").is_file():
+        path = Path(run) / "summary.json"
     try:
         return json.loads(path.read_text())
     except FileNotFoundError:
-        raise ReportError(f"{path}: no metrics.json (is {run} an evaluate.py run directory?)"
-                          ) from None
+        raise ReportError(f"{path}: no metrics.json or summary.json (is {run} an evaluate.py "
+                          "run directory?)") from None
     except json.JSONDecodeError as exc:
         raise ReportError(f"{path}: not valid JSON ({exc})") from None
 
@@ -65,8 +68,14 @@ def gather(runs: dict[str, list[Path]]) -> dict[str, dict]:
     return metrics
 
 
+def _interval(values: list[float]) -> str:
+    return f"[{100 * values[0]:.1f}, {100 * values[1]:.1f}]"
+
+
 def intervals_markdown(metrics: dict[str, dict]) -> str:
-    """Means over spaces with the pooled Wilson 95 % intervals (single runs) or ± std."""
+    """Means over spaces with their 95 % intervals: a single run's Wilson interval over its
+    episodes; for several runs the mean ± std, the Wilson interval of the pooled episodes and
+    the Student-t interval of the runs' means (the one that counts the spread between seeds)."""
     lines = ["| agent | reached % | collision % | stuck % | timeout % | SPL |",
              "|---|---|---|---|---|---|"]
     for label, m in metrics.items():
@@ -74,10 +83,13 @@ def intervals_markdown(metrics: dict[str, dict]) -> str:
         cells = []
         for k in ("reached", "collision", "stuck", "timeout"):
             if f"{k}_ci95" in mean:
-                lo, hi = mean[f"{k}_ci95"]
-                cells.append(f"{100 * mean[k]:.1f} [{100 * lo:.1f}, {100 * hi:.1f}]")
+                cells.append(f"{100 * mean[k]:.1f} {_interval(mean[f'{k}_ci95'])}")
             else:
-                cells.append(f"{100 * mean[k]:.1f} ± {100 * mean.get(f'{k}_std', 0.0):.1f}")
+                cell = f"{100 * mean[k]:.1f} ± {100 * mean.get(f'{k}_std', 0.0):.1f}"
+                if f"{k}_pooled_ci95" in mean:
+                    cell += (f", pooled {_interval(mean[f'{k}_pooled_ci95'])}, "
+                             f"seeds {_interval(mean[f'{k}_runs_ci95'])}")
+                cells.append(cell)
         cells.append(f"{mean['spl']:.3f}")
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
