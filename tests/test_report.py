@@ -89,7 +89,7 @@ def test_trajectories_round_trip(tmp_path, rng):
 
 def test_mean_interval_covers_the_true_mean_95_percent_of_the_time():
     """Three normal draws per trial (three training seeds): the t interval holds the true mean
-    in about 95 % of 4,000 trials (a z interval would hold it in about 88 %)."""
+    in about 95 % of 4,000 trials (a z interval with the sample deviation, about 81 %)."""
     rng = np.random.default_rng(3)
     draws = rng.normal(0.9, 0.05, size=(4000, 3))
     hits = [lo <= 0.9 <= hi for lo, hi in map(mean_interval, draws)]
