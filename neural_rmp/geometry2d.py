@@ -146,6 +146,12 @@ def points_in_polygon(points: np.ndarray, polygons: np.ndarray) -> np.ndarray:
     return (straddle & (px < x_cross)).sum(axis=-1) % 2 == 1
 
 
+def fan_angles(fov_min: float, fov_step: float, first: int, count: int) -> np.ndarray:
+    """Bearings of beams ``first … first + count − 1`` of a fan starting at ``fov_min`` and
+    ``fov_step`` apart (both degrees), rad."""
+    return np.deg2rad(fov_min + fov_step * (first + np.arange(count)))
+
+
 def beam_end_points(ranges: np.ndarray, cos: np.ndarray, sin: np.ndarray,
                     mount: np.ndarray) -> np.ndarray:
     """End points (..., beams, 2), robot frame, m, of beams with ranges (..., beams) m, whose

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from neural_rmp.rmp import CarState, integrate
+from neural_rmp.rmp import CarState, Expert, integrate
 from tests.conftest import make_expert
 
 REFERENCE_SPEEDS = {10: 0.253, 20: 0.435, 50: 0.727, 100: 0.867, 200: 0.898}  # docs/reference.md §5
@@ -280,3 +280,44 @@ def test_labeller_obstacle_rmps_reproduce_the_labelled_controls(rng):
                                              batch["waypoint"])
     np.testing.assert_allclose(got, labels["controls"], rtol=1e-9, atol=1e-12)
     assert "rmp_obstacle" not in Labeller(expert, angles, expert.vehicle.laser_mount)(batch)
+
+
+def test_full_circle_depth_fed_the_labels_drives_as_the_labelling_expert(rng):
+    """model.net.depth_sector=all: the depth_all label (the scan and the ranges of the rear beams
+    an expert with rear_sensing=map recorded) handed to the depth head's expert at the bearings
+    of depth_angles gives the labelling expert's controls; the scan alone does not."""
+    from neural_rmp.agents.expert_agent import ExpertAgent
+    from neural_rmp.agents.heads import controls_from_prediction
+    from neural_rmp.config import compose
+    from neural_rmp.data.labels import Labeller
+    from neural_rmp.models.build import depth_angles
+    from neural_rmp.sim.sensors import LaserParams
+
+    cfg = compose("train", ["model=depth", "model.net.depth_sector=all"])
+    expert = Expert.from_config(cfg)
+    laser = LaserParams(**cfg.laser)
+    recorder = ExpertAgent(expert, world=object(), beams=laser.beams, fov_min=laser.fov_min,
+                           fov_step=laser.fov_step)  # its rear beams' bearings
+    mount = np.asarray(expert.vehicle.laser_mount, float)
+    n = 64
+    rear = rng.uniform(0.35, 1.5, (n, len(recorder.rear_angles)))  # close behind: it matters
+    extra = mount + rear[..., None] * np.stack((np.cos(recorder.rear_angles),
+                                                np.sin(recorder.rear_angles)), -1)
+    batch = {"scan": rng.uniform(0.5, 4.0, (n, laser.beams)),
+             "extra_obstacles": extra, "extra_valid": np.ones((n, extra.shape[1]), bool),
+             "steering": rng.uniform(-0.3, 0.3, n), "yaw_rate": rng.normal(0, 0.4, n),
+             "local_velocity": np.stack((rng.uniform(-0.6, 0.2, n), np.zeros(n)), -1),
+             "waypoint": rng.uniform(-3, 3, (n, 2)) * [[-1, 1]]}  # goals behind: reversing
+    labels = Labeller(expert, laser.angles, mount, rear_beams=cfg.expert.rear_beams)(batch)
+    assert labels["depth_all"].shape == (n, 360 / laser.fov_step)  # the full circle
+    np.testing.assert_allclose(labels["depth_all"][:, laser.beams:], rear, rtol=1e-12)
+    odometry = (batch["steering"], batch["yaw_rate"], batch["local_velocity"], batch["waypoint"])
+
+    def drive(prediction, angles):
+        return controls_from_prediction("depth", expert, prediction, *odometry,
+                                        (np.cos(angles), np.sin(angles), mount))
+
+    full = drive(labels["depth_all"], depth_angles(cfg))
+    np.testing.assert_allclose(full, labels["controls"], rtol=1e-9, atol=1e-12)
+    scan_only = drive(labels["depth"], laser.angles)
+    assert np.abs(scan_only - labels["controls"]).max() > 1e-2  # the rear beams matter

@@ -19,7 +19,7 @@ from neural_rmp.camera_views import camera_image_shape
 from neural_rmp.config import ConfigError, compose
 from neural_rmp.data.dataset import ShardDataset
 from neural_rmp.data.generate import generate
-from neural_rmp.data.shards import read_manifest
+from neural_rmp.data.shards import ShardError, read_manifest
 from neural_rmp.models.build import build_net
 from neural_rmp.models.module import NonFiniteLossError
 from neural_rmp.rmp import Expert
@@ -323,3 +323,39 @@ def test_channels_last_changes_the_layout_not_the_numbers():
 def test_smoke_training_with_channels_last(tmp_path, base_data):
     metrics, objects = train(smoke_cfg(tmp_path, base_data, "model.module.channels_last=true"))
     assert np.isfinite(metrics["val/loss"]) and (objects["checkpoints"] / "last.ckpt").is_file()
+
+
+def test_full_circle_depth_head_trains_drives_and_exports(tmp_path, base_data):
+    """model.net.depth_sector=all: the depth head regresses the scan and the expert's 25 rear
+    beams (depth_all), DAgger's learner and the evaluation drive with all 75 bearings, and the
+    export records them and passes parity; shards whose expert cast other rear beams, or an
+    expert without them, are one clear error."""
+    from omegaconf import open_dict
+
+    from neural_rmp.deploy.export import export
+    from neural_rmp.eval.closed_loop import evaluate
+    from neural_rmp.runtime.model_file import read_metadata
+
+    cfg = smoke_cfg(tmp_path, base_data, "model=depth", "model.net.depth_sector=all")
+    metrics, objects = train(cfg)
+    net = objects["module"].net
+    assert net.label_key == "depth_all" and net.label_shape == (75,)
+    assert np.isfinite(metrics["val/loss"])
+    assert any(r.round == 1 for r in read_manifest(Path(cfg.data.dir)).values())
+    ckpt = objects["checkpoints"] / "last.ckpt"
+    summary = export(_export_cfg(tmp_path, ckpt))
+    assert summary["parity_ok"] and summary["parity"]["controls_max_abs"] <= 1e-4
+    angles = np.asarray(json.loads(read_metadata(tmp_path / "structured.onnx")["laser_angles"]))
+    np.testing.assert_allclose(np.diff(angles), np.deg2rad(4.8), atol=1e-12)  # 360° evenly
+    assert len(angles) == 75
+    eval_cfg = compose("evaluate", ["agent=depth", f"ckpt={ckpt}", "spaces=[home_h1]",
+                                    "episodes=2", "rollout.max_steps=30", "plot_episodes=0"])
+    with open_dict(eval_cfg):
+        eval_cfg.output_dir = str(tmp_path / "eval")
+    assert len(evaluate(eval_cfg)["spaces"]["home_h1"]["rows"]) == 2
+    with pytest.raises(ShardError, match=r"rear_beams=25.*needs .*rear_beams=20"):
+        train(smoke_cfg(tmp_path, base_data, "model=depth", "model.net.depth_sector=all",
+                        "expert.rear_beams=20", name="other_beams"))
+    with pytest.raises(ConfigError, match=r"depth_sector=all.*rear_sensing=map"):
+        train(smoke_cfg(tmp_path, base_data, "model=depth", "model.net.depth_sector=all",
+                        "expert.rear_sensing=none", name="no_rear"))

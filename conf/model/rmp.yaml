@@ -10,6 +10,8 @@ net:
                             # log (the authors' released network: log-form targets)
   rmp_form: full            # full (the paper: every point's combined RMP) | obstacle (only the
                             # obstacle RMPs; goal and heading RMPs added in closed form)
+  depth_sector: laser       # depth head: laser (the paper: the 240 deg scan) | all (the scan and
+                            # the expert's rear beams: the full circle, expert.rear_sensing=map)
   inputs: [waypoint, local_velocity, yaw_rate]   # (+ steering) odometry encoders, 256 each
   beams: ${laser.beams}
   image_features: 512

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from neural_rmp.agents.seen_space import SeenSpace
+from neural_rmp.geometry2d import fan_angles
 from neural_rmp.rmp.ackermann import yaw_rate
 from neural_rmp.rmp.brake_guard import brake_guard_controls
 from neural_rmp.rmp.expert import Expert
@@ -61,8 +62,7 @@ class ExpertAgent:
         p = expert.params
         if p.rear_sensing == "map" and world is None:
             raise ValueError("expert.rear_sensing=map needs the world (its map) in ExpertAgent")
-        start = fov_min + fov_step * beams  # first angle past the laser's last beam
-        self.rear_angles = np.deg2rad(start + fov_step * np.arange(p.rear_beams))
+        self.rear_angles = fan_angles(fov_min, fov_step, beams, p.rear_beams)  # blind sector
         self.half_fov = np.deg2rad(max(abs(fov_min), abs(fov_min + fov_step * (beams - 1))))
         self._seen_geometry(np.deg2rad(fov_min + fov_step * np.arange(beams)),
                             np.deg2rad(fov_step))

@@ -17,9 +17,11 @@ from pathlib import Path
 import h5py
 import numpy as np
 import torch
+from omegaconf import OmegaConf
 from torch.utils.data import Dataset, default_collate
 
 from neural_rmp.camera_views import camera_image_shape, camera_views
+from neural_rmp.config import ConfigError
 from neural_rmp.data.augment import AugmentParams, augment_batch, sample_uniforms
 from neural_rmp.data.labels import Labeller
 from neural_rmp.data.shards import FRAME_DATASETS, ShardError, check_shard, read_manifest
@@ -27,9 +29,25 @@ from neural_rmp.rmp.expert import Expert
 
 INPUTS = ("waypoint", "local_velocity", "yaw_rate", "steering", "speed")
 LABELS = ("rmp", "depth", "controls")
+OPTIONAL_LABELS = ("rmp_obstacle", "depth_all")  # labelled on request (Labeller)
 READ = tuple(name for name in FRAME_DATASETS if name not in ("episode", "step", "pose"))
 EXTRA = ("extra_obstacles", "extra_valid")  # the recording expert's points beyond the scan
 CHUNK_CACHE = 8 << 20  # bytes of HDF5 chunk cache per dataset
+
+
+def check_rear_beams(path: Path, f: h5py.File, rear_beams: int) -> None:
+    """ShardError unless shard ``f`` was recorded by an expert casting ``rear_beams`` beams into
+    the laser's blind sector (``rear_sensing=map``), stored as its first extra obstacle points."""
+    try:
+        recorded = OmegaConf.create(str(f.attrs["config"])).expert
+        sensing, beams = str(recorded.rear_sensing), int(recorded.rear_beams)
+    except Exception as exc:
+        raise ShardError(f"{path}: no recording expert config to check its rear beams "
+                         f"({type(exc).__name__}: {exc})") from None
+    if sensing != "map" or beams != rear_beams or f["extra_obstacles"].shape[1] < rear_beams:
+        raise ShardError(f"{path}: recorded with expert.rear_sensing={sensing}, rear_beams="
+                         f"{beams}; the depth_all label needs rear_sensing=map with "
+                         f"rear_beams={rear_beams}")
 
 
 class SampleList(Sequence):
@@ -70,9 +88,15 @@ class ShardDataset(Dataset):
                  seed: int = 0, rounds: Sequence[int] | None = None,
                  files: Sequence[str] | None = None, verify: str = "size",
                  on_corrupt: str = "fail", cache_mb: float = 1024.0,
-                 run: str | None = None, obstacle_rmps: bool = False) -> None:
+                 run: str | None = None, obstacle_rmps: bool = False,
+                 rear_beams: int = 0) -> None:
         self.directory = Path(directory)
         self.obstacle_rmps = bool(obstacle_rmps)  # also label the obstacle RMPs alone
+        self.rear_beams = int(rear_beams)  # also label depth_all with this many rear beams
+        if self.rear_beams and expert.params.rear_sensing != "map":
+            raise ConfigError("config key model.net.depth_sector=all: the depth_all label needs "
+                              "expert.rear_sensing=map; got rear_sensing="
+                              f"{expert.params.rear_sensing}")
         if on_corrupt not in ("fail", "skip") or verify not in ("size", "checksum"):
             raise ValueError(f"on_corrupt must be fail|skip and verify size|checksum, got "
                              f"{on_corrupt!r}, {verify!r}")
@@ -134,6 +158,8 @@ class ShardDataset(Dataset):
                 geometry = (f["laser/angles"][()], f["laser"].attrs["mount"],
                             f["images"].shape[1:])
                 extra = max(extra, f["extra_obstacles"].shape[1]) if self.use_extra else 0
+                if self.rear_beams:
+                    check_rear_beams(path, f, self.rear_beams)
             if reference is None:
                 reference = geometry
             elif not (np.array_equal(geometry[0], reference[0])
@@ -143,7 +169,8 @@ class ShardDataset(Dataset):
                                  f"from {self.files[0]}")
         angles, mount, self.image_shape = reference
         self.extra_points = extra  # shards with fewer rear points are padded, marked invalid
-        self.labeller = Labeller(self.expert, angles, mount, self.obstacle_rmps)
+        self.labeller = Labeller(self.expert, angles, mount, self.obstacle_rmps,
+                                 self.rear_beams)
 
     def _pad_extra(self, name: str, values: np.ndarray) -> np.ndarray:
         """A shard's extra obstacle points padded to ``extra_points`` (zeros, not valid), so
@@ -281,7 +308,7 @@ class ShardDataset(Dataset):
         stacked = {"image": torch.from_numpy(np.ascontiguousarray(
             b["images"].transpose(0, 3, 1, 2))), "index": torch.from_numpy(b["index"])}
         stacked.update({name: torch.from_numpy(b[name].astype(np.float32)) for name in
-                        (*INPUTS, *LABELS, *(["rmp_obstacle"] if "rmp_obstacle" in b else []))})
+                        (*INPUTS, *LABELS, *(name for name in OPTIONAL_LABELS if name in b))})
         return SampleList(stacked, len(indices))
 
     def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
@@ -346,11 +373,13 @@ def dataset_from_config(cfg, augment: bool = True, rounds: Sequence[int] | None 
               if augment else AugmentParams(enabled=False))
     if rounds is None and data.rounds is not None:
         rounds = [int(r) for r in data.rounds]
-    model = cfg.get("model") or {}
-    structured = str((model.get("net") or {}).get("rmp_form", "full")) == "obstacle"
+    net = (cfg.get("model") or {}).get("net") or {}
+    structured = str(net.get("rmp_form", "full")) == "obstacle"
+    full_circle = str(net.get("head")) == "depth" and str(net.get("depth_sector")) == "all"
     dataset = ShardDataset(str(data.dir), Expert.from_config(cfg), params, int(data.seed),
                            rounds, verify=str(data.verify), on_corrupt=str(data.on_corrupt),
-                           run=run, obstacle_rmps=structured)
+                           run=run, obstacle_rmps=structured,
+                           rear_beams=int(cfg.expert.rear_beams) if full_circle else 0)
     expected = camera_image_shape(data.camera)
     if tuple(dataset.image_shape) != expected:
         raise ShardError(f"{data.dir}: images are {list(dataset.image_shape)} but data.camera "

@@ -8,7 +8,10 @@ From the stored scan, the expert's extra obstacle points, the (augmented) odomet
 - ``depth`` (B, beams): the scan, m;
 - ``controls`` (B, 2): the expert's command [v̇ m/s², ψ̇ rad/s] (ψ̇ clipped to the limit);
 - ``rmp_obstacle`` (B, P, 5), on request: the obstacle RMPs alone in the same layout (their
-  resolved accelerations and metrics), the part of the expert's decision that needs vision.
+  resolved accelerations and metrics), the part of the expert's decision that needs vision;
+- ``depth_all`` (B, beams + K), on request: the scan followed by the ranges (m, from the laser
+  mount) of the K rear beams an expert with ``rear_sensing=map`` cast into the laser's blind
+  sector when the frame was recorded (stored as its first K extra obstacle points).
 """
 
 from __future__ import annotations
@@ -22,12 +25,14 @@ from neural_rmp.rmp.packed import pack_rmp
 
 class Labeller:
     """The expert applied to stored frames. ``angles`` (beams,) rad and ``mount`` (x, y) m are
-    the laser geometry the scans were taken with."""
+    the laser geometry the scans were taken with; ``rear_beams``: K of ``depth_all`` (0: not
+    labelled)."""
 
     def __init__(self, expert: Expert, angles: np.ndarray, mount: np.ndarray,
-                 obstacle_rmps: bool = False) -> None:
+                 obstacle_rmps: bool = False, rear_beams: int = 0) -> None:
         self.expert = expert
         self.obstacle_rmps = obstacle_rmps
+        self.rear_beams = int(rear_beams)
         self.angles = np.asarray(angles, dtype=float)
         self.mount = np.asarray(mount, dtype=float)
         self._cos, self._sin = np.cos(self.angles), np.sin(self.angles)
@@ -61,4 +66,8 @@ class Labeller:
             obstacles, mask = self.obstacles(batch)
             labels["rmp_obstacle"] = pack_rmp(*self.expert.obstacle_rmps(
                 batch["yaw_rate"], batch["local_velocity"], obstacles, mask))
+        if self.rear_beams:
+            rear = batch["extra_obstacles"][:, :self.rear_beams] - self.mount
+            labels["depth_all"] = np.concatenate((batch["scan"], np.hypot(rear[..., 0],
+                                                                          rear[..., 1])), 1)
         return labels

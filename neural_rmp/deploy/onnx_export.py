@@ -23,6 +23,7 @@ from torch import nn
 
 from neural_rmp.camera_views import camera_image_shape
 from neural_rmp.io import atomic_path
+from neural_rmp.models.build import depth_angles
 from neural_rmp.models.checkpoint import LoadedNetwork
 from neural_rmp.models.network import NavigationNet
 from neural_rmp.runtime.model_file import (
@@ -64,7 +65,6 @@ def example_inputs(net: NavigationNet, image_size: tuple[int, int], batch: int =
 def metadata(loaded: LoadedNetwork) -> dict[str, str]:
     """What a runtime needs besides the graph: head, shapes, camera, laser, vehicle, config."""
     from neural_rmp.data.shards import code_version
-    from neural_rmp.sim.sensors import LaserParams
 
     cfg = loaded.cfg
     net = loaded.net
@@ -77,7 +77,7 @@ def metadata(loaded: LoadedNetwork) -> dict[str, str]:
         "output": OUTPUT,
         "metric": net.metric,
         "camera": json.dumps(OmegaConf.to_container(cfg.data.camera, resolve=True)),
-        "laser_angles": json.dumps(LaserParams(**cfg.laser).angles.tolist()),
+        "laser_angles": json.dumps(depth_angles(cfg).tolist()),  # the depth head's bearings
         "vehicle": str(cfg.vehicle.name),
         "normalisation": json.dumps(stats),
         "checkpoint": str(loaded.path.resolve()),
@@ -142,7 +142,6 @@ def parity(path: str | Path, loaded: LoadedNetwork, batch: dict[str, np.ndarray]
     predictions (label units) and the controls after the solve (m/s², rad/s)."""
     from neural_rmp.agents.heads import controls_from_prediction
     from neural_rmp.rmp.expert import Expert
-    from neural_rmp.sim.sensors import LaserParams
 
     session = onnx_session(path)
     names = [i.name for i in session.get_inputs()]
@@ -155,7 +154,7 @@ def parity(path: str | Path, loaded: LoadedNetwork, batch: dict[str, np.ndarray]
     rel = diff / np.maximum(np.abs(from_torch), 1e-6)
     within = bool((diff <= tolerance_abs + tolerance_rel * np.abs(from_torch)).all())
     expert = Expert.from_config(loaded.cfg)
-    angles = LaserParams(**loaded.cfg.laser).angles
+    angles = depth_angles(loaded.cfg)
     laser = (np.cos(angles), np.sin(angles), np.asarray(expert.vehicle.laser_mount, float))
     odometry = {k: np.asarray(batch[k], float) for k in ("steering", "yaw_rate",
                                                          "local_velocity", "waypoint")}

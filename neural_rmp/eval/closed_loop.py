@@ -18,6 +18,7 @@ from neural_rmp.eval.metrics import aggregate_runs, mean_over_spaces, summarise,
 from neural_rmp.eval.tensorboard import log_evaluation, run_tensorboard_dir
 from neural_rmp.eval.trajectories import save_results
 from neural_rmp.io import save_figure, write_json, write_text
+from neural_rmp.models.build import depth_angles
 from neural_rmp.models.checkpoint import CheckpointError, LoadedNetwork, load_network
 from neural_rmp.models.predictor import TorchPredictor
 from neural_rmp.ranges import check_ranges
@@ -88,7 +89,7 @@ def learned_agent(cfg: DictConfig, world: OpenWorld,
     """The learned agent of ``loaded`` driving in ``world`` (with the expert's escape when
     ``learned_escape``)."""
     expert = world.expert
-    angles = LaserParams(**loaded.cfg.laser).angles
+    angles = depth_angles(loaded.cfg)
     if isinstance(loaded, LoadedOnnx):
         predictor, head = loaded.predictor, loaded.head
     else:

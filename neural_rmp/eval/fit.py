@@ -43,7 +43,9 @@ def fit_report(ckpt: str | Path, frames: int = 4096, seed: int = 0, batch: int =
     loaded = load_network(ckpt)
     cfg, net = loaded.cfg, loaded.net
     dataset = ShardDataset(str(cfg.data.dir), Expert.from_config(cfg), rounds=[0],
-                           obstacle_rmps=net.rmp_form == "obstacle")
+                           obstacle_rmps=net.rmp_form == "obstacle",
+                           rear_beams=int(cfg.expert.rear_beams)
+                           if net.label_key == "depth_all" else 0)
     held = np.flatnonzero(validation_mask(dataset, float(cfg.data.loader.val_fraction),
                                           int(cfg.data.seed)))
     if held.size == 0:
@@ -62,6 +64,10 @@ def fit_report(ckpt: str | Path, frames: int = 4096, seed: int = 0, batch: int =
               "metric": net.metric, "rmp_form": net.rmp_form, "frames": int(picked.size)}
     if net.head == "depth":
         report["r2"] = {"depth": float(np.nanmean(r2))}
+        if net.label_key == "depth_all":  # the laser's beams and the rear beams apart
+            beams = int(cfg.laser.beams)
+            report["r2"].update(laser=float(np.nanmean(r2[:beams])),
+                                rear=float(np.nanmean(r2[beams:])))
     else:
         names = COMPONENTS[net.head]
         per = r2.reshape(-1, len(names))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
@@ -9,6 +10,7 @@ from neural_rmp.camera_views import camera_views
 from neural_rmp.config import ConfigError
 from neural_rmp.models.network import NavigationNet
 from neural_rmp.rmp.vehicle import Vehicle
+from neural_rmp.sim.sensors import LaserParams
 
 
 def view_count(cfg: DictConfig) -> int:
@@ -16,15 +18,31 @@ def view_count(cfg: DictConfig) -> int:
     return len(camera_views(cfg.get("data", {}).get("camera", {}) or {}))
 
 
+def depth_sector(cfg: DictConfig) -> str:
+    """What a depth head of ``cfg.model`` predicts: ``laser`` (the scan; also before the switch
+    existed) or ``all`` (the scan and the expert's rear beams)."""
+    return str((cfg.model.get("net") or {}).get("depth_sector", "laser"))
+
+
+def depth_angles(cfg: DictConfig) -> np.ndarray:
+    """Bearings (rad, robot frame) of the depth head's outputs under ``cfg``: the laser's beams,
+    then with ``model.net.depth_sector=all`` the ``expert.rear_beams`` that continue them
+    through the laser's blind sector (where an expert with ``rear_sensing=map`` casts them)."""
+    laser = LaserParams(**cfg.laser)
+    if depth_sector(cfg) != "all":
+        return laser.angles
+    return np.concatenate((laser.angles, laser.blind_sector_angles(int(cfg.expert.rear_beams))))
+
+
 def build_net(cfg: DictConfig) -> NavigationNet:
     """The network of ``cfg.model.net`` (its ``_target_``) for the control points of
-    ``cfg.vehicle`` and the camera views of ``cfg.data.camera``; a config that cannot be built
-    is one ConfigError naming the group."""
+    ``cfg.vehicle``, the camera views of ``cfg.data.camera`` and the beams of
+    :func:`depth_angles`; a config that cannot be built is one ConfigError naming the group."""
     vehicle = Vehicle.from_config(cfg.vehicle)
     try:
         return instantiate(cfg.model.net, points=vehicle.num_points,
                            inputs=tuple(cfg.model.net.inputs), widths=tuple(cfg.model.net.widths),
-                           views=view_count(cfg))
+                           views=view_count(cfg), beams=len(depth_angles(cfg)))
     except Exception as exc:
         cause = exc.__cause__ or exc
         raise ConfigError(f"config group model ({cfg.model.name}): {cause}") from None

@@ -6,7 +6,8 @@
   (the authors' released network: the target is the matrix log-form V diag(log(1 + λ)) Vᵀ of
   M = V diag(λ) Vᵀ, decoded as V diag(e^μ − 1) Vᵀ, which tames the metrics' exponential growth
   near obstacles).
-- ``depth``: the scan (B, beams), m.
+- ``depth``: the scan (B, beams), m; with ``depth_sector=all`` the scan followed by the
+  ranges of the labelling expert's rear beams (the full circle at the laser's spacing).
 - ``controls``: [v̇ m/s², ψ̇ rad/s] (B, 2).
 
 Each head is two branches (the released network's two 1280 → 640 → 640 MLPs); the branches'
@@ -21,6 +22,7 @@ from torch.nn import functional as F
 HEADS = ("rmp", "depth", "controls")
 METRICS = ("raw", "cholesky", "log")
 RMP_FORMS = ("full", "obstacle")  # what the rmp head predicts: every RMP | the obstacle RMPs
+DEPTH_SECTORS = ("laser", "all")  # what the depth head predicts: the scan | the full circle
 
 
 def head_sizes(head: str, points: int, beams: int) -> tuple[int, int]:

@@ -18,6 +18,7 @@ from torch import nn
 
 from neural_rmp.models.backbones import build_backbone
 from neural_rmp.models.heads import (
+    DEPTH_SECTORS,
     METRICS,
     RMP_FORMS,
     cholesky_metric,
@@ -47,14 +48,16 @@ class NavigationNet(nn.Module):
     :mod:`neural_rmp.models.heads`); rmp_form: full (the paper: every point's combined RMP) |
     obstacle (only the obstacle RMPs; the goal and heading RMPs are added in closed form at
     run time, :meth:`neural_rmp.rmp.expert.Expert.controls_from_obstacle_rmps`); views: camera
-    views side by side in the image's width, one backbone shared over them."""
+    views side by side in the image's width, one backbone shared over them; depth_sector
+    (depth head): laser (the paper: the laser's beams) | all (``beams`` = the laser's followed
+    by the labelling expert's rear beams, the full circle)."""
 
     def __init__(self, head: str = "rmp", backbone: str = "small_cnn", points: int = 12,
                  beams: int = 50, metric: str = "raw", inputs: tuple[str, ...] = (
                      "waypoint", "local_velocity", "yaw_rate"), image_features: int = 512,
                  encoder: int = 256, hidden: int = 640, weights: str | None = None,
                  widths: tuple[int, ...] = (32, 64, 128, 256, 512),
-                 rmp_form: str = "full", views: int = 1) -> None:
+                 rmp_form: str = "full", views: int = 1, depth_sector: str = "laser") -> None:
         super().__init__()
         if metric not in METRICS:
             raise ValueError(f"metric must be one of {', '.join(METRICS)}; got {metric!r}")
@@ -66,6 +69,10 @@ class NavigationNet(nn.Module):
                              f"{', '.join(ODOMETRY)}")
         self.head, self.metric, self.inputs = head, metric, tuple(inputs)
         self.rmp_form = rmp_form if head == "rmp" else "full"
+        if depth_sector not in DEPTH_SECTORS:
+            raise ValueError(f"depth_sector must be one of {', '.join(DEPTH_SECTORS)}; got "
+                             f"{depth_sector!r}")
+        self.depth_sector = depth_sector if head == "depth" else "laser"
         self.points, self.beams = points, beams
         if int(views) < 1:
             raise ValueError(f"views must be at least 1; got {views!r}")
@@ -141,9 +148,12 @@ class NavigationNet(nn.Module):
 
     @property
     def label_key(self) -> str:
-        """The dataset's label this network regresses: its head's, or ``rmp_obstacle`` for
-        the structured rmp head (``rmp_form=obstacle``: the obstacle RMPs only)."""
-        return "rmp_obstacle" if self.rmp_form == "obstacle" else self.head
+        """The dataset's label this network regresses: its head's, ``rmp_obstacle`` for the
+        structured rmp head (``rmp_form=obstacle``: the obstacle RMPs only) or ``depth_all``
+        for the full-circle depth head (``depth_sector=all``)."""
+        if self.rmp_form == "obstacle":
+            return "rmp_obstacle"
+        return "depth_all" if self.depth_sector == "all" else self.head
 
     def encode(self, labels: torch.Tensor) -> torch.Tensor:
         """Labels in the units the network regresses: as they are, except the rmp head's

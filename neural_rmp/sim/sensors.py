@@ -18,7 +18,7 @@ import numpy as np
 import pybullet as pb
 
 from neural_rmp.camera_views import camera_image_shape, view_yaws
-from neural_rmp.geometry2d import beam_end_points
+from neural_rmp.geometry2d import beam_end_points, fan_angles
 from neural_rmp.rmp.ackermann import CarState
 
 RAY_BATCH = pb.MAX_RAY_INTERSECTION_BATCH_SIZE if hasattr(
@@ -48,7 +48,12 @@ class LaserParams:
     @property
     def angles(self) -> np.ndarray:
         """Beam angles in the robot frame, rad (default −120° … +115.2°)."""
-        return np.deg2rad(self.fov_min + self.fov_step * np.arange(self.beams))
+        return fan_angles(self.fov_min, self.fov_step, 0, self.beams)
+
+    def blind_sector_angles(self, count: int) -> np.ndarray:
+        """``count`` bearings continuing the beams past the last one at the same spacing, rad,
+        robot frame (default: 120°, 124.8°, …; 25 of them close the circle)."""
+        return fan_angles(self.fov_min, self.fov_step, self.beams, count)
 
 
 class Laser:

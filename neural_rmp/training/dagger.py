@@ -26,6 +26,7 @@ from neural_rmp.agents.learned import LearnedAgent, MixedAgent
 from neural_rmp.config import Checker, ConfigError, group_file
 from neural_rmp.data.generate import generate_shard
 from neural_rmp.data.shards import ShardRecord, read_manifest
+from neural_rmp.models.build import depth_angles
 from neural_rmp.models.predictor import TorchPredictor
 from neural_rmp.scene import OpenWorld
 from neural_rmp.sim.episodes import HEADINGS
@@ -143,7 +144,7 @@ def collect_round(cfg: DictConfig, params: DaggerParams, net, round_: int,
         rng = np.random.default_rng([params.seed, round_, 17])
         expert = world.expert
         learner = LearnedAgent(TorchPredictor(net, device), net.head, expert,
-                               world.laser_params.angles, expert.vehicle.laser_mount,
+                               depth_angles(cfg), expert.vehicle.laser_mount,
                                dt=world.rollout.params.dt, rmp_form=net.rmp_form)
         return MixedAgent(learner, world.expert_agent(), beta, rng, params.takeover_distance)
 

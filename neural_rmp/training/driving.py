@@ -27,6 +27,7 @@ from omegaconf import DictConfig, OmegaConf
 from neural_rmp.agents.learned import LearnedAgent
 from neural_rmp.config import ConfigError
 from neural_rmp.data.shards import read_manifest
+from neural_rmp.models.build import depth_angles
 from neural_rmp.models.predictor import TorchPredictor
 from neural_rmp.rollout import OUTCOMES
 from neural_rmp.scene import Scene
@@ -84,7 +85,7 @@ class ClosedLoopCallback(L.Callback):
                 with scene.open(camera=camera) as world:
                     expert = world.expert
                     agent = LearnedAgent(TorchPredictor(net, device), net.head, expert,
-                                         world.laser_params.angles,
+                                         depth_angles(cfg),
                                          expert.vehicle.laser_mount,
                                          dt=world.rollout.params.dt, rmp_form=net.rmp_form)
                     outcomes += [r.outcome for r in world.rollout.run(agent, episodes)]
