@@ -6,6 +6,7 @@ An interrupted run therefore never leaves a half-written file under the final na
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import tempfile
@@ -55,13 +56,24 @@ def write_text(path: str | Path, text: str) -> Path:
     return path
 
 
-def save_figure(fig, path: str | Path, dpi: int = 110) -> Path:
+def save_figure(fig, path: str | Path, dpi: int = 110, palette: bool = True) -> Path:
     """Write a matplotlib figure atomically (format from the suffix, PNG by default), then
-    close it."""
+    close it. ``palette``: a PNG is stored with a 256-colour palette (plots and maps look the
+    same at about a third of the size of full colour)."""
     import matplotlib.pyplot as plt
 
     path = Path(path)
+    fmt = path.suffix.lstrip(".").lower() or "png"
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
+        if fmt == "png" and palette:
+            buffer = io.BytesIO()
+            fig.savefig(buffer, dpi=dpi, format="png")
+            buffer.seek(0)
+            from PIL import Image
+
+            with Image.open(buffer) as image:
+                image.convert("RGB").quantize(colors=256).save(tmp, format="PNG", optimize=True)
+        else:
+            fig.savefig(tmp, dpi=dpi, format=fmt)
     plt.close(fig)
     return path
