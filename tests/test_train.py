@@ -353,6 +353,9 @@ def test_full_circle_depth_head_trains_drives_and_exports(tmp_path, base_data):
     with open_dict(eval_cfg):
         eval_cfg.output_dir = str(tmp_path / "eval")
     assert len(evaluate(eval_cfg)["spaces"]["home_h1"]["rows"]) == 2
+    from neural_rmp.eval.fit import fit_report
+
+    assert set(fit_report(ckpt, frames=64)["r2"]) == {"depth", "laser", "rear"}
     with pytest.raises(ShardError, match=r"rear_beams=25.*needs .*rear_beams=20"):
         train(smoke_cfg(tmp_path, base_data, "model=depth", "model.net.depth_sector=all",
                         "expert.rear_beams=20", name="other_beams"))
