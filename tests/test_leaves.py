@@ -151,6 +151,37 @@ def test_fast_obstacle_sums_equal_the_plain_formula(rng, with_mask, form):
     np.testing.assert_allclose(m_fast, m_plain, rtol=1e-11, atol=1e-14)
 
 
+@pytest.mark.parametrize("form", sorted(FAST_FORMS))
+def test_closing_factor_weighs_each_obstacle_by_how_fast_the_point_closes_on_it(rng, form):
+    """closing_floor s₀ < 1: each obstacle point's metric and force are its distance-alone
+    terms times s₀ + (1 − s₀) clip(u·ẋ / v_s, 0, 1), obstacle by obstacle (the sums built here
+    one obstacle at a time); a point at rest weighs s₀ of the paper's, one closing at v_s or
+    faster the same, one moving away s₀."""
+    from dataclasses import replace
+
+    closing = replace(OBSTACLE, closing_floor=0.2, closing_speed=0.3)
+    points = rng.uniform(-0.2, 0.2, size=(5, 2))
+    velocities = rng.normal(scale=0.3, size=(3, 5, 2))
+    obstacles = rng.uniform(-2, 2, size=(3, 30, 2))
+    gains = rng.uniform(0.5, 5.0, size=5)
+    f_got, m_got = FAST_FORMS[form](points, velocities, obstacles, gains, None, closing)
+    f_want, m_want = np.zeros_like(f_got), np.zeros_like(m_got)
+    for j in range(obstacles.shape[1]):
+        one = obstacles[:, j:j + 1]
+        f, m = obstacle_rmp(points, velocities, one, gains, None, OBSTACLE)
+        toward = one - points[None]                                   # (3, 5, 2)
+        rate = (toward * velocities).sum(-1) / (np.hypot(*toward.transpose(2, 0, 1)) + 1e-3)
+        s = 0.2 + 0.8 * np.clip(rate / 0.3, 0.0, 1.0)
+        f_want += s[..., None] * f
+        m_want += s[..., None, None] * m
+    np.testing.assert_allclose(f_got, f_want, rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(m_got, m_want, rtol=1e-10, atol=1e-14)
+    at_rest = FAST_FORMS[form](points, np.zeros_like(velocities), obstacles, gains, None, closing)
+    paper = FAST_FORMS[form](points, np.zeros_like(velocities), obstacles, gains, None, OBSTACLE)
+    np.testing.assert_allclose(at_rest[1], 0.2 * paper[1], rtol=1e-12)
+    np.testing.assert_allclose(at_rest[0], 0.2 * paper[0], rtol=1e-12)
+
+
 def test_obstacle_cutoff_leaves_out_exactly_the_far_points(rng):
     from dataclasses import replace
 

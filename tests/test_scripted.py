@@ -63,6 +63,35 @@ def test_collision_is_detected():
     assert seeing.outcome == "timeout" and seeing.poses[:, 0].max() < 2.0 - 0.18
 
 
+def _gap_in_a_wall(width: float):
+    """A 0.3 m thick wall across a room at x = 2 m with one gap of ``width`` m centred on y = 0."""
+    from neural_rmp.geometry2d import Shapes2D
+
+    h = width / 2
+    wall = np.array([[[2.0, -3.0], [2.0, -h]], [[2.0, h], [2.0, 3.0]], [[2.3, -3.0], [2.3, -h]],
+                     [[2.3, h], [2.3, 3.0]], [[2.0, -h], [2.3, -h]], [[2.0, h], [2.3, h]]])
+    return Shapes2D(np.concatenate((Shapes2D.box(-2.0, -3.0, 6.0, 3.0), wall)), np.zeros((0, 3)))
+
+
+def test_closing_metric_threads_gaps_the_distance_metric_stops_before():
+    """expert.obstacle_closing_floor: through a 0.55 m gap (3.4 car widths) from 15 starts 1.5–2 m
+    before it, off-axis and turned, the default expert with the closing-speed metric reaches the
+    goal behind the wall every time without contact; with the metric of distance alone it stalls
+    before the gap (or backs into the room blind) in some of them."""
+    from neural_rmp.scripted import Scenario
+
+    waypoints = np.array([[2.15, 0.0], [4.5, 0.0]])  # the gap's middle, then beyond the wall
+    starts = [(0.0, y, th) for y in (-1.0, -0.4, 0.0, 0.5, 1.2) for th in (0.0, 0.6, -0.6)]
+    outcomes = {}
+    for floor in (1.0, 0.2):
+        expert = make_expert("expert=default", f"expert.obstacle_closing_floor={floor}")
+        outcomes[floor] = [run_scenario(expert, Scenario("gap", _gap_in_a_wall(0.55), start,
+                                                         waypoints, switch_distance=0.3),
+                                        max_steps=400).outcome for start in starts]
+    assert outcomes[0.2] == ["reached"] * len(starts)
+    assert outcomes[1.0].count("timeout") >= 3
+
+
 def test_main_job_writes_plot_and_summary(tmp_path):
     out = tmp_path / "run"
     result = subprocess.run(

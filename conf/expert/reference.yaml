@@ -13,6 +13,9 @@ obstacle_metric_decay: 9.0     # c, 1/m
 obstacle_metric_offset: 0.49   # b, m
 obstacle_cutoff: null          # m: obstacle points further from a control point are left out (null: none;
                                # at 2.5 m the weight w is 1e-8 of its value at b)
+obstacle_closing_floor: 1.0    # s0: each obstacle point's metric x s0 + (1 - s0) clip(u.xdot / v_s, 0, 1),
+                               # u.xdot the point's speed toward it (1: distance alone, the paper)
+obstacle_closing_speed: 0.3    # v_s, m/s: closing at this speed or faster weighs in full
 rcond: 1.0e-15                 # relative pseudo-inverse cut-off (numpy.linalg.pinv's default)
 backend: fused                 # fused (the whole solve compiled per car; with extra_rmps: numba) |
                                # numba (arrays, compiled obstacle sums) | numpy: equal to rounding

@@ -27,8 +27,8 @@ from neural_rmp.threads import pick
 # consts: the decision's scalar constants
 (C_HEAD_INDEX, C_HEAD_GAIN, C_HEAD_DAMPING, C_HEAD_DISTANCE, C_WHEELBASE, C_STEERING_RATE_LIMIT,
  C_EXACT, C_GOAL_GAIN, C_GOAL_DAMPING, C_GOAL_EPSILON, C_REPEL_GAIN, C_DAMPING, C_OFFSET,
- C_EPSILON, C_W_CONST, C_DECAY, C_CUTOFF2, C_RCOND) = range(18)
-N_CONSTS = 18
+ C_EPSILON, C_W_CONST, C_DECAY, C_CUTOFF2, C_RCOND, C_CLOSING_SPEED, C_CLOSING_FLOOR) = range(20)
+N_CONSTS = 20
 # table: per control point
 T_X, T_Y, T_GOAL_WEIGHT, T_AVOID, T_OBSTACLE_GAIN, T_ACCEL_GAIN = range(6)
 N_COLUMNS = 6
@@ -75,6 +75,8 @@ def _decide_car(consts, table, steering, yaw_rate, velocity, obstacles, mask, ha
     decay = consts[C_DECAY]
     cutoff2 = consts[C_CUTOFF2]
     rcond = consts[C_RCOND]
+    closing_speed = consts[C_CLOSING_SPEED]
+    closing_floor = consts[C_CLOSING_FLOOR]
     w = yaw_rate[b]
     lvx = velocity[b, 0]
     lvy = velocity[b, 1]
@@ -113,7 +115,7 @@ def _decide_car(consts, table, steering, yaw_rate, velocity, obstacles, mask, ha
             sfx, sfy, s11, s12, s22 = point_obstacle_sums(
                 obstacles, mask, has_mask, b, px, py, damping * vx, damping * vy,
                 -repel_gain * w_const * table[i, T_OBSTACLE_GAIN], repel_gain, offset, epsilon,
-                decay, cutoff2)
+                decay, cutoff2, vx / closing_speed, vy / closing_speed, closing_floor)
             fx += sfx
             fy += sfy
             a += s11 * w_const
@@ -191,6 +193,8 @@ def pack_decision(vehicle, params, obstacle, head_damping: float, goal_weight: n
     consts[C_DECAY] = obstacle.metric_decay
     consts[C_CUTOFF2] = float(obstacle.cutoff) ** 2
     consts[C_RCOND] = params.rcond
+    consts[C_CLOSING_SPEED] = obstacle.closing_speed
+    consts[C_CLOSING_FLOOR] = obstacle.closing_floor
     table = np.zeros((vehicle.num_points, N_COLUMNS))
     table[:, T_X:T_Y + 1] = vehicle.points
     table[:, T_GOAL_WEIGHT] = goal_weight

@@ -80,7 +80,8 @@ class Expert:
         self._obstacle_params = ObstacleParams(
             vehicle.obstacle_repel_gain, p.obstacle_damping, p.obstacle_offset, p.obstacle_epsilon,
             p.obstacle_metric_scale, p.obstacle_metric_decay, p.obstacle_metric_offset,
-            math.inf if p.obstacle_cutoff is None else float(p.obstacle_cutoff))
+            math.inf if p.obstacle_cutoff is None else float(p.obstacle_cutoff),
+            p.obstacle_closing_floor, p.obstacle_closing_speed)
         self._decision = pack_decision(vehicle, p, self._obstacle_params, self._head_damping,
                                        self._goal_weight, avoid,
                                        np.where(avoid, gain, 0.0).astype(np.float64))

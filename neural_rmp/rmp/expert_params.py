@@ -29,6 +29,10 @@ class ExpertParams:
     obstacle_damping η (s/m), obstacle_offset γ, obstacle_epsilon (m);
     obstacle metric w(d) = scale · exp(−decay (d − offset)), decay in 1/m, offset in m;
     obstacle_cutoff (m or None): obstacle points further from a control point are left out;
+    obstacle_closing_floor s₀ ∈ [0, 1] and obstacle_closing_speed v_s (m/s): each obstacle
+    point's metric is scaled by s₀ + (1 − s₀) clip(u·ẋ / v_s, 0, 1), u·ẋ the control point's
+    speed toward it (1: the paper's metric of distance alone; below 1, obstacles the car is not
+    closing on weigh less, so it creeps through gaps it would stop before);
     rcond: relative pseudo-inverse cut-off; backend: ``fused`` (the whole decision compiled per
     car, ``rmp.decision``; with extra_rmps, Python leaves, it falls back to ``numba``), ``numba``
     (array form, compiled obstacle sums) or ``numpy`` (all arrays): equal to rounding;
@@ -71,6 +75,8 @@ class ExpertParams:
     obstacle_metric_decay: float = 9.0
     obstacle_metric_offset: float = 0.49
     obstacle_cutoff: float | None = None
+    obstacle_closing_floor: float = 1.0
+    obstacle_closing_speed: float = 0.3
     rcond: float = algebra.DEFAULT_RCOND
     backend: str = "fused"
     rear_sensing: str = "none"
@@ -115,6 +121,9 @@ class ExpertParams:
             raise check.fail("obstacle_metric_offset", f"times obstacle_metric_decay must be at "
                              f"most 700 (the metric weight e^(decay · offset) overflows), got "
                              f"{human(offset)} × {human(decay)}")
+        if check.number("obstacle_closing_floor", nonnegative=True) > 1.0:
+            raise check.fail("obstacle_closing_floor", "must be at most 1 (1: the metric of "
+                             f"distance alone), got {human(check.get('obstacle_closing_floor'))}")
         return cls(
             name=name,
             jacobian=check.choice("jacobian", JACOBIAN_MODES),  # type: ignore[arg-type]
@@ -128,6 +137,8 @@ class ExpertParams:
             obstacle_metric_decay=check.number("obstacle_metric_decay", **nonneg),
             obstacle_metric_offset=check.number("obstacle_metric_offset"),
             obstacle_cutoff=check.optional_number("obstacle_cutoff", positive=True),
+            obstacle_closing_floor=check.number("obstacle_closing_floor", nonnegative=True),
+            obstacle_closing_speed=check.number("obstacle_closing_speed", positive=True),
             rcond=check.number("rcond", **pos),
             backend=check.choice("backend", BACKENDS),
             rear_sensing=check.choice("rear_sensing", REAR_SENSING),

@@ -58,7 +58,10 @@ def obstacle_metric_weight(
 class ObstacleParams:
     """Obstacle RMP constants: k = repel_gain, η = damping (s/m), γ = offset, ε = epsilon (m),
     w(d) = metric_scale · exp(−metric_decay (d − metric_offset)) with decay in 1/m, offset in m;
-    obstacle points further than ``cutoff`` m from a control point are left out (w = 0)."""
+    obstacle points further than ``cutoff`` m from a control point are left out (w = 0);
+    the metric is scaled by s = closing_floor + (1 − closing_floor) · clip(u·ẋ / closing_speed,
+    0, 1), u·ẋ the point's speed toward the obstacle point (m/s; closing_floor 1: s = 1, the
+    paper's metric of distance alone)."""
 
     repel_gain: float = 0.2
     damping: float = 0.2
@@ -68,6 +71,8 @@ class ObstacleParams:
     metric_decay: float = 9.0
     metric_offset: float = 0.49
     cutoff: float = math.inf
+    closing_floor: float = 1.0
+    closing_speed: float = 0.3
 
     @property
     def weight_constant(self) -> float:
@@ -89,11 +94,13 @@ def obstacle_rmp(
     """Sum over obstacle points o of the obstacle RMP on each of K control points.
 
     d = ‖o − x‖, u = (o − x)/(d + ε), a = −k/(d + ε k) (γ + η u·ẋ) u · gain_p, metric
-    w(d) h hᵀ with h the unit direction of a (±(o − x)/d; zero when d = 0), w = 0 beyond the
-    cutoff or for masked points. points (K, 2) carry obstacle RMPs, velocities (..., K, 2)
-    theirs, point_gain (K,) the per-point obstacle acceleration gain; obstacles (..., M, 2);
-    obstacle_mask (..., M) marks valid points (None: all). Since h ∥ u, the natural force is
-    M a = w a. Returns force (..., K, 2) and metric (..., K, 2, 2).
+    w(d) s(u·ẋ) h hᵀ with h the unit direction of a (±(o − x)/d; zero when d = 0), w = 0 beyond
+    the cutoff or for masked points; s = s₀ + (1 − s₀) clip(u·ẋ / v_s, 0, 1) weighs a point by
+    how fast it closes on the obstacle (RMPflow's velocity-dependent collision metric; s₀ =
+    ``closing_floor``, v_s = ``closing_speed``; s₀ = 1: s = 1). points (K, 2) carry obstacle
+    RMPs, velocities (..., K, 2) theirs, point_gain (K,) the per-point obstacle acceleration
+    gain; obstacles (..., M, 2); obstacle_mask (..., M) marks valid points (None: all). Since
+    h ∥ u, the natural force is M a = w s a. Returns force (..., K, 2) and metric (..., K, 2, 2).
 
     The plain statement of the formula; the expert runs the equal fast forms of
     :mod:`neural_rmp.rmp.obstacle_sums`.
@@ -102,10 +109,14 @@ def obstacle_rmp(
     delta = obstacles[..., None, :, :] - points[:, None, :]                # (..., K, M, 2)
     d = np.hypot(delta[..., 0], delta[..., 1])                               # (..., K, M)
     u = delta / (d + p.epsilon)[..., None]
-    closing = p.offset + p.damping * np.einsum("...kmj,...kj->...km", u, velocities)
+    approach = np.einsum("...kmj,...kj->...km", u, velocities)               # u·ẋ, m/s
+    closing = p.offset + p.damping * approach
     a = (-p.repel_gain / (d + p.epsilon * p.repel_gain) * closing
          * point_gain[:, None])[..., None] * u                               # (..., K, M, 2)
     w = obstacle_metric_weight(d, p.metric_scale, p.metric_decay, p.metric_offset)
+    if p.closing_floor != 1.0:
+        w = w * (p.closing_floor + (1.0 - p.closing_floor)
+                 * np.clip(approach / p.closing_speed, 0.0, 1.0))
     if obstacle_mask is not None:
         w = w * obstacle_mask[..., None, :]
     w = np.where(d > p.cutoff, 0.0, w)

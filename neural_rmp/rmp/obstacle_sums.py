@@ -75,6 +75,14 @@ def obstacle_sums_buffered(
     buf *= closing  # signed |a| / e^{−c d}
     weight = np.multiply(dist, -params.metric_decay, out=dist)
     np.exp(weight, out=weight)  # w(d) / w_const
+    if params.closing_floor != 1.0:  # × s(u·ẋ): (closing − γ) / η is u·ẋ
+        approach = np.multiply(dx, velocities[..., :, 0, None], out=ws.get("approach", shape))
+        approach += dy * velocities[..., :, 1, None]
+        approach *= inv / params.closing_speed
+        np.clip(approach, 0.0, 1.0, out=approach)
+        approach *= 1.0 - params.closing_floor
+        approach += params.closing_floor
+        weight *= approach
     if obstacle_mask is not None:
         weight *= obstacle_mask[..., None, :]
     if math.isfinite(params.cutoff):
@@ -94,11 +102,13 @@ def obstacle_sums_buffered(
 
 @njit(cache=True, nogil=True, fastmath=False)
 def point_obstacle_sums(obstacles, mask, has_mask, b, px, py, vx, vy, numerator, repel_gain,
-                        offset, epsilon, decay, cutoff2):  # pragma: no cover - compiled
-    """For car b and one control point at (px, py) moving at η·(vx, vy): Σ over the obstacle
-    points within the cutoff of the force (fx, fy) and of the metric's (m11, m12, m22) over
-    w_const (``numerator`` = −k · w_const · point gain); shared by :mod:`neural_rmp.rmp.decision`.
-    """
+                        offset, epsilon, decay, cutoff2, sx, sy,
+                        floor):  # pragma: no cover - compiled
+    """For car b and one control point at (px, py) moving at η·(vx, vy) (and at v_s·(sx, sy):
+    its velocity over the closing speed): Σ over the obstacle points within the cutoff of the
+    force (fx, fy) and of the metric's (m11, m12, m22) over w_const (``numerator`` =
+    −k · w_const · point gain; ``floor`` s₀ of the closing factor, 1: none); shared by
+    :mod:`neural_rmp.rmp.decision`."""
     fx = 0.0
     fy = 0.0
     m11 = 0.0
@@ -114,6 +124,9 @@ def point_obstacle_sums(obstacles, mask, has_mask, b, px, py, vx, vy, numerator,
         inv = 1.0 / (dist + epsilon)
         closing = (dx * vx + dy * vy) * inv + offset
         weight = math.exp(-decay * dist)
+        if floor != 1.0:
+            rate = min(max((dx * sx + dy * sy) * inv, 0.0), 1.0)
+            weight = weight * (floor + (1.0 - floor) * rate)
         if has_mask:
             weight = weight * mask[b, j]
         scale = numerator / (dist + epsilon * repel_gain) * closing * weight * inv
@@ -128,13 +141,15 @@ def point_obstacle_sums(obstacles, mask, has_mask, b, px, py, vx, vy, numerator,
 
 @njit(cache=True, nogil=True, fastmath=False)
 def _obstacle_sums(points, velocities, obstacles, mask, gain, repel_gain, damping, offset,
-                   epsilon, w_const, decay, cutoff2, force, metric):  # pragma: no cover
+                   epsilon, w_const, decay, cutoff2, closing_speed, floor, force,
+                   metric):  # pragma: no cover
     for b in range(obstacles.shape[0]):
         for i in range(points.shape[0]):
             fx, fy, m11, m12, m22 = point_obstacle_sums(
                 obstacles, mask, True, b, points[i, 0], points[i, 1],
                 damping * velocities[b, i, 0], damping * velocities[b, i, 1],
-                -repel_gain * w_const * gain[i], repel_gain, offset, epsilon, decay, cutoff2)
+                -repel_gain * w_const * gain[i], repel_gain, offset, epsilon, decay, cutoff2,
+                velocities[b, i, 0] / closing_speed, velocities[b, i, 1] / closing_speed, floor)
             force[b, i, 0] = fx
             force[b, i, 1] = fy
             metric[b, i, 0, 0] = m11 * w_const
@@ -169,5 +184,5 @@ def obstacle_sums_compiled(
                    obstacles.reshape(cars, m, 2), mask, point_gain, float(params.repel_gain),
                    float(params.damping), float(params.offset), float(params.epsilon),
                    params.weight_constant, float(params.metric_decay), float(params.cutoff) ** 2,
-                   force, metric)
+                   float(params.closing_speed), float(params.closing_floor), force, metric)
     return force.reshape(*batch, k, 2), metric.reshape(*batch, k, 2, 2)
