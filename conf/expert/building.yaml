@@ -1,0 +1,12 @@
+# The expert for a building's own map (ROS / SLAM occupancy grids): the default expert plus the
+# two settings chosen on the SLAM tuning maps (docs/results.md §14). Use it with
+# rollout.recovery=backup_replan:  evaluate.py spaces=[MAP.yaml] expert=building rollout.recovery=backup_replan
+defaults:
+  - default
+  - _self_
+
+name: building
+brake_guard: 1.0             # m/s²: the forward speed capped at what this sheds within the free
+                             # distance ahead (a door the map shows open but is closed stops the car)
+obstacle_closing_floor: 0.2  # obstacles the car is not closing on weigh a fifth: it creeps through
+                             # gaps little wider than itself instead of stopping at their mouth
