@@ -63,6 +63,8 @@ def test_every_experiment_composes_and_builds(experiment, head):
     with torch.no_grad():
         assert net.eval()(batch).shape == (2, *net.label_shape)
     assert net.views == (2 if experiment == "cpu" else 1)  # the rear view: cpu; faithful: front
+    if head == "depth":  # cpu: the full circle, as the rear view sees; faithful: the scan
+        assert net.label_shape == ((75,) if experiment == "cpu" else (50,))
     size = height
     if experiment == "paper":
         assert cfg.model.net.backbone == "resnet50" and size == 224

@@ -2,10 +2,15 @@
 # Trains a working agent on 2 CPU cores: the small CNN on the cpu data (about 2,000 expert
 # trajectories) seen by a front and a rear 64 x 64 view (data=cpu_rear: one backbone shared over
 # the views), 6 epochs of 60,000 samples, DAgger from the second epoch. The front camera alone:
-# data=cpu (the rows of docs/results.md §6 measured so).
+# data=cpu (the rows of docs/results.md §6 measured so). The depth head predicts the full circle
+# (the scan and the 25 rear beams its labelling expert casts): it sees behind, as the rear view
+# and the other heads' labelling expert do.
 defaults:
   - override /data: cpu_rear
 name: cpu_${model.name}
+model:
+  net:
+    depth_sector: all        # depth head only (docs/results.md §6); the others ignore it
 data:
   loader:
     batch_size: 64

@@ -19,9 +19,10 @@ def view_count(cfg: DictConfig) -> int:
 
 
 def depth_sector(cfg: DictConfig) -> str:
-    """What a depth head of ``cfg.model`` predicts: ``laser`` (the scan; also before the switch
-    existed) or ``all`` (the scan and the expert's rear beams)."""
-    return str((cfg.model.get("net") or {}).get("depth_sector", "laser"))
+    """What the depth head of ``cfg.model`` predicts: ``laser`` (the scan; also before the
+    switch existed, and for the other heads) or ``all`` (the scan and the expert's rear beams)."""
+    net = cfg.model.get("net") or {}
+    return str(net.get("depth_sector", "laser")) if str(net.get("head")) == "depth" else "laser"
 
 
 def depth_angles(cfg: DictConfig) -> np.ndarray:
