@@ -79,8 +79,11 @@ CLOSED_LOOP = (  # JSON key, label, overrides, cars, threads
     ("default_1_recovery", "expert=default, rollout.recovery=backup_replan",
      ["rollout.recovery=backup_replan"], 1, 1),
     ("default_1_recovery_guard", "expert=default, rollout.recovery=backup_replan, "
-     "expert.brake_guard=1.0 (the settings for maps)",
+     "expert.brake_guard=1.0",
      ["rollout.recovery=backup_replan", "expert.brake_guard=1.0"], 1, 1),
+    ("building_1_recovery", "expert=building, rollout.recovery=backup_replan (the settings for "
+     "maps: the guard and the closing-speed metric)",
+     ["expert=building", "rollout.recovery=backup_replan"], 1, 1),
     ("reference_256", "expert=reference", ["expert=reference"], 256, 1),
     ("default_256", "expert=default", [], 256, 1),
     ("default_arrays_256", "expert=default, array form (expert.backend=numba), no cutoff",
