@@ -87,12 +87,17 @@ def compose(config_name: str = "main", overrides: Sequence[str] = ()) -> DictCon
 
 
 class Checker:
-    """Reads and validates keys of one config node; errors name ``prefix.key`` and the file."""
+    """Reads and validates keys of one config node; errors name ``prefix.key`` and the file.
+    ``added``: keys introduced after configs were first saved (in checkpoints and exported
+    models), each with the value that keeps the behaviour from before it; a node without such a
+    key reads that value, any other missing key is an error."""
 
-    def __init__(self, node: Mapping[str, Any], prefix: str, origin: str) -> None:
+    def __init__(self, node: Mapping[str, Any], prefix: str, origin: str,
+                 added: Mapping[str, Any] | None = None) -> None:
         self.node = node
         self.prefix = prefix
         self.origin = origin
+        self.added = dict(added or {})
 
     def fail(self, key: str, why: str) -> ConfigError:
         return ConfigError(
@@ -100,6 +105,8 @@ class Checker:
 
     def get(self, key: str) -> Any:
         if key not in self.node:
+            if key in self.added:
+                return self.added[key]
             raise self.fail(key, "is missing")
         return self.node[key]
 

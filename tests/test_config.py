@@ -90,3 +90,21 @@ def test_invalid_values_fail_at_load_naming_the_key(override, key):
 def test_vehicle_from_plain_mapping_names_origin():
     with pytest.raises(ConfigError, match=r"vehicle.control_points is missing \(in my.yaml"):
         Vehicle.from_config({"name": "x"}, origin="my.yaml")
+
+
+def test_an_expert_config_saved_before_the_closing_metric_still_builds():
+    """A checkpoint's or exported model's expert node from before obstacle_closing_floor/speed
+    existed builds with the paper's metric (floor 1: the behaviour it was made with); any other
+    missing key is still one clear error."""
+    from omegaconf import OmegaConf
+
+    from neural_rmp.rmp.expert_params import ExpertParams
+
+    node = OmegaConf.to_container(compose("main", ["expert=building"]).expert)
+    old = {k: v for k, v in node.items() if not k.startswith("obstacle_closing_")}
+    params = ExpertParams.from_config(old)
+    assert params.obstacle_closing_floor == 1.0 and params.brake_guard == 1.0
+    assert ExpertParams.from_config(node).obstacle_closing_floor == 0.2
+    del old["goal_damping"]
+    with pytest.raises(ConfigError, match=r"expert\.goal_damping is missing"):
+        ExpertParams.from_config(old)

@@ -18,6 +18,8 @@ from neural_rmp.rmp.leaves import ExtraRMP
 BACKENDS = ("numba", "numpy", "fused")
 GUARD_PATHS = ("strip", "arc")
 REAR_SENSING = ("none", "map", "memory", "seen")
+# keys newer than some saved configs (checkpoints, exported models): the value before them
+ADDED_KEYS = {"obstacle_closing_floor": 1.0, "obstacle_closing_speed": 0.3}
 
 
 @dataclass(frozen=True)
@@ -112,7 +114,7 @@ class ExpertParams:
     ) -> ExpertParams:
         """Validate an ``expert`` config node (and instantiate its extra RMPs)."""
         name = str(cfg.get("name", "?"))
-        check = Checker(cfg, "expert", origin or group_file("expert", name))
+        check = Checker(cfg, "expert", origin or group_file("expert", name), added=ADDED_KEYS)
         pos = {"positive": True}
         nonneg = {"nonnegative": True}
         decay = check.number("obstacle_metric_decay", **nonneg)
