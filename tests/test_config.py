@@ -108,3 +108,26 @@ def test_an_expert_config_saved_before_the_closing_metric_still_builds():
     del old["goal_damping"]
     with pytest.raises(ConfigError, match=r"expert\.goal_damping is missing"):
         ExpertParams.from_config(old)
+
+
+@pytest.mark.parametrize("overrides, rmp, sector", [
+    ([], "full", "laser"),
+    (["model=rmp", "model.net.rmp_form=obstacle"], "obstacle", "laser"),
+    (["model=depth", "model.net.depth_sector=all"], "full", "all"),
+    (["model=controls", "model.net.depth_sector=all"], "full", "laser"),  # depth head only
+])
+def test_what_the_network_predicts_is_read_the_same_from_a_composed_or_saved_config(
+        overrides, rmp, sector):
+    """The composed config, the plain mapping an exported model stores, and a saved config from
+    before the switches existed all answer the same (the old one with the paper's forms)."""
+    from omegaconf import OmegaConf
+
+    from neural_rmp.config import depth_sector, rmp_form
+
+    cfg = compose("train", overrides)
+    plain = {"model": OmegaConf.to_container(cfg.model, resolve=True)}
+    assert (rmp_form(cfg), depth_sector(cfg)) == (rmp, sector)
+    assert (rmp_form(plain), depth_sector(plain)) == (rmp, sector)
+    for key in ("rmp_form", "depth_sector"):
+        plain["model"]["net"].pop(key, None)
+    assert (rmp_form(plain), depth_sector(plain)) == ("full", "laser")

@@ -21,7 +21,7 @@ from omegaconf import OmegaConf
 from torch.utils.data import Dataset, default_collate
 
 from neural_rmp.camera_views import camera_image_shape, camera_views
-from neural_rmp.config import ConfigError
+from neural_rmp.config import ConfigError, depth_sector, group_file, rmp_form
 from neural_rmp.data.augment import AugmentParams, augment_batch, sample_uniforms
 from neural_rmp.data.labels import Labeller
 from neural_rmp.data.shards import FRAME_DATASETS, ShardError, check_shard, read_manifest
@@ -366,16 +366,14 @@ def dataset_from_config(cfg, augment: bool = True, rounds: Sequence[int] | None 
                         run: str | None = None) -> ShardDataset:
     """The ShardDataset of a composed config (``data``, ``vehicle``, ``expert`` nodes);
     ``rounds`` overrides ``data.rounds``; ``run``: only that DAgger run's rounds ≥ 1."""
-    from neural_rmp.config import group_file
 
     data = cfg.data
     params = (AugmentParams.from_config(data.augment, group_file("data", str(data.name)))
               if augment else AugmentParams(enabled=False))
     if rounds is None and data.rounds is not None:
         rounds = [int(r) for r in data.rounds]
-    net = (cfg.get("model") or {}).get("net") or {}
-    structured = str(net.get("rmp_form", "full")) == "obstacle"
-    full_circle = str(net.get("head")) == "depth" and str(net.get("depth_sector")) == "all"
+    structured = rmp_form(cfg) == "obstacle"
+    full_circle = depth_sector(cfg) == "all"
     dataset = ShardDataset(str(data.dir), Expert.from_config(cfg), params, int(data.seed),
                            rounds, verify=str(data.verify), on_corrupt=str(data.on_corrupt),
                            run=run, obstacle_rmps=structured,

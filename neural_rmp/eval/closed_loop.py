@@ -13,7 +13,7 @@ from tqdm import tqdm
 
 from neural_rmp.agents.heads import METRIC_MODES
 from neural_rmp.agents.learned import LearnedAgent
-from neural_rmp.config import ConfigError
+from neural_rmp.config import ConfigError, rmp_form
 from neural_rmp.eval.metrics import aggregate_runs, mean_over_spaces, summarise, table1_markdown
 from neural_rmp.eval.tensorboard import log_evaluation, run_tensorboard_dir
 from neural_rmp.eval.trajectories import save_results
@@ -79,11 +79,6 @@ def load_learned(cfg: DictConfig, source: str) -> LoadedNetwork | LoadedOnnx:
     return loaded
 
 
-def rmp_form_of(train_cfg: DictConfig) -> str:
-    """What a trained rmp head predicts (``model.net.rmp_form``; ``full`` before it existed)."""
-    return str(train_cfg.model.net.get("rmp_form", "full"))
-
-
 def learned_agent(cfg: DictConfig, world: OpenWorld,
                   loaded: LoadedNetwork | LoadedOnnx) -> LearnedAgent:
     """The learned agent of ``loaded`` driving in ``world`` (with the expert's escape when
@@ -96,7 +91,7 @@ def learned_agent(cfg: DictConfig, world: OpenWorld,
         predictor, head = TorchPredictor(loaded.net, str(cfg.device)), loaded.net.head
     agent = LearnedAgent(predictor, head, expert, angles, expert.vehicle.laser_mount,
                          metric=str(cfg.rmp_metric), dt=world.rollout.params.dt,
-                         rmp_form=rmp_form_of(loaded.cfg))
+                         rmp_form=rmp_form(loaded.cfg))
     if bool(cfg.learned_escape):
         agent.use_escape(world.expert_agent())
     return agent

@@ -7,7 +7,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig
 
 from neural_rmp.camera_views import camera_views
-from neural_rmp.config import ConfigError
+from neural_rmp.config import ConfigError, depth_sector
 from neural_rmp.models.network import NavigationNet
 from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.sim.sensors import LaserParams
@@ -16,13 +16,6 @@ from neural_rmp.sim.sensors import LaserParams
 def view_count(cfg: DictConfig) -> int:
     """How many camera views ``cfg.data.camera`` sets side by side (1 without ``views``)."""
     return len(camera_views(cfg.get("data", {}).get("camera", {}) or {}))
-
-
-def depth_sector(cfg: DictConfig) -> str:
-    """What the depth head of ``cfg.model`` predicts: ``laser`` (the scan; also before the
-    switch existed, and for the other heads) or ``all`` (the scan and the expert's rear beams)."""
-    net = cfg.model.get("net") or {}
-    return str(net.get("depth_sector", "laser")) if str(net.get("head")) == "depth" else "laser"
 
 
 def depth_angles(cfg: DictConfig) -> np.ndarray:

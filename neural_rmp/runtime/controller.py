@@ -38,7 +38,7 @@ from neural_rmp.agents.failsafe import BRAKE_DECEL, brake_controls
 from neural_rmp.agents.heads import controls_from_prediction
 from neural_rmp.camera_views import camera_image_shape
 from neural_rmp.compiled import HAVE_NUMBA
-from neural_rmp.config import human
+from neural_rmp.config import human, rmp_form
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.runtime.model_file import ExportError, read_metadata
 from neural_rmp.runtime.predictors import OnnxPredictor, TensorRTPredictor
@@ -129,7 +129,7 @@ class Controller:
             # without numba the expert's array form is the fast one
             self.expert = Expert(self.expert.vehicle,
                                  dataclasses.replace(self.expert.params, backend="numpy"))
-        self.rmp_form = str(cfg["model"]["net"].get("rmp_form", "full"))
+        self.rmp_form = rmp_form(cfg)
         self.vehicle = self.expert.vehicle
         angles = np.asarray(json.loads(meta["laser_angles"]))
         self.laser = (np.cos(angles), np.sin(angles),
