@@ -77,8 +77,9 @@ def obstacle_sums_buffered(
     np.exp(weight, out=weight)  # w(d) / w_const
     if params.closing_floor != 1.0:  # × s(u·ẋ): (closing − γ) / η is u·ẋ
         approach = np.multiply(dx, velocities[..., :, 0, None], out=ws.get("approach", shape))
-        approach += dy * velocities[..., :, 1, None]
-        approach *= inv / params.closing_speed
+        approach += np.multiply(dy, velocities[..., :, 1, None], out=ws.get("approach_y", shape))
+        approach *= inv
+        approach *= 1.0 / params.closing_speed  # u·ẋ / v_s
         np.clip(approach, 0.0, 1.0, out=approach)
         approach *= 1.0 - params.closing_floor
         approach += params.closing_floor
