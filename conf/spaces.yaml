@@ -29,11 +29,16 @@ novel:              # building types train and holdout never use: for reporting 
   corridor_n1: corridor
   openplan_n1: openplan
   lab_n1: lab
-novel_tuning:       # the novel building types drawn anew: for tuning the expert on them (their SLAM
-                    # maps are in slam_train); never in training data, never reported
+novel_tuning:       # the novel building types drawn anew: for tuning the expert on them (the SLAM
+                    # maps of the first three are in slam_train; any one's as slam_NAME_CM, e.g.
+                    # slam_openplan_t3_10); never in training data, never reported
   corridor_t1: corridor
   openplan_t1: openplan
   lab_t1: lab
+  openplan_t2: openplan   # four more open-plan offices: the type the expert finds hardest
+  openplan_t3: openplan
+  openplan_t4: openplan
+  openplan_t5: openplan
 slam:               # the SLAM-style corpora (neural_rmp/sim/slam.py): each space mapped by a
                     # simulated robot at each resolution (m), as slam_SPACE_CM; rotation, origin
                     # and artefacts drawn from the map's name

@@ -13,7 +13,7 @@ from neural_rmp.config import ConfigError, compose
 from neural_rmp.scene import Scene
 from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, FloorplanError
 from neural_rmp.sim.slam import SlamStyle, draw_slam_map, map_frame
-from neural_rmp.sim.spaces import map_conditioning, named_spaces, resolve_spaces
+from neural_rmp.sim.spaces import map_conditioning, named_spaces, resolve_spaces, slam_map_named
 from neural_rmp.training.driving import ClosedLoopCallback
 
 CLEAN = SlamStyle(resolution=0.05, rotation=0.7, origin=(-13.0, 21.5), pass_through=0.0,
@@ -187,3 +187,18 @@ def test_evaluate_counts_pairs_a_map_cannot_join_as_unreachable(tmp_path):
     rows = metrics["spaces"]["slam_home_01_10"]["rows"]
     assert [r["outcome"] for r in rows] == ["unreachable"] * 3
     assert (tmp_path / "trajectories_slam_home_01_10.png").is_file()
+
+
+def test_any_named_space_has_a_slam_map_by_name_at_any_resolution():
+    """slam_SPACE_CM resolves for spaces the corpus lists not, keeps the reporting rule of its
+    source, and draws the same map as the corpus for a listed name; other names stay errors."""
+    extra, reported = resolve_spaces(["slam_openplan_t3_10", "slam_home_h1_07"])
+    assert (extra.split, extra.slam_of.name) == ("slam_train", "openplan_t3")
+    assert extra.resolution == 0.10
+    assert not extra.reporting_only and extra.conditioning is not None
+    assert reported.split == "slam" and reported.reporting_only and reported.resolution == 0.07
+    listed = named_spaces()["slam_home_01_05"]
+    assert slam_map_named("slam_home_01_05", map_conditioning()) == listed
+    for bad in ("slam_castle_01_10", "slam_home_01_00", "slam_home_01_x"):
+        with pytest.raises(FloorplanError, match="unknown space"):
+            resolve_spaces([bad])

@@ -21,11 +21,11 @@ def test_same_name_same_space_and_different_names_differ():
         generate("x", "castle")
 
 
-def test_registry_has_15_train_5_holdout_3_novel_and_3_novel_tuning_spaces():
+def test_registry_has_15_train_5_holdout_3_novel_and_7_novel_tuning_spaces():
     spaces = registry()
     splits = [s.split for s in spaces.values()]
     assert splits.count("train") == 15 and splits.count("holdout") == 5
-    assert splits.count("novel") == 3 and splits.count("novel_tuning") == 3
+    assert splits.count("novel") == 3 and splits.count("novel_tuning") == 7
     assert {s.style for s in spaces.values()} == set(STYLES)
     assert len(resolve_spaces("holdout")) == 5 and len(resolve_spaces(["train"])) == 15
 

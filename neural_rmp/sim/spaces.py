@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import inspect
+import re
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -169,6 +170,26 @@ def slam_corpus(conditioning: MapConditioning | None = None) -> dict[str, Space]
     return out
 
 
+SLAM_NAME = re.compile(r"slam_(?P<source>.+)_(?P<cm>\d{2,3})")  # slam_SPACE_CM
+
+
+def slam_map_named(name: str, conditioning: MapConditioning) -> Space | None:
+    """``slam_SPACE_CM``, the SLAM-style map of any procedural space of conf/spaces.yaml drawn at
+    CM cm per cell, whether or not the ``slam`` section lists it (split ``slam`` when SPACE is
+    reporting-only, else ``slam_train``); None when ``name`` has another form or SPACE is not a
+    space of the file."""
+    match = SLAM_NAME.fullmatch(name)
+    origin = registry().get(match["source"]) if match else None
+    if origin is None:
+        return None
+    resolution = int(match["cm"]) / 100
+    if resolution <= 0:
+        return None
+    split = "slam" if origin.reporting_only else "slam_train"
+    return Space(name, split, origin.style, resolution, origin.min_passage, slam_of=origin,
+                 conditioning=conditioning)
+
+
 def named_spaces(conditioning: MapConditioning | None = None) -> dict[str, Space]:
     """Every space a name selects: :func:`registry` then :func:`slam_corpus`."""
     return {**registry(), **slam_corpus(conditioning)}
@@ -177,7 +198,8 @@ def named_spaces(conditioning: MapConditioning | None = None) -> dict[str, Space
 def resolve_spaces(selection: str | list[str] | tuple[str, ...],
                    conditioning: MapConditioning | None = None) -> list[Space]:
     """``train``, ``holdout``, ``novel``, ``all`` (train and holdout), ``slam`` /
-    ``slam_train`` (the SLAM-style corpora), space names or paths to ROS map YAML files →
+    ``slam_train`` (the SLAM-style corpora), space names (``slam_SPACE_CM`` too, for any
+    procedural SPACE: :func:`slam_map_named`) or paths to ROS map YAML files →
     spaces; maps conditioned by ``conditioning`` (None: conf/map_conditioning/default.yaml)."""
     conditioning = map_conditioning() if conditioning is None else conditioning
     known = named_spaces(conditioning)
@@ -191,6 +213,8 @@ def resolve_spaces(selection: str | list[str] | tuple[str, ...],
             out += [s for s in known.values() if s.split in ("train", "holdout")]
         elif item in known:
             out.append(known[item])
+        elif (drawn := slam_map_named(item, conditioning)) is not None:
+            out.append(drawn)
         elif item.endswith((".yaml", ".yml")):
             path = Path(item)
             if not path.is_file():
@@ -201,7 +225,8 @@ def resolve_spaces(selection: str | list[str] | tuple[str, ...],
             names = ", ".join(n for n, s in known.items() if s.split in SPLITS)
             raise FloorplanError(f"unknown space {item!r}: expected train, holdout, novel, "
                                  f"novel_tuning, all, slam, slam_train, a name from "
-                                 f"conf/spaces.yaml ({names}, slam_*) or a map .yaml")
+                                 f"conf/spaces.yaml ({names}), slam_SPACE_CM (the SLAM-style "
+                                 f"map of SPACE at CM cm per cell) or a map .yaml")
     return out
 
 
