@@ -27,7 +27,7 @@ min_path_length: 3.0     # m between start and goal along the planned path
 start_heading: uniform   # uniform in [0, 2 pi) (the paper) | path (along the planned path) | behind
 slam_episodes: building  # SLAM maps: start/goal pairs drawn in the building each was made of,
                          # the same whatever the conditioning (pairs the map's planner cannot
-                         # join count as unreachable) | map (drawn on the map as loaded)
+                         # join count as unmapped or unreachable) | map (drawn on the map as loaded)
 start_clearance: null    # m from obstacles for starts and goals (null: vehicle radius + 0.05)
 log_to_run: false        # true: also log the evaluation into the TensorBoard of the train.py
                          # run each checkpoint came from (evaluate/LABEL/... scalars, the table)

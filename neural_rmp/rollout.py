@@ -31,9 +31,11 @@ from neural_rmp.sim.recovery import (
 from neural_rmp.sim.sensors import Camera, Laser
 from neural_rmp.threads import compiled_threads
 
-# unreachable: never ended so by the rollout; an evaluation marks a start/goal pair drawn in
-# the building that a SLAM map's planner cannot join (neural_rmp.scene.Scene.building_episodes)
-OUTCOMES = ("reached", "collision", "stuck", "timeout", "unreachable")
+# unreachable and unmapped: never ended so by the rollout; an evaluation marks a start/goal pair
+# drawn in the building that a SLAM map's planner cannot join (neural_rmp.scene.Scene.
+# building_episodes) unmapped when its start or goal lies where the map shows nothing (the
+# mapping robot never saw it: Scene.off_map), else unreachable
+OUTCOMES = ("reached", "collision", "stuck", "timeout", "unreachable", "unmapped")
 
 
 @dataclass(frozen=True)

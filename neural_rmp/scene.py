@@ -26,6 +26,7 @@ from neural_rmp.config import ConfigError, group_file
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.rollout import Rollout, RolloutParams
 from neural_rmp.sim.episodes import EpisodeSpec, sample_episodes
+from neural_rmp.sim.floorplan import UNKNOWN
 from neural_rmp.sim.planner import NoPathError, Planner, PlannerParams
 from neural_rmp.sim.sensors import Camera, CameraParams, Laser, LaserParams
 from neural_rmp.sim.spaces import Space
@@ -129,6 +130,16 @@ class Scene:
                     joined = False
             out.append((EpisodeSpec(pose, (float(goal[0]), float(goal[1])), path), joined))
         return out
+
+    def off_map(self, spec: EpisodeSpec) -> bool:
+        """Whether the start or goal of ``spec`` (map frame, m) lies where this space's map as
+        written shows nothing: an unknown cell, or off the grid."""
+        plan = self.space.raw_floorplan
+        cells = plan.world_to_cell(np.array([spec.start[:2], spec.goal], dtype=float))
+        inside = plan.inside(cells)
+        if not inside.all():
+            return True
+        return bool((plan.grid[cells[:, 0], cells[:, 1]] == UNKNOWN).any())
 
     @contextmanager
     def open(self, style: str | None = None, camera: CameraParams | None = None,

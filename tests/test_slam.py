@@ -176,6 +176,36 @@ def test_building_episodes_are_the_same_pairs_whatever_the_conditioning():
     assert all(joined for _, joined in on_map)
 
 
+def test_a_pair_with_an_end_the_map_never_saw_counts_as_unmapped_not_unreachable():
+    """An unjoined pair with its goal on an unknown cell (or off the grid) of the map as written
+    is unmapped; one whose ends the map shows is unreachable; old summaries without the
+    outcome still aggregate."""
+    from neural_rmp.eval.closed_loop import with_unreachable
+    from neural_rmp.eval.metrics import aggregate_runs, summarise
+    from neural_rmp.sim.episodes import EpisodeSpec
+
+    cfg = compose("evaluate", [])
+    space = resolve_spaces(["slam_home_01_10"])[0]
+    scene = Scene.from_config(cfg, space)
+    plan = space.raw_floorplan
+    unknown, free = (plan.cell_to_world(np.argwhere(plan.grid == v)[0]) for v in (UNKNOWN, FREE))
+    off_grid = plan.cell_to_world(np.array([-5, -5]))
+
+    def spec(goal):
+        return EpisodeSpec((*free, 0.0), (float(goal[0]), float(goal[1])), np.array([free, goal]))
+
+    pairs = [(spec(unknown), False), (spec(free), False), (spec(off_grid), False)]
+    assert [scene.off_map(p) for p, _ in pairs] == [True, False, True]
+    results = with_unreachable(pairs, [], scene.off_map)
+    assert [r.outcome for r in results] == ["unmapped", "unreachable", "unmapped"]
+    summary = summarise(results, 0.1)
+    assert summary["unmapped"] == 2 / 3 and summary["unreachable"] == 1 / 3
+    old = {k: v for k, v in summary.items() if not k.startswith("unmapped")}
+    both = aggregate_runs([{"spaces": {"m": summary}, "mean": summary},
+                           {"spaces": {"m": old}, "mean": old}])
+    assert both["mean"]["unmapped"] == 1 / 3
+
+
 def test_evaluate_counts_pairs_a_map_cannot_join_as_unreachable(tmp_path):
     from neural_rmp.eval.closed_loop import evaluate
 

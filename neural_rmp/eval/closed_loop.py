@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -136,7 +137,7 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
         bar.close()
         for result, guarded in zip(driven, getattr(agent, "guarded", ()), strict=False):
             result.guarded_steps = int(guarded)
-    results = with_unreachable(pairs, driven)
+    results = with_unreachable(pairs, driven, scene.off_map)
     if film is not None:  # the film numbers the driven episodes
         write_films(film, space, driven, expert, camera_params, params.dt, out_dir,
                     str(cfg.agent))
@@ -174,14 +175,21 @@ def evaluation_episodes(cfg: DictConfig, space: Space, scene: Scene
     return [(spec, True) for spec in scene.episodes(*args)]
 
 
-def with_unreachable(pairs: list[tuple[EpisodeSpec, bool]], driven: list[EpisodeResult]
+def with_unreachable(pairs: list[tuple[EpisodeSpec, bool]], driven: list[EpisodeResult],
+                     off_map: Callable[[EpisodeSpec], bool] | None = None
                      ) -> list[EpisodeResult]:
-    """The results of all ``pairs`` in order: ``driven`` for those joined, an ``unreachable``
-    result (no step driven) for the others."""
+    """The results of all ``pairs`` in order: ``driven`` for those joined, a result with no
+    step driven for the others — ``unmapped`` where ``off_map`` says the pair has an end where
+    the map shows nothing, else ``unreachable``."""
     rest = iter(driven)
-    return [next(rest) if joined else
-            EpisodeResult(spec, "unreachable", 0, 0.0, np.array([spec.start], dtype=float))
-            for spec, joined in pairs]
+    out = []
+    for spec, joined in pairs:
+        if joined:
+            out.append(next(rest))
+            continue
+        outcome = "unmapped" if off_map is not None and off_map(spec) else "unreachable"
+        out.append(EpisodeResult(spec, outcome, 0, 0.0, np.array([spec.start], dtype=float)))
+    return out
 
 
 def write_films(film, space: Space, results, expert: Expert, camera: CameraParams, dt: float,

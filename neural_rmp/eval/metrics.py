@@ -53,12 +53,14 @@ def summarise(results: Sequence[EpisodeResult], dt: float) -> dict:
 def mean_over_spaces(spaces: dict[str, dict]) -> dict:
     """Unweighted mean over spaces of each fraction and SPL (the paper's 'mean' column), plus
     the pooled fractions with their intervals."""
-    mean: dict = {k: float(np.mean([s[k] for s in spaces.values()])) for k in (*OUTCOMES, "spl")}
+    # summaries written before an outcome existed count none of it
+    mean: dict = {k: float(np.mean([s.get(k, 0.0) for s in spaces.values()]))
+                  for k in (*OUTCOMES, "spl")}
     total = sum(s["episodes"] for s in spaces.values())
     mean["episodes"] = total
     mean["guarded_steps"] = int(sum(s.get("guarded_steps", 0) for s in spaces.values()))
     for outcome in OUTCOMES:
-        k = sum(round(s[outcome] * s["episodes"]) for s in spaces.values())
+        k = sum(round(s.get(outcome, 0.0) * s["episodes"]) for s in spaces.values())
         mean[f"{outcome}_ci95"] = list(wilson_interval(k, total))
     return mean
 
@@ -74,13 +76,13 @@ def aggregate_runs(runs: Sequence[dict]) -> dict:
     def combine(items: list[dict]) -> dict:
         out: dict = {"runs": len(items), "episodes": sum(int(i["episodes"]) for i in items)}
         for key in (*OUTCOMES, "spl"):
-            values = np.array([float(i[key]) for i in items])
+            values = np.array([float(i.get(key, 0.0)) for i in items])
             out[key] = float(values.mean())
             out[f"{key}_std"] = float(values.std(ddof=1)) if len(values) > 1 else 0.0
         for key in OUTCOMES:
-            counts = [round(float(i[key]) * int(i["episodes"])) for i in items]
+            counts = [round(float(i.get(key, 0.0)) * int(i["episodes"])) for i in items]
             out[f"{key}_pooled_ci95"] = list(wilson_interval(sum(counts), out["episodes"]))
-            lo, hi = mean_interval([float(i[key]) for i in items])
+            lo, hi = mean_interval([float(i.get(key, 0.0)) for i in items])
             out[f"{key}_runs_ci95"] = [max(0.0, lo), min(1.0, hi)]
         return out
 
@@ -90,7 +92,8 @@ def aggregate_runs(runs: Sequence[dict]) -> dict:
             "checkpoints": [r.get("ckpt") for r in runs],
             "spaces": {n: combine([r["spaces"][n] for r in runs]) for n in names},
             "mean": combine([r["mean"] for r in runs]),
-            "per_run_mean": [{k: r["mean"][k] for k in (*OUTCOMES, "spl")} for r in runs]}
+            "per_run_mean": [{k: r["mean"].get(k, 0.0) for k in (*OUTCOMES, "spl")}
+                             for r in runs]}
 
 
 def _cell(s: dict) -> str:

@@ -16,7 +16,7 @@ import numpy as np
 from matplotlib.patches import Circle, FancyArrow, Polygon
 
 OUTCOME_COLOURS = {"reached": "tab:green", "collision": "tab:red", "timeout": "tab:orange",
-                   "stuck": "tab:orange", "unreachable": "tab:grey"}
+                   "stuck": "tab:orange", "unreachable": "tab:grey", "unmapped": "tab:grey"}
 
 
 def draw_shapes(ax: plt.Axes, segments: np.ndarray, discs: np.ndarray) -> None:
