@@ -366,7 +366,6 @@ def dataset_from_config(cfg, augment: bool = True, rounds: Sequence[int] | None 
                         run: str | None = None) -> ShardDataset:
     """The ShardDataset of a composed config (``data``, ``vehicle``, ``expert`` nodes);
     ``rounds`` overrides ``data.rounds``; ``run``: only that DAgger run's rounds ≥ 1."""
-
     data = cfg.data
     params = (AugmentParams.from_config(data.augment, group_file("data", str(data.name)))
               if augment else AugmentParams(enabled=False))
