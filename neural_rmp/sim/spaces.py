@@ -14,7 +14,7 @@ import argparse
 import hashlib
 import inspect
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 from pathlib import Path
 
@@ -147,6 +147,15 @@ def registry() -> dict[str, Space]:
 SLAM_SPLITS = {"slam": "spaces", "slam_train": "tuning"}  # split: its list in spaces.yaml
 
 
+def slam_space(origin: Space, resolution: float, split: str,
+               conditioning: MapConditioning) -> Space:
+    """``slam_SPACE_CM``: the SLAM-style map of procedural space ``origin`` at ``resolution``
+    m per cell, in ``split``, conditioned by ``conditioning`` on load."""
+    name = f"slam_{origin.name}_{round(100 * float(resolution)):02d}"
+    return Space(name, split, origin.style, float(resolution), origin.min_passage,
+                 slam_of=origin, conditioning=conditioning)
+
+
 def slam_corpus(conditioning: MapConditioning | None = None) -> dict[str, Space]:
     """The SLAM-style maps of conf/spaces.yaml's ``slam`` section, ``slam_SPACE_CM``: split
     ``slam`` (of holdout and novel spaces, for reporting) and ``slam_train`` (of train spaces, for
@@ -163,10 +172,8 @@ def slam_corpus(conditioning: MapConditioning | None = None) -> dict[str, Space]
                 raise FloorplanError(f"{config_dir() / 'spaces.yaml'}: slam.{key} names "
                                      f"{source!r}, not a space of the file")
             for resolution in corpus.get("resolutions", []):
-                name = f"slam_{source}_{round(100 * float(resolution)):02d}"
-                out[name] = Space(name, split, origin.style, float(resolution),
-                                  origin.min_passage, slam_of=origin,
-                                  conditioning=conditioning)
+                space = slam_space(origin, resolution, split, conditioning)
+                out[space.name] = space
     return out
 
 
@@ -186,8 +193,7 @@ def slam_map_named(name: str, conditioning: MapConditioning) -> Space | None:
     if resolution <= 0:
         return None
     split = "slam" if origin.reporting_only else "slam_train"
-    return Space(name, split, origin.style, resolution, origin.min_passage, slam_of=origin,
-                 conditioning=conditioning)
+    return replace(slam_space(origin, resolution, split, conditioning), name=name)
 
 
 def named_spaces(conditioning: MapConditioning | None = None) -> dict[str, Space]:
