@@ -1,9 +1,11 @@
 """Scripted scenarios: small analytic worlds the expert drives through without a simulator.
 
 Each scenario is a set of walls and discs (world frame, m), a start pose and a list of
-waypoints. A laser is cast analytically (docs/reference.md §6 geometry), the expert decides, the car
-is integrated at dt, and the footprint (the outline through the control points) is tested for
-contact. Used by the main job's demo and by behaviour tests (the paper's Fig. 5).
+waypoints. A laser is cast analytically (docs/reference.md §6 geometry; an expert with
+``rear_sensing=map`` also sees its blind sector, the world being its own map), the expert
+decides, the car is integrated at dt, and the footprint (the outline through the control
+points) is tested for contact. Used by the main job's demo and by behaviour tests (the
+paper's Fig. 5).
 """
 
 from __future__ import annotations
@@ -83,13 +85,23 @@ def footprint(expert: Expert, state: CarState) -> np.ndarray:
     return state.to_world_frame(pts)
 
 
+def scan_angles(expert: Expert, laser: LaserParams) -> np.ndarray:
+    """Bearings of the beams the expert sees, robot frame, rad: the laser's, and with
+    ``rear_sensing=map`` its ``rear_beams`` continuing them through the blind sector (a scripted
+    world is its own map, as a building's map is for the closed loop)."""
+    if expert.params.rear_sensing != "map":
+        return laser.angles
+    return np.concatenate((laser.angles, laser.blind_sector_angles(expert.params.rear_beams)))
+
+
 def scan_obstacles(expert: Expert, state: CarState, shapes: Shapes2D,
                    laser: LaserParams) -> np.ndarray:
-    """Laser end points in the robot frame (..., R, 2) for cars at ``state``."""
+    """Beam end points in the robot frame (..., R, 2) for cars at ``state``, R the bearings of
+    :func:`scan_angles`."""
     mx, my = expert.vehicle.laser_mount
     c, s = np.cos(state.theta), np.sin(state.theta)
     origin = np.stack((state.x + c * mx - s * my, state.y + s * mx + c * my), axis=-1)
-    angles = laser.angles
+    angles = scan_angles(expert, laser)
     ranges = cast_rays(origin, state.theta[..., None] + angles, shapes, laser.max_range)
     return np.stack((mx + ranges * np.cos(angles), my + ranges * np.sin(angles)), axis=-1)
 

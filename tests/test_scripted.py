@@ -92,6 +92,37 @@ def test_closing_metric_threads_gaps_the_distance_metric_stops_before():
     assert outcomes[1.0].count("timeout") >= 3
 
 
+def _bent_throat(width: float):
+    """A room whose top wall (y = width / 2) and a box's top edge (y = −width / 2, from x = 0)
+    leave a throat ``width`` m wide and 4 m long, entered from the room below-left on a bend —
+    the mouth of an alley that a 0.10 m SLAM map draws narrower than the room it leads to."""
+    from neural_rmp.geometry2d import Shapes2D
+
+    h = width / 2
+    return Shapes2D(np.concatenate((Shapes2D.box(-4.0, -4.0, 4.0, h),
+                                    Shapes2D.box(0.0, -2.0, 4.0, -h))), np.zeros((0, 3)))
+
+
+def test_building_expert_threads_a_bent_throat():
+    """expert=building (closing metric, blind sector cast on the map): into a 0.5 m throat (0.17 m
+    to spare per side) that the car must turn into at its mouth, from 6 starts below-left of it,
+    it reaches the far end every time without contact; the default expert (distance metric
+    alone) stalls at the mouth or touches its corner in most of them."""
+    from neural_rmp.scripted import Scenario
+
+    waypoints = np.array([[-0.4, -0.05], [2.5, 0.0]])  # the mouth, then 2.5 m into the throat
+    starts = [(-2.0, -2.5, th) for th in (0.6, 0.9, 1.2)] + \
+        [(-2.5, -1.0, th) for th in (0.0, 0.4)] + [(-1.0, -3.0, 1.4)]
+    outcomes = {}
+    for name in ("building", "default"):
+        expert = make_expert(f"expert={name}")
+        outcomes[name] = [run_scenario(expert, Scenario("throat", _bent_throat(0.5), start,
+                                                        waypoints, switch_distance=0.3),
+                                       max_steps=600).outcome for start in starts]
+    assert outcomes["building"] == ["reached"] * len(starts)
+    assert outcomes["default"].count("reached") <= 2
+
+
 def test_main_job_writes_plot_and_summary(tmp_path):
     out = tmp_path / "run"
     result = subprocess.run(
