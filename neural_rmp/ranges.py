@@ -219,6 +219,8 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     ("expert.obstacle_cutoff", Range(low=0, low_open=True, optional=True)),
     ("expert.obstacle_closing_floor", PROBABILITY),
     ("expert.obstacle_closing_speed", POSITIVE),
+    ("expert.obstacle_surface_jump", POSITIVE),
+    ("expert.obstacle_surface_length", POSITIVE),
     ("expert.head_damping", Range(low=0, low_open=True, optional=True)),
     ("expert.reverse_speed_limit", Range(low=0, low_open=True, optional=True)),
     ("expert.goal_epsilon", POSITIVE),

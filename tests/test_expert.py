@@ -140,6 +140,7 @@ def test_extra_keep_right_rmp_moves_the_car_right():
     ("expert=default", "vehicle=rccar", "expert.jacobian=exact"),
     ("expert=reference", "vehicle=minirccar", "expert.jacobian=exact"),
     ("expert=default", "vehicle=minirccar", "expert.obstacle_closing_floor=0.2"),
+    ("expert=building", "expert.obstacle_surface=scan", "expert.obstacle_surface_jump=2.0"),
 ])
 def test_fused_backend_equals_the_array_form(overrides, rng):
     arrays = make_expert(*overrides, "expert.backend=numba")

@@ -182,6 +182,57 @@ def test_closing_factor_weighs_each_obstacle_by_how_fast_the_point_closes_on_it(
     np.testing.assert_allclose(at_rest[0], 0.2 * paper[0], rtol=1e-12)
 
 
+@pytest.mark.parametrize("form", sorted(FAST_FORMS))
+def test_fast_obstacle_sums_with_surface_normals_equal_the_plain_formula(rng, form):
+    """Weights for a mask, surface normals on some points (zero on the others), the closing
+    metric on: the fast forms equal the plain formula."""
+    from dataclasses import replace
+
+    closing = replace(OBSTACLE, closing_floor=0.2, closing_speed=0.3)
+    points = rng.uniform(-0.2, 0.2, size=(9, 2))
+    velocities = rng.normal(scale=0.5, size=(4, 3, 9, 2))
+    obstacles = rng.uniform(-3, 3, size=(4, 3, 50, 2))
+    weights = rng.uniform(0.0, 3.0, size=(4, 3, 50))
+    angle = rng.uniform(-np.pi, np.pi, size=(4, 3, 50))
+    normals = np.stack((np.cos(angle), np.sin(angle)), -1) * (rng.uniform(size=(4, 3, 50, 1)) < 0.7)
+    gains = rng.uniform(0.5, 25.0, size=9)
+    f_plain, m_plain = obstacle_rmp(points, velocities, obstacles, gains, weights, closing,
+                                    normals)
+    fast = FAST_FORMS[form]
+    f_fast, m_fast = (fast(points, velocities, obstacles, gains, weights, closing, None, normals)
+                      if form == "buffered" else
+                      fast(points, velocities, obstacles, gains, weights, closing, normals))
+    np.testing.assert_allclose(f_fast, f_plain, rtol=1e-11, atol=1e-14)
+    np.testing.assert_allclose(m_fast, m_plain, rtol=1e-11, atol=1e-14)
+
+
+def test_surface_normal_measures_the_closing_speed(rng):
+    """A point whose surface normal is square to a control point's velocity is one it does not
+    close on: its terms are those of the control point at rest. A normal along the line to the
+    point (either sign) closes as fast as the point itself does."""
+    from dataclasses import replace
+
+    closing = replace(OBSTACLE, closing_floor=0.2, closing_speed=0.3, epsilon=1e-12)  # u unit
+    points = np.array([[0.1, 0.05]])
+    velocities = rng.normal(scale=0.4, size=(20, 1, 2))
+    bearing = rng.uniform(-np.pi, np.pi, size=(20, 1))
+    obstacles = points + rng.uniform(0.3, 1.0, size=(20, 1, 1)) * np.stack(
+        (np.cos(bearing), np.sin(bearing)), -1)
+    square = np.stack((-velocities[:, 0, 1], velocities[:, 0, 0]), -1)[:, None, :]
+    square /= np.linalg.norm(square, axis=-1, keepdims=True)
+    gains = np.array([3.0])
+    got = obstacle_rmp(points, velocities, obstacles, gains, None, closing, square)
+    rest = obstacle_rmp(points, np.zeros_like(velocities), obstacles, gains, None, closing)
+    np.testing.assert_allclose(got[0], rest[0], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(got[1], rest[1], rtol=1e-12, atol=1e-15)
+    line = obstacles - points
+    line /= -np.linalg.norm(line, axis=-1, keepdims=True)  # pointing away: turned toward it
+    got = obstacle_rmp(points, velocities, obstacles, gains, None, closing, line)
+    plain = obstacle_rmp(points, velocities, obstacles, gains, None, closing)
+    np.testing.assert_allclose(got[0], plain[0], rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(got[1], plain[1], rtol=1e-9, atol=1e-15)
+
+
 def test_obstacle_cutoff_leaves_out_exactly_the_far_points(rng):
     from dataclasses import replace
 

@@ -16,6 +16,11 @@ obstacle_cutoff: null          # m: obstacle points further from a control point
 obstacle_closing_floor: 1.0    # s0: each obstacle point's metric x s0 + (1 - s0) clip(u.xdot / v_s, 0, 1),
                                # u.xdot the point's speed toward it (1: distance alone, the paper)
 obstacle_closing_speed: 0.3    # v_s, m/s: closing at this speed or faster weighs in full
+obstacle_surface: points       # points (each obstacle point on its own, the paper) | scan (the scan's
+                               # points read as surfaces: weighed by the surface length each stands for,
+                               # closing speed along the surface normal)
+obstacle_surface_jump: 0.15    # m: neighbouring scan points further apart lie on different surfaces
+obstacle_surface_length: 0.03  # m: the surface length a point of weight 1 stands for
 rcond: 1.0e-15                 # relative pseudo-inverse cut-off (numpy.linalg.pinv's default)
 backend: fused                 # fused (the whole solve compiled per car; with extra_rmps: numba) |
                                # numba (arrays, compiled obstacle sums) | numpy: equal to rounding

@@ -8,6 +8,8 @@ in the band the car sweeps along the circle its steering drives.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from neural_rmp.compiled import HAVE_NUMBA, njit
@@ -26,7 +28,7 @@ def nearest_in_strip(obstacles: np.ndarray, valid: np.ndarray | None, half_width
             inside &= np.asarray(valid, dtype=bool)
         return np.where(inside, along, np.inf).min(axis=-1, initial=np.inf)
     batch = pts.shape[:-2]
-    cars = int(np.prod(batch, dtype=np.int64))
+    cars = math.prod(batch)
     flat = np.ascontiguousarray(pts.reshape(cars, pts.shape[-2], 2))
     mask = (np.ones((1, 1), np.bool_) if valid is None else
             np.ascontiguousarray(np.broadcast_to(valid, pts.shape[:-1]).reshape(flat.shape[:2]),

@@ -21,7 +21,7 @@ import numpy as np
 
 from neural_rmp.compiled import njit, prange
 from neural_rmp.rmp.algebra import ABS_TINY
-from neural_rmp.rmp.obstacle_sums import point_obstacle_sums
+from neural_rmp.rmp.obstacle_sums import flat_normals, point_obstacle_sums
 from neural_rmp.threads import pick
 
 # consts: the decision's scalar constants
@@ -53,8 +53,9 @@ def _solve_sym2(a, q, c, fx, fy, rcond):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True)
-def _decide_car(consts, table, steering, yaw_rate, velocity, obstacles, mask, has_mask, goal,
-                goal_on, accel_out, metric_out, controls, raw, b):  # pragma: no cover
+def _decide_car(consts, table, steering, yaw_rate, velocity, obstacles, mask, has_mask, normals,
+                has_normals, goal, goal_on, accel_out, metric_out, controls, raw,
+                b):  # pragma: no cover
     """Car b: per-point RMPs into accel_out (B, P, 2) and metric_out (B, P, 2, 2), controls
     [v̇, ψ̇] into raw (B, 2) and, with ψ̇ clipped, into controls (B, 2)."""
     head_index = int(consts[C_HEAD_INDEX])
@@ -113,7 +114,8 @@ def _decide_car(consts, table, steering, yaw_rate, velocity, obstacles, mask, ha
         c = active
         if table[i, T_AVOID] != 0.0:  # obstacle RMP sums (obstacle_sums.point_obstacle_sums)
             sfx, sfy, s11, s12, s22 = point_obstacle_sums(
-                obstacles, mask, has_mask, b, px, py, damping * vx, damping * vy,
+                obstacles, mask, has_mask, normals, has_normals, b, px, py, damping * vx,
+                damping * vy,
                 -repel_gain * w_const * table[i, T_OBSTACLE_GAIN], repel_gain, offset, epsilon,
                 decay, cutoff2, vx / closing_speed, vy / closing_speed, closing_floor)
             fx += sfx
@@ -206,13 +208,15 @@ def pack_decision(vehicle, params, obstacle, head_damping: float, goal_weight: n
 
 def decide(consts: np.ndarray, table: np.ndarray, steering: np.ndarray, yaw_rate: np.ndarray,
            local_velocity: np.ndarray, obstacles: np.ndarray | None, goal: np.ndarray,
-           goal_on: np.ndarray, obstacle_mask: np.ndarray | None):
+           goal_on: np.ndarray, obstacle_mask: np.ndarray | None,
+           normals: np.ndarray | None = None):
     """(accel (..., P, 2), metric (..., P, 2, 2), controls (..., 2), raw (..., 2)) of the expert
     packed in (``consts``, ``table``) (:func:`pack_decision`; no extra RMPs) for the batch
     (...,): steering ψ rad, yaw_rate ω rad/s, local_velocity (..., 2) m/s, obstacles
-    (..., M, 2) m, goal (..., 2) m finite, goal_on (...,) in {0, 1}, obstacle_mask (..., M)."""
+    (..., M, 2) m, goal (..., 2) m finite, goal_on (...,) in {0, 1}, obstacle_mask (..., M)
+    (bool or weights), the obstacle points' surface normals (..., M, 2) or None."""
     batch = np.shape(yaw_rate)
-    cars = int(np.prod(batch, dtype=np.int64))
+    cars = math.prod(batch)
     k = table.shape[0]
     if obstacles is None:
         obstacles = np.zeros((*batch, 0, 2))
@@ -237,7 +241,9 @@ def decide(consts: np.ndarray, table: np.ndarray, steering: np.ndarray, yaw_rate
     controls = np.empty((cars, 2))
     raw = np.empty((cars, 2))
     solve = pick(_decide_serial, _decide_parallel)
+    normals_flat, has_normals = flat_normals(normals, batch, m)
     solve(consts, table, flat(steering), flat(yaw_rate), flat(local_velocity, 2), obstacles, mask,
-          has_mask, flat(goal, 2), flat(goal_on), accel, metric, controls, raw)
+          has_mask, normals_flat, has_normals, flat(goal, 2), flat(goal_on), accel, metric,
+          controls, raw)
     return (accel.reshape(*batch, k, 2), metric.reshape(*batch, k, 2, 2),
             controls.reshape(*batch, 2), raw.reshape(*batch, 2))

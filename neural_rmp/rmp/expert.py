@@ -32,6 +32,7 @@ from neural_rmp.rmp.decision import decide, pack_decision
 from neural_rmp.rmp.expert_params import ExpertParams
 from neural_rmp.rmp.leaves import LeafInputs, ObstacleParams, goal_rmp, heading_rmp
 from neural_rmp.rmp.obstacle_sums import Workspace, obstacle_sums_buffered, obstacle_sums_compiled
+from neural_rmp.rmp.scan_surfaces import scan_surfaces
 from neural_rmp.rmp.vehicle import Vehicle
 
 TURN_TARGET = (0.8, 0.8)  # m, robot frame: where a forward turn-round steers (side mirrored)
@@ -139,7 +140,9 @@ class Expert:
                        ) -> tuple[np.ndarray, np.ndarray]:
         """The natural forms (force (..., P, 2), metric (..., P, 2, 2)) of the obstacle RMPs,
         summed over the obstacle points, at every control point (zero at points without
-        obstacle RMPs): the part of the expert's decision that needs to see the obstacles."""
+        obstacle RMPs): the part of the expert's decision that needs to see the obstacles.
+        With ``obstacle_surface=scan`` the points are in beam order and read as surfaces
+        (:meth:`obstacle_weights`)."""
         v, p = self.vehicle, self.params
         yaw_rate = np.asarray(yaw_rate, dtype=float)
         velocities = point_velocities(v.points, local_velocity, yaw_rate)
@@ -147,14 +150,27 @@ class Expert:
         metric = np.zeros((*yaw_rate.shape, v.num_points, 2, 2))
         if obstacles is not None and obstacles.shape[-2] > 0 and self._obstacle_index.size:
             idx = self._obstacle_index
-            args = (self._obstacle_points, velocities[..., idx, :],
-                    np.asarray(obstacles, dtype=float), self._obstacle_gain, obstacle_mask,
-                    self._obstacle_params)
-            f_obs, m_obs = (obstacle_sums_buffered(*args, self._workspace)
-                            if p.backend == "numpy" else obstacle_sums_compiled(*args))
+            obstacles = np.asarray(obstacles, dtype=float)
+            weight, normals = self.obstacle_weights(obstacles, obstacle_mask)
+            args = (self._obstacle_points, velocities[..., idx, :], obstacles,
+                    self._obstacle_gain, weight, self._obstacle_params)
+            if p.backend == "numpy":
+                f_obs, m_obs = obstacle_sums_buffered(*args, self._workspace, normals)
+            else:
+                f_obs, m_obs = obstacle_sums_compiled(*args, normals)
             force[..., idx, :] = f_obs
             metric[..., idx, :, :] = m_obs
         return force, metric
+
+    def obstacle_weights(self, obstacles: np.ndarray, mask: np.ndarray | None
+                         ) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """(weight (..., M) or the mask, surface normals (..., M, 2) or None) of obstacle
+        points (..., M, 2): with ``obstacle_surface=scan`` from :func:`scan_surfaces`, else the
+        mask as it is and no normals (each point on its own)."""
+        p = self.params
+        if p.obstacle_surface != "scan":
+            return mask, None
+        return scan_surfaces(obstacles, mask, p.obstacle_surface_jump, p.obstacle_surface_length)
 
     def obstacle_rmps(self, yaw_rate: np.ndarray, local_velocity: np.ndarray,
                       obstacles: np.ndarray | None, obstacle_mask: np.ndarray | None = None
@@ -271,9 +287,11 @@ class Expert:
             waypoint = self.turn_round(waypoint, obstacles, obstacle_mask)
         if self.params.backend == "fused" and not self.params.extra_rmps:
             goal, goal_on = _goal(waypoint, has_goal, np.shape(yaw_rate))
+            weight, normals = (obstacle_mask, None) if obstacles is None else \
+                self.obstacle_weights(np.asarray(obstacles, dtype=float), obstacle_mask)
             accel, metric, controls, raw = decide(*self._decision, steering, yaw_rate,
                                                   local_velocity, obstacles, goal, goal_on,
-                                                  obstacle_mask)
+                                                  weight, normals)
             controls = self.limit_controls(controls, local_velocity[..., 0], yaw_rate)
             return ExpertOutput(accel, metric, controls, raw)
         accel, metric = self.point_rmps(steering, yaw_rate, local_velocity, obstacles, waypoint,

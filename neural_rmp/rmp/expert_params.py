@@ -18,8 +18,11 @@ from neural_rmp.rmp.leaves import ExtraRMP
 BACKENDS = ("numba", "numpy", "fused")
 GUARD_PATHS = ("strip", "arc")
 REAR_SENSING = ("none", "map", "memory", "seen")
+OBSTACLE_SURFACES = ("points", "scan")
 # keys newer than some saved configs (checkpoints, exported models): the value before them
-ADDED_KEYS = {"obstacle_closing_floor": 1.0, "obstacle_closing_speed": 0.3}
+ADDED_KEYS = {"obstacle_closing_floor": 1.0, "obstacle_closing_speed": 0.3,
+              "obstacle_surface": "points", "obstacle_surface_jump": 0.15,
+              "obstacle_surface_length": 0.03}
 
 
 @dataclass(frozen=True)
@@ -35,6 +38,11 @@ class ExpertParams:
     point's metric is scaled by s₀ + (1 − s₀) clip(u·ẋ / v_s, 0, 1), u·ẋ the control point's
     speed toward it (1: the paper's metric of distance alone; below 1, obstacles the car is not
     closing on weigh less, so it creeps through gaps it would stop before);
+    obstacle_surface: ``points`` (each obstacle point on its own, the paper) or ``scan`` (the
+    points, in beam order, read as surfaces: weighed by the length of surface each stands for
+    over obstacle_surface_length m, closing measured along the surface normal; neighbours
+    further apart than obstacle_surface_jump m are on different surfaces;
+    ``rmp.scan_surfaces``; needs rear_sensing ``none`` or ``map``);
     rcond: relative pseudo-inverse cut-off; backend: ``fused`` (the whole decision compiled per
     car, ``rmp.decision``; with extra_rmps, Python leaves, it falls back to ``numba``), ``numba``
     (array form, compiled obstacle sums) or ``numpy`` (all arrays): equal to rounding;
@@ -79,6 +87,9 @@ class ExpertParams:
     obstacle_cutoff: float | None = None
     obstacle_closing_floor: float = 1.0
     obstacle_closing_speed: float = 0.3
+    obstacle_surface: str = "points"
+    obstacle_surface_jump: float = 0.15
+    obstacle_surface_length: float = 0.03
     rcond: float = algebra.DEFAULT_RCOND
     backend: str = "fused"
     rear_sensing: str = "none"
@@ -126,6 +137,11 @@ class ExpertParams:
         if check.number("obstacle_closing_floor", nonnegative=True) > 1.0:
             raise check.fail("obstacle_closing_floor", "must be at most 1 (1: the metric of "
                              f"distance alone), got {human(check.get('obstacle_closing_floor'))}")
+        surface = check.choice("obstacle_surface", OBSTACLE_SURFACES)
+        if surface == "scan" and check.get("rear_sensing") in ("memory", "seen"):
+            raise check.fail("obstacle_surface", "scan needs the obstacle points in beam order: "
+                             "rear_sensing none or map, got rear_sensing "
+                             f"{check.get('rear_sensing')}")
         return cls(
             name=name,
             jacobian=check.choice("jacobian", JACOBIAN_MODES),  # type: ignore[arg-type]
@@ -141,6 +157,9 @@ class ExpertParams:
             obstacle_cutoff=check.optional_number("obstacle_cutoff", positive=True),
             obstacle_closing_floor=check.number("obstacle_closing_floor", nonnegative=True),
             obstacle_closing_speed=check.number("obstacle_closing_speed", positive=True),
+            obstacle_surface=surface,
+            obstacle_surface_jump=check.number("obstacle_surface_jump", positive=True),
+            obstacle_surface_length=check.number("obstacle_surface_length", positive=True),
             rcond=check.number("rcond", **pos),
             backend=check.choice("backend", BACKENDS),
             rear_sensing=check.choice("rear_sensing", REAR_SENSING),

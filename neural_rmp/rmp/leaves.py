@@ -90,6 +90,7 @@ def obstacle_rmp(
     point_gain: np.ndarray,
     obstacle_mask: np.ndarray | None,
     params: ObstacleParams,
+    normals: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Sum over obstacle points o of the obstacle RMP on each of K control points.
 
@@ -99,8 +100,12 @@ def obstacle_rmp(
     how fast it closes on the obstacle (RMPflow's velocity-dependent collision metric; s₀ =
     ``closing_floor``, v_s = ``closing_speed``; s₀ = 1: s = 1). points (K, 2) carry obstacle
     RMPs, velocities (..., K, 2) theirs, point_gain (K,) the per-point obstacle acceleration
-    gain; obstacles (..., M, 2); obstacle_mask (..., M) marks valid points (None: all). Since
-    h ∥ u, the natural force is M a = w s a. Returns force (..., K, 2) and metric (..., K, 2, 2).
+    gain; obstacles (..., M, 2); obstacle_mask (..., M) marks valid points (None: all) or, as
+    floats, weighs them. ``normals`` (..., M, 2) (``expert.obstacle_surface=scan``,
+    :mod:`neural_rmp.rmp.scan_surfaces`): where a point's is non-zero, u·ẋ in the closing term
+    and in s becomes n̂·ẋ, n̂ its unit normal turned toward the obstacle (the speed at which the
+    control point closes on the surface there). Since h ∥ u, the natural force is M a = w s a.
+    Returns force (..., K, 2) and metric (..., K, 2, 2).
 
     The plain statement of the formula; the expert runs the equal fast forms of
     :mod:`neural_rmp.rmp.obstacle_sums`.
@@ -110,6 +115,11 @@ def obstacle_rmp(
     d = np.hypot(delta[..., 0], delta[..., 1])                               # (..., K, M)
     u = delta / (d + p.epsilon)[..., None]
     approach = np.einsum("...kmj,...kj->...km", u, velocities)               # u·ẋ, m/s
+    if normals is not None:
+        n = np.broadcast_to(normals[..., None, :, :], delta.shape)           # (..., K, M, 2)
+        toward = np.sign(np.einsum("...kmj,...kmj->...km", n, delta))       # n̂ = ± n
+        along_normal = toward * np.einsum("...kmj,...kj->...km", n, velocities)
+        approach = np.where(np.any(n != 0.0, axis=-1), along_normal, approach)
     closing = p.offset + p.damping * approach
     a = (-p.repel_gain / (d + p.epsilon * p.repel_gain) * closing
          * point_gain[:, None])[..., None] * u                               # (..., K, M, 2)

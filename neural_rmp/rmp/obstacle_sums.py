@@ -19,6 +19,7 @@ from neural_rmp.compiled import njit
 from neural_rmp.rmp.leaves import ObstacleParams
 
 TINY_DIST2 = 1e-300  # m²: an obstacle exactly on a control point has no direction, metric 0
+NO_NORMALS = np.zeros((1, 1, 2))  # the compiled kernels' placeholder when points have no normals
 
 
 class Workspace:
@@ -46,6 +47,7 @@ def obstacle_sums_buffered(
     obstacle_mask: np.ndarray | None,
     params: ObstacleParams,
     workspace: Workspace | None = None,
+    normals: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`neural_rmp.rmp.leaves.obstacle_rmp` with every (..., K, M) operation writing into
     a reused buffer of ``workspace`` (arguments and results as there; ``expert.backend=numpy``)."""
@@ -69,6 +71,14 @@ def obstacle_sums_buffered(
     np.multiply(dx, damped[..., :, 0, None], out=buf)
     closing += buf
     closing *= inv
+    along_normal = None
+    if normals is not None:  # n̂·ẋ where a point has a surface normal, n̂ turned toward it
+        n = normals[..., None, :, :]                                       # (..., 1, M, 2)
+        toward = np.sign(dx * n[..., 0] + dy * n[..., 1])
+        along_normal = toward * (n[..., 0] * velocities[..., :, 0, None]
+                                 + n[..., 1] * velocities[..., :, 1, None])
+        has_normal = np.broadcast_to(np.any(normals != 0.0, axis=-1)[..., None, :], shape)
+        np.copyto(closing, damping * along_normal, where=has_normal)
     closing += offset  # γ + η u·ẋ
     np.add(dist, epsilon * repel_gain, out=buf)
     np.divide((-repel_gain * w_const * point_gain)[:, None], buf, out=buf)
@@ -79,6 +89,8 @@ def obstacle_sums_buffered(
         approach = np.multiply(dx, velocities[..., :, 0, None], out=ws.get("approach", shape))
         approach += np.multiply(dy, velocities[..., :, 1, None], out=ws.get("approach_y", shape))
         approach *= inv
+        if along_normal is not None:
+            np.copyto(approach, along_normal, where=has_normal)
         approach *= 1.0 / params.closing_speed  # u·ẋ / v_s
         np.clip(approach, 0.0, 1.0, out=approach)
         approach *= 1.0 - params.closing_floor
@@ -102,14 +114,15 @@ def obstacle_sums_buffered(
 
 
 @njit(cache=True, nogil=True, fastmath=False)
-def point_obstacle_sums(obstacles, mask, has_mask, b, px, py, vx, vy, numerator, repel_gain,
-                        offset, epsilon, decay, cutoff2, sx, sy,
+def point_obstacle_sums(obstacles, mask, has_mask, normals, has_normals, b, px, py, vx, vy,
+                        numerator, repel_gain, offset, epsilon, decay, cutoff2, sx, sy,
                         floor):  # pragma: no cover - compiled
     """For car b and one control point at (px, py) moving at η·(vx, vy) (and at v_s·(sx, sy):
     its velocity over the closing speed): Σ over the obstacle points within the cutoff of the
     force (fx, fy) and of the metric's (m11, m12, m22) over w_const (``numerator`` =
-    −k · w_const · point gain; ``floor`` s₀ of the closing factor, 1: none); shared by
-    :mod:`neural_rmp.rmp.decision`."""
+    −k · w_const · point gain; ``floor`` s₀ of the closing factor, 1: none; with
+    ``has_normals``, a point's non-zero normal (nx, ny) turned toward it measures the closing
+    speed); shared by :mod:`neural_rmp.rmp.decision`."""
     fx = 0.0
     fy = 0.0
     m11 = 0.0
@@ -123,11 +136,20 @@ def point_obstacle_sums(obstacles, mask, has_mask, b, px, py, vx, vy, numerator,
             continue
         dist = math.sqrt(dist2)
         inv = 1.0 / (dist + epsilon)
-        closing = (dx * vx + dy * vy) * inv + offset
+        damped = (dx * vx + dy * vy) * inv  # η u·ẋ
+        rate = (dx * sx + dy * sy) * inv  # u·ẋ / v_s
+        if has_normals:
+            nx = normals[b, j, 0]
+            ny = normals[b, j, 1]
+            if nx != 0.0 or ny != 0.0:  # along the surface normal turned toward the point
+                side = nx * dx + ny * dy
+                toward = 1.0 if side > 0.0 else (-1.0 if side < 0.0 else 0.0)
+                damped = toward * (nx * vx + ny * vy)
+                rate = toward * (nx * sx + ny * sy)
+        closing = damped + offset
         weight = math.exp(-decay * dist)
         if floor != 1.0:
-            rate = min(max((dx * sx + dy * sy) * inv, 0.0), 1.0)
-            weight = weight * (floor + (1.0 - floor) * rate)
+            weight = weight * (floor + (1.0 - floor) * min(max(rate, 0.0), 1.0))
         if has_mask:
             weight = weight * mask[b, j]
         scale = numerator / (dist + epsilon * repel_gain) * closing * weight * inv
@@ -141,13 +163,13 @@ def point_obstacle_sums(obstacles, mask, has_mask, b, px, py, vx, vy, numerator,
 
 
 @njit(cache=True, nogil=True, fastmath=False)
-def _obstacle_sums(points, velocities, obstacles, mask, gain, repel_gain, damping, offset,
-                   epsilon, w_const, decay, cutoff2, closing_speed, floor, force,
+def _obstacle_sums(points, velocities, obstacles, mask, normals, has_normals, gain, repel_gain,
+                   damping, offset, epsilon, w_const, decay, cutoff2, closing_speed, floor, force,
                    metric):  # pragma: no cover
     for b in range(obstacles.shape[0]):
         for i in range(points.shape[0]):
             fx, fy, m11, m12, m22 = point_obstacle_sums(
-                obstacles, mask, True, b, points[i, 0], points[i, 1],
+                obstacles, mask, True, normals, has_normals, b, points[i, 0], points[i, 1],
                 damping * velocities[b, i, 0], damping * velocities[b, i, 1],
                 -repel_gain * w_const * gain[i], repel_gain, offset, epsilon, decay, cutoff2,
                 velocities[b, i, 0] / closing_speed, velocities[b, i, 1] / closing_speed, floor)
@@ -166,6 +188,7 @@ def obstacle_sums_compiled(
     point_gain: np.ndarray,
     obstacle_mask: np.ndarray | None,
     params: ObstacleParams,
+    normals: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`neural_rmp.rmp.leaves.obstacle_rmp` as one compiled loop (``expert.backend=numba``);
     arguments and results as there."""
@@ -174,16 +197,29 @@ def obstacle_sums_compiled(
     if velocities.shape[:-2] != batch:
         batch = np.broadcast_shapes(batch, velocities.shape[:-2])
         obstacles = np.broadcast_to(obstacles, (*batch, m, 2))
-    cars = int(np.prod(batch, dtype=np.int64))
+    cars = math.prod(batch)
     if obstacle_mask is None:
         mask = np.ones((cars, m))
     else:
         mask = np.broadcast_to(obstacle_mask, (*batch, m)).reshape(cars, m).astype(np.float64)
+    normals_flat, has_normals = flat_normals(normals, batch, m)
     force = np.empty((cars, k, 2))
     metric = np.empty((cars, k, 2, 2))
     _obstacle_sums(points, np.broadcast_to(velocities, (*batch, k, 2)).reshape(cars, k, 2),
-                   obstacles.reshape(cars, m, 2), mask, point_gain, float(params.repel_gain),
+                   obstacles.reshape(cars, m, 2), mask, normals_flat, has_normals, point_gain,
+                   float(params.repel_gain),
                    float(params.damping), float(params.offset), float(params.epsilon),
                    params.weight_constant, float(params.metric_decay), float(params.cutoff) ** 2,
                    float(params.closing_speed), float(params.closing_floor), force, metric)
     return force.reshape(*batch, k, 2), metric.reshape(*batch, k, 2, 2)
+
+
+def flat_normals(normals: np.ndarray | None, batch: tuple[int, ...], m: int
+                 ) -> tuple[np.ndarray, bool]:
+    """Surface normals (..., M, 2) broadcast over ``batch`` as contiguous float64 (cars, M, 2),
+    and whether there are any (None: a (1, 1, 2) placeholder, False)."""
+    if normals is None:
+        return NO_NORMALS, False
+    if normals.shape != (*batch, m, 2):
+        normals = np.broadcast_to(normals, (*batch, m, 2))
+    return np.ascontiguousarray(normals.reshape(-1, m, 2), dtype=np.float64), True
