@@ -14,6 +14,7 @@ from neural_rmp.sim.sensors import LaserParams
 from tests.conftest import make_expert
 
 SURFACES = ("expert.obstacle_surface=scan",)
+POINTS = ("expert.obstacle_surface=points",)
 
 
 def test_wall_points_get_their_spacing_as_weight_and_the_wall_normal():
@@ -63,7 +64,7 @@ def test_driving_along_walls_closes_on_none_of_them(speed):
     state = CarState(np.array(2.0), np.array(0.0), np.array(0.0), np.array(speed),
                      np.array(0.0), np.array(0.0))
     along = {}
-    for name, extra in (("points", ()), ("scan", SURFACES)):
+    for name, extra in (("points", POINTS), ("scan", SURFACES)):
         expert = make_expert("expert=building", *extra)
         obstacles = scan_obstacles(expert, state, _corridor(0.4), LaserParams())
         force, _ = expert.obstacle_forms(state.yaw_rate, state.local_velocity, obstacles)
@@ -76,7 +77,7 @@ def test_surface_expert_drives_a_narrow_corridor_the_point_expert_creeps_in():
     """10 s into a straight 0.4 m corridor (0.12 m to spare per side) with the goal 6 m ahead: the
     surface-reading expert is out at the goal; the point-reading one has crept under 1 m."""
     scenario = Scenario("corridor", _corridor(0.4), (0.0, 0.0, 0.0), np.array([[6.0, 0.0]]))
-    points = run_scenario(make_expert("expert=building"), scenario, max_steps=100)
+    points = run_scenario(make_expert("expert=building", *POINTS), scenario, max_steps=100)
     surfaces = run_scenario(make_expert("expert=building", *SURFACES), scenario, max_steps=300)
     assert points.outcome == "timeout" and points.poses[-1, 0] < 1.0
     assert surfaces.outcome == "reached"

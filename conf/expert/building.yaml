@@ -1,5 +1,5 @@
 # The expert for a building's own map (ROS / SLAM occupancy grids): the default expert plus the
-# two settings chosen on the SLAM tuning maps (docs/results.md §14). Use it with
+# three settings chosen on the SLAM tuning maps (docs/results.md §14). Use it with
 # rollout.recovery=backup_replan:  evaluate.py spaces=[MAP.yaml] expert=building rollout.recovery=backup_replan
 defaults:
   - default
@@ -10,3 +10,5 @@ brake_guard: 1.0             # m/s²: the forward speed capped at what this shed
                              # distance ahead (a door the map shows open but is closed stops the car)
 obstacle_closing_floor: 0.2  # obstacles the car is not closing on weigh a fifth: it creeps through
                              # gaps little wider than itself instead of stopping at their mouth
+obstacle_surface: scan       # the scan read as surfaces: a wall counts by how much of it is near and
+                             # driving along one closes on none of it (narrow passages at speed)
