@@ -82,7 +82,7 @@ CLOSED_LOOP = (  # JSON key, label, overrides, cars, threads
      "expert.brake_guard=1.0",
      ["rollout.recovery=backup_replan", "expert.brake_guard=1.0"], 1, 1),
     ("building_1_recovery", "expert=building, rollout.recovery=backup_replan (the settings for "
-     "maps: the guard and the closing-speed metric)",
+     "maps: the guard, the closing-speed metric and the scan read as surfaces)",
      ["expert=building", "rollout.recovery=backup_replan"], 1, 1),
     ("reference_256", "expert=reference", ["expert=reference"], 256, 1),
     ("default_256", "expert=default", [], 256, 1),
