@@ -91,7 +91,7 @@ def scan_angles(expert: Expert, laser: LaserParams) -> np.ndarray:
     world is its own map, as a building's map is for the closed loop)."""
     if expert.params.rear_sensing != "map":
         return laser.angles
-    return np.concatenate((laser.angles, laser.blind_sector_angles(expert.params.rear_beams)))
+    return laser.angles_with_blind_sector(expert.params.rear_beams)
 
 
 def scan_obstacles(expert: Expert, state: CarState, shapes: Shapes2D,

@@ -25,7 +25,7 @@ def depth_angles(cfg: DictConfig) -> np.ndarray:
     laser = LaserParams(**cfg.laser)
     if depth_sector(cfg) != "all":
         return laser.angles
-    return np.concatenate((laser.angles, laser.blind_sector_angles(int(cfg.expert.rear_beams))))
+    return laser.angles_with_blind_sector(int(cfg.expert.rear_beams))
 
 
 def build_net(cfg: DictConfig) -> NavigationNet:

@@ -55,6 +55,12 @@ class LaserParams:
         robot frame (default: 120°, 124.8°, …; 25 of them close the circle)."""
         return fan_angles(self.fov_min, self.fov_step, self.beams, count)
 
+    def angles_with_blind_sector(self, count: int) -> np.ndarray:
+        """The beams' bearings followed by ``count`` more continuing them through the blind
+        sector (:meth:`blind_sector_angles`), rad, robot frame: what an expert with
+        ``rear_sensing=map`` and ``rear_beams=count`` decides from."""
+        return np.concatenate((self.angles, self.blind_sector_angles(count)))
+
 
 class Laser:
     """Batched laser for many cars in one world."""
