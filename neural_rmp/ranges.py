@@ -268,6 +268,8 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     ("rollout.backup_time", POSITIVE),
     ("rollout.backup_speed", POSITIVE),
     ("rollout.backup_turn_within", Range(low=0, high=180)),
+    ("rollout.maneuver_ahead", POSITIVE),
+    ("rollout.maneuver_margin", NONNEGATIVE),
     ("rollout.replan_radius", POSITIVE),
     ("rollout.replan_penalty", NONNEGATIVE),
     # the vehicle

@@ -21,6 +21,12 @@ from neural_rmp.rmp.ackermann import CarState, integrate
 from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.sim.collision import FootprintChecker
 from neural_rmp.sim.episodes import EpisodeSpec
+from neural_rmp.sim.maneuver import (
+    ManeuverParams,
+    ManeuverPlanner,
+    grown_outline,
+    outline_off_free_cells,
+)
 from neural_rmp.sim.planner import Planner
 from neural_rmp.sim.recovery import (
     RECOVERY_DIRECTIONS,
@@ -124,7 +130,8 @@ class RolloutParams:
     record: bool = True
     threads: int = 1
     recovery: str = "none"         # none (the paper: no progress ends it) | backup_replan |
-                                   # backup_turn (backing up with the wheels turned)
+                                   # backup_turn (backing up with the wheels turned) |
+                                   # maneuver (a planned multi-point turn onto the path)
     recovery_attempts: int = 3     # recoveries per episode before it counts as stuck
     recovery_direction: str = "away"  # away (forwards when the waypoint is behind the car,
                                       # else backwards) | back (always backwards)
@@ -132,6 +139,8 @@ class RolloutParams:
     backup_speed: float = 0.25     # m/s backwards
     backup_turn_within: float = 15.0  # deg: backup_turn backs up straight when the waypoint
                                       # lies within this of dead ahead
+    maneuver_ahead: float = 1.0    # m of path past the car where a manoeuvre ends
+    maneuver_margin: float = 0.02  # m a manoeuvre keeps from obstacles (beyond collision_margin)
     replan_radius: float = 0.6     # m around the stuck place that the new plan avoids
     replan_penalty: float = 500.0  # extra cost per step there (the only way stays open)
 
@@ -214,7 +223,8 @@ class Rollout:
         active[:limit] = True
         waiting = limit  # the next episode to start
         agent.reset(n)
-        recovery = RecoveryState(n, p) if p.recovery != "none" else None
+        recovery = RecoveryState(n, p, self.maneuver_planner()) if p.recovery != "none" \
+            else None
         step = -1
         while True:
             step += 1
@@ -257,8 +267,8 @@ class Rollout:
                     poses[i].append(np.array([moved.x[k], moved.y[k], moved.theta[k]]))
             hit, reached, stuck = self.judge(moved, goals[idx], prog, idx, packed, step)
             if recovery is not None and stuck.any():
-                stuck = recovery.start(idx, stuck, moved.position, obs.waypoint, self.vehicle,
-                                       prog, step)
+                stuck = recovery.start(idx, stuck, moved, obs.waypoint, self.vehicle,
+                                       prog, step, paths)
             for k in np.flatnonzero(hit):
                 outcome[idx[k]] = "collision"
                 collision_at[idx[k]] = (float(moved.x[k]), float(moved.y[k]))
@@ -305,6 +315,23 @@ class Rollout:
         stuck = ~(hit | reached) & self._no_progress(prog, paths, here, goals, packed, step,
                                                      round(p.stuck_time / p.dt))
         return hit, reached, stuck
+
+    def maneuver_planner(self) -> ManeuverPlanner | None:
+        """The planner of ``rollout.recovery=maneuver`` (None for the other kinds): manoeuvres
+        keep ``maneuver_margin`` m from obstacles and the whole outline on known free cells of
+        the planner's map."""
+        p = self.params
+        if p.recovery != "maneuver":
+            return None
+        outline = grown_outline(self.vehicle.points, p.collision_margin + p.maneuver_margin)
+        checker = FootprintChecker(self.world.shapes, outline, 0.0, self.world.floorplan)
+        plan = self.planner.floorplan
+
+        def blocked(cars: CarState) -> np.ndarray:
+            return checker.collides(cars) | outline_off_free_cells(plan, outline, cars)
+
+        return ManeuverPlanner(blocked, self.vehicle, p.dt, ManeuverParams(
+            speed=p.backup_speed, ahead=p.maneuver_ahead))
 
     def _backing_blocked(self, cars: CarState, controls: np.ndarray,
                          horizon: int = 4) -> np.ndarray:

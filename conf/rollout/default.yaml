@@ -10,6 +10,9 @@ recovery: none         # no progress for stuck_time: none ends the episode as st
                        # protocol) | backup_replan (Nav2-like: back up, re-plan avoiding the place)
                        # | backup_turn (the same, backing up with the wheels turned away from the
                        # waypoint: the nose swings toward it, a three-point turn's reversing leg)
+                       # | maneuver (a manoeuvre planned over the car's own motions — a
+                       # three-point turn or more legs — to its path maneuver_ahead m on, headed
+                       # along it; backup_replan's backing up where none is found)
 recovery_attempts: 3   # recoveries per episode before it counts as stuck
 recovery_direction: away  # backup_replan: forwards, straight, when the waypoint is behind the car
                           # (it got stuck reversing toward it), else backwards | back: always
@@ -17,5 +20,7 @@ recovery_direction: away  # backup_replan: forwards, straight, when the waypoint
 backup_time: 1.5       # s backing up per recovery
 backup_speed: 0.25     # m/s backwards
 backup_turn_within: 15.0  # deg: backup_turn backs up straight when the waypoint is this near ahead
+maneuver_ahead: 1.0     # m of path past the car where a planned manoeuvre ends
+maneuver_margin: 0.02   # m a planned manoeuvre keeps from obstacles (on top of collision_margin)
 replan_radius: 0.6     # m around the stuck place the new plan avoids
 replan_penalty: 500.0  # extra cost per step there (a finite cost: the only way stays open)

@@ -4,11 +4,13 @@ goes another way if there is one; each further attempt costs one more place. Use
 rollout with ``rollout.recovery=backup_replan`` (backing up straight) or ``backup_turn``
 (backing up with the wheels turned away from the waypoint, the reversing leg of a three-point
 turn: the nose swings toward where the car must go, so an Ackermann car that stands before a
-turn too tight for it takes the turn on the next try); ``none`` keeps the paper's rule (no
-progress for ``stuck_time`` ends the episode as stuck). With ``backup_replan``,
-``recovery_direction=away`` moves a car whose waypoint lies behind it forwards instead
-(straight): it got stuck reversing toward that waypoint, so backing up would push it further
-into what stopped it. World frame, metres, seconds, radians."""
+turn too tight for it takes the turn on the next try) or ``maneuver`` (a manoeuvre planned for
+the car — a three-point turn or more legs, ``neural_rmp.sim.maneuver`` — to a pose on its path a
+little further on, headed along it; where none is found, ``backup_replan``'s backing up);
+``none`` keeps the paper's rule (no progress for ``stuck_time`` ends the episode as stuck).
+With ``backup_replan``, ``recovery_direction=away`` moves a car whose waypoint lies behind it
+forwards instead (straight): it got stuck reversing toward that waypoint, so backing up would
+push it further into what stopped it. World frame, metres, seconds, radians."""
 
 from __future__ import annotations
 
@@ -19,9 +21,10 @@ import numpy as np
 
 from neural_rmp.rmp.ackermann import CarState
 from neural_rmp.rmp.vehicle import Vehicle
+from neural_rmp.sim.maneuver import ManeuverPlanner, path_pose_ahead
 from neural_rmp.sim.planner import NoPathError, Planner
 
-RECOVERY_KINDS = ("none", "backup_replan", "backup_turn")
+RECOVERY_KINDS = ("none", "backup_replan", "backup_turn", "maneuver")
 RECOVERY_DIRECTIONS = ("back", "away")  # always backwards | forwards when the waypoint is behind
 
 
@@ -107,14 +110,21 @@ class StepProgress(Protocol):
 
 
 class RecoveryState:
-    """The recovery state of one run's episodes (``rollout.recovery=backup_replan`` or
-    ``backup_turn``): attempts made, steps of backing up left, the steering angle to back up
-    with (rad; 0 for ``backup_replan``), the speed (m/s, positive backwards; negative for a car
-    that pulls forwards with ``recovery_direction=away``), the places each avoids, and who
-    needs a new plan."""
+    """The recovery state of one run's episodes (``rollout.recovery=backup_replan``,
+    ``backup_turn`` or ``maneuver``): attempts made, steps of backing up left, the steering
+    angle to back up with (rad; 0 for ``backup_replan``), the speed (m/s, positive backwards;
+    negative for a car that pulls forwards with ``recovery_direction=away``), the planned
+    manoeuvre's controls and the step reached in them (``maneuver``, with its planner), the
+    places each avoids, and who needs a new plan."""
 
-    def __init__(self, n: int, params: RecoveryParams) -> None:
+    def __init__(self, n: int, params: RecoveryParams,
+                 maneuvers: ManeuverPlanner | None = None) -> None:
+        if params.recovery == "maneuver" and maneuvers is None:
+            raise ValueError("rollout.recovery=maneuver needs a ManeuverPlanner")
         self.params = params
+        self.maneuvers = maneuvers
+        self.plans: list[np.ndarray | None] = [None] * n
+        self.plan_step = np.zeros(n, dtype=int)
         self.count = np.zeros(n, dtype=int)
         self.backing = np.zeros(n, dtype=int)
         self.steering = np.zeros(n)
@@ -122,22 +132,26 @@ class RecoveryState:
         self.due = np.zeros(n, dtype=bool)
         self.avoid: list[list[np.ndarray]] = [[] for _ in range(n)]
 
-    def start(self, idx: np.ndarray, stuck: np.ndarray, positions: np.ndarray,
-              waypoints: np.ndarray, vehicle: Vehicle, prog: StepProgress, step: int
-              ) -> np.ndarray:
-        """Stuck cars (``stuck`` (B,) of episodes ``idx``) with attempts left start a recovery
-        (back up, then re-plan); with ``backup_turn`` they back up turning the nose toward their
-        waypoint (``waypoints`` (B, 2), robot frame, m); with ``backup_replan`` and
-        ``recovery_direction=away`` those whose waypoint is behind them pull forwards, straight.
-        Returns which of ``stuck`` stay stuck."""
+    def start(self, idx: np.ndarray, stuck: np.ndarray, cars: CarState,
+              waypoints: np.ndarray, vehicle: Vehicle, prog: StepProgress, step: int,
+              paths: list[np.ndarray] | None = None) -> np.ndarray:
+        """Stuck cars (``stuck`` (B,) of episodes ``idx``, now at ``cars``) with attempts left
+        start a recovery (back up, then re-plan); with ``backup_turn`` they back up turning the
+        nose toward their waypoint (``waypoints`` (B, 2), robot frame, m); with ``maneuver``
+        they drive a manoeuvre planned to their path (``paths``, per episode) ``ahead`` m on,
+        backing up as ``backup_replan`` does where none is found; with ``backup_replan`` (or
+        ``maneuver``) and ``recovery_direction=away`` those whose waypoint is behind them pull
+        forwards, straight. Returns which of ``stuck`` stay stuck."""
         p = self.params
         out = stuck.copy()
+        if p.recovery == "maneuver" and paths is None:
+            raise ValueError("rollout.recovery=maneuver needs the cars' paths")
         if p.recovery == "backup_turn":
             steering = turning_backup_steering(waypoints, vehicle.steering_limit,
                                                math.radians(p.backup_turn_within))
         else:
             steering = np.zeros(len(stuck))
-        if p.recovery == "backup_replan" and p.recovery_direction == "away":
+        if p.recovery in ("backup_replan", "maneuver") and p.recovery_direction == "away":
             forwards = np.asarray(waypoints)[:, 0] < 0.0
         else:  # backup_turn reverses toward the turn: the reversing leg of a three-point turn
             forwards = np.zeros(len(stuck), dtype=bool)
@@ -146,12 +160,21 @@ class RecoveryState:
             if self.count[i] >= p.recovery_attempts:
                 continue
             self.count[i] += 1
-            self.avoid[i].append(positions[k].copy())
+            prog.last_improved[i] = step
+            out[k] = False
+            if p.recovery == "maneuver":
+                car = cars.select(np.array([k]))
+                target = path_pose_ahead(paths[i], cars.position[k], self.maneuvers.params.ahead)
+                plan = self.maneuvers.plan(car, target)
+                if plan is not None:  # drive it, then brake to rest and re-plan from there
+                    self.plans[i], self.plan_step[i] = plan, 0
+                    self.backing[i] = len(plan) + 1
+                    self.steering[i] = 0.0
+                    continue
+            self.avoid[i].append(cars.position[k].copy())
             self.backing[i] = max(round(p.backup_time / p.dt), 1)
             self.steering[i] = steering[k]
             self.speed[i] = -p.backup_speed if forwards[k] else p.backup_speed
-            prog.last_improved[i] = step
-            out[k] = False
         return out
 
     def override(self, idx: np.ndarray, cars: CarState, controls: np.ndarray,
@@ -168,8 +191,13 @@ class RecoveryState:
         speed = self.speed[idx[rows]]
         back = backup_controls(recovering, speed, vehicle.steering_rate_limit, self.params.dt,
                                steering=self.steering[idx[rows]])
+        planned = np.array([self.plans[i] is not None for i in idx[rows]], dtype=bool)
+        for k in np.flatnonzero(planned):  # the manoeuvre's controls, step by step
+            i = idx[rows[k]]
+            back[k] = self.plans[i][min(self.plan_step[i], len(self.plans[i]) - 1)]
+            self.plan_step[i] += 1
         stop = blocked(recovering, back)
-        turning = stop & (self.steering[idx[rows]] != 0.0)
+        turning = stop & (self.steering[idx[rows]] != 0.0) & ~planned
         if turning.any():  # no room to back up turning: straight back, if there is room
             straight = backup_controls(recovering.select(np.flatnonzero(turning)),
                                        speed[turning], vehicle.steering_rate_limit,
@@ -184,4 +212,6 @@ class RecoveryState:
         controls[rows] = back
         self.backing[idx[rows]] -= 1
         self.due[idx[rows]] |= self.backing[idx[rows]] == 0
+        for i in idx[rows[self.backing[idx[rows]] == 0]]:
+            self.plans[i] = None
         return controls

@@ -1,0 +1,109 @@
+"""Planned manoeuvres (rollout.recovery=maneuver): the footprint grown by a margin, the target
+pose on the path, a plan that replays without touching anything and ends on the path headed
+along it, no plan for a car boxed in, and a bend too tight for one sweep that the default
+recoveries never pass and the planned manoeuvre takes from every start."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from neural_rmp.config import compose
+from neural_rmp.rmp.ackermann import CarState, integrate
+from neural_rmp.scene import Scene
+from neural_rmp.sim.episodes import EpisodeSpec
+from neural_rmp.sim.floorplan import FREE, OCCUPIED, Floorplan
+from neural_rmp.sim.maneuver import grown_outline, path_pose_ahead, wrap_angle
+from neural_rmp.sim.rosmap import write_ros_map
+from neural_rmp.sim.spaces import resolve_spaces
+
+RES = 0.05
+CHANNEL = (2.85, 3.3)  # y m: a 0.45 m channel leaving the corridor's top to the east
+
+
+def tight_bend(tmp_path):
+    """A 0.8 m corridor running north (x 0.5-1.3 m) that ends in a right-angle turn east into
+    a 0.45 m channel level with its top: the car (turning radius 0.43 m at its centre) cannot
+    sweep into it in one go from anywhere in the corridor."""
+    n = lambda metres: round(metres / RES)  # noqa: E731
+    grid = np.full((n(4.0), n(5.0)), OCCUPIED, np.int8)
+    grid[n(0.5):n(3.3), n(0.5):n(1.3)] = FREE
+    grid[n(CHANNEL[0]):n(CHANNEL[1]), n(0.5):n(4.5)] = FREE
+    path = write_ros_map(Floorplan(grid, RES, name="tight_bend"), tmp_path / "bend.yaml")
+    [space] = resolve_spaces([str(path)])
+    return space
+
+
+def test_grown_outline_moves_every_side_of_a_rectangle_out_by_the_margin():
+    box = np.array([[0.3, 0.1], [0.3, -0.1], [0.0, -0.1], [-0.1, -0.1], [-0.1, 0.1], [0.1, 0.1]])
+    grown = grown_outline(box, 0.03)
+    assert grown.min(axis=0) == pytest.approx([-0.13, -0.13])
+    assert grown.max(axis=0) == pytest.approx([0.33, 0.13])
+    # points on a side stay on that (moved) side
+    assert grown[2, 1] == pytest.approx(-0.13) and grown[5, 1] == pytest.approx(0.13)
+
+
+def test_path_pose_ahead_walks_the_path_and_heads_along_it():
+    path = np.array([[x, 0.0] for x in np.arange(0.0, 2.01, 0.1)] +
+                    [[2.0, y] for y in np.arange(0.1, 2.01, 0.1)])
+    pose = path_pose_ahead(path, np.array([0.52, 0.3]), ahead=2.0)  # nearest: (0.5, 0)
+    assert pose[:2] == pytest.approx([2.0, 0.5], abs=1e-9)
+    assert pose[2] == pytest.approx(np.pi / 2)
+    assert path_pose_ahead(path, np.array([0.0, 0.0]), ahead=1.0)[2] == pytest.approx(0.0)
+    end = path_pose_ahead(path, np.array([1.9, 1.9]), ahead=5.0)
+    assert end[:2] == pytest.approx([2.0, 2.0]) and end[2] == pytest.approx(np.pi / 2)
+
+
+def _world(tmp_path, *overrides):
+    cfg = compose("evaluate", ["agent=expert", "expert=building", "rollout.recovery=maneuver",
+                               *overrides])
+    return Scene.from_config(cfg, tight_bend(tmp_path))
+
+
+def test_a_planned_maneuver_replays_without_contact_and_ends_headed_along_the_path(tmp_path):
+    scene = _world(tmp_path)
+    start = np.array([0.95, 2.95, 1.0])  # at the bend, nose toward the corridor's top wall
+    goal = np.array([4.0, 3.075])
+    path = scene.planner.plan(start[:2], goal)
+    with scene.open() as world:
+        planner = world.rollout.maneuver_planner()
+        car = CarState.at_rest(*(np.array([v]) for v in start))
+        target = path_pose_ahead(path, start[:2], planner.params.ahead)
+        plan = planner.plan(car, target)
+        assert plan is not None
+        touched = False
+        for u in plan:  # the closed loop's integrator and strict footprint test
+            car = integrate(car, u[None], scene.expert.vehicle, scene.rollout_params.dt)
+            touched |= bool(world.rollout.collision.collides(car)[0])
+    assert not touched
+    assert np.hypot(car.x[0] - target[0], car.y[0] - target[1]) <= planner.params.position_tolerance
+    assert abs(wrap_angle(car.theta[0] - target[2])) <= np.radians(
+        planner.params.heading_tolerance)
+    speeds = np.cumsum(plan[:, 0]) * scene.rollout_params.dt
+    assert speeds.min() < -0.05 and speeds.max() > 0.05  # both ways: a multi-point turn
+
+
+def test_a_car_boxed_in_gets_no_plan(tmp_path):
+    scene = _world(tmp_path)
+    with scene.open() as world:
+        planner = world.rollout.maneuver_planner()
+        blocked = planner.blocked
+        planner.blocked = lambda cars: blocked(cars) | (np.hypot(cars.x - 0.9, cars.y - 1.5)
+                                                        > 0.05)
+        car = CarState.at_rest(np.array([0.9]), np.array([1.5]), np.array([np.pi / 2]))
+        assert planner.plan(car, np.array([0.9, 2.5, np.pi / 2])) is None
+
+
+@pytest.mark.parametrize("recovery, reached", [("backup_replan", 0), ("maneuver", 3)])
+def test_a_bend_too_tight_for_one_sweep_is_taken_with_a_planned_maneuver(tmp_path, recovery,
+                                                                         reached):
+    scene = _world(tmp_path, f"rollout.recovery={recovery}")
+    goal = np.array([4.0, sum(CHANNEL) / 2])
+    starts = [(0.8, 1.0, np.pi / 2 - 0.2), (0.9, 1.0, np.pi / 2), (1.0, 1.0, np.pi / 2 + 0.2)]
+    specs = [EpisodeSpec(s, tuple(goal), scene.planner.plan(np.array(s[:2]), goal))
+             for s in starts]
+    with scene.open() as world:
+        results = world.rollout.run(world.expert_agent(), specs)
+    assert [r.outcome for r in results].count("reached") == reached
+    assert all(r.outcome in ("reached", "stuck") for r in results)  # never a collision
+    assert all(r.recoveries >= 1 for r in results)
