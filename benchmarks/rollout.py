@@ -84,6 +84,8 @@ CLOSED_LOOP = (  # JSON key, label, overrides, cars, threads
     ("building_1_recovery", "expert=building, rollout.recovery=backup_replan (the settings for "
      "maps: the guard, the closing-speed metric and the scan read as surfaces)",
      ["expert=building", "rollout.recovery=backup_replan"], 1, 1),
+    ("building_1_maneuver", "expert=building, rollout.recovery=maneuver (planned manoeuvres)",
+     ["expert=building", "rollout.recovery=maneuver"], 1, 1),
     ("reference_256", "expert=reference", ["expert=reference"], 256, 1),
     ("default_256", "expert=default", [], 256, 1),
     ("default_arrays_256", "expert=default, array form (expert.backend=numba), no cutoff",
