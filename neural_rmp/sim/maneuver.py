@@ -63,14 +63,15 @@ def path_pose_ahead(path: np.ndarray, xy: np.ndarray, ahead: float, span: float 
     return np.array([*point, math.atan2(d[1], d[0])])
 
 
-def move_controls(cars: CarState, direction: np.ndarray, steer: np.ndarray, speed: float,
-                  vehicle: Vehicle, dt: float) -> np.ndarray:
-    """[v̇, ψ̇] (B, 2) toward ``direction`` (B,) × ``speed`` m/s within 2 m/s² and the steering
-    toward ``steer`` (B,) × the steering limit within its rate limit."""
-    accel = np.clip((direction * speed - cars.speed) / dt, -2.0, 2.0)
-    rate = np.clip((steer * vehicle.steering_limit - cars.steering) / dt,
-                   -vehicle.steering_rate_limit, vehicle.steering_rate_limit)
-    return np.stack((accel, rate), -1)
+def speed_steering_controls(cars: CarState, speed: np.ndarray | float,
+                            steering: np.ndarray | float, steering_rate_limit: float, dt: float,
+                            accel_limit: float = 2.0) -> np.ndarray:
+    """[v̇ m/s², ψ̇ rad/s] (B, 2) that take the cars' speed toward ``speed`` m/s (signed,
+    scalar or (B,)) within ``accel_limit`` and their steering angle toward ``steering`` rad
+    within ``steering_rate_limit``."""
+    accel = np.clip((speed - cars.speed) / dt, -accel_limit, accel_limit)
+    steer = np.clip((steering - cars.steering) / dt, -steering_rate_limit, steering_rate_limit)
+    return np.stack((accel, steer), -1)
 
 
 class ManeuverPlanner:
@@ -94,8 +95,8 @@ class ManeuverPlanner:
 
     def plan(self, car: CarState, target: np.ndarray) -> np.ndarray | None:
         """Controls (T, 2) that take ``car`` (one car, batch shape (1,)) to within the
-        tolerances of ``target`` (x, y, heading) touching nothing on the way, or None when the
-        search finds none within its budget (or the car already stands there)."""
+        tolerances of ``target`` (x, y, heading) touching nothing on the way (at least one
+        move), or None when the search finds none within its budget."""
         p = self.params
         target = np.asarray(target, dtype=float)
         n_moves = len(MOVES)
@@ -125,7 +126,9 @@ class ManeuverPlanner:
             hit = np.zeros(n_moves, dtype=bool)
             steps = []
             for _ in range(p.move_steps):
-                u = move_controls(batch, directions, steers, p.speed, self.vehicle, self.dt)
+                u = speed_steering_controls(batch, directions * p.speed,
+                                            steers * self.vehicle.steering_limit,
+                                            self.vehicle.steering_rate_limit, self.dt)
                 steps.append(u)
                 batch = integrate(batch, u, self.vehicle, self.dt)
                 hit |= self.blocked(batch)

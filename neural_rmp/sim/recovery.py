@@ -21,7 +21,7 @@ import numpy as np
 
 from neural_rmp.rmp.ackermann import CarState
 from neural_rmp.rmp.vehicle import Vehicle
-from neural_rmp.sim.maneuver import ManeuverPlanner, path_pose_ahead
+from neural_rmp.sim.maneuver import ManeuverPlanner, path_pose_ahead, speed_steering_controls
 from neural_rmp.sim.planner import NoPathError, Planner
 
 RECOVERY_KINDS = ("none", "backup_replan", "backup_turn", "maneuver")
@@ -35,9 +35,8 @@ def backup_controls(cars: CarState, speed: np.ndarray | float, steering_rate_lim
     (B,); negative: forwards): the speed toward −speed within ``accel_limit``, the steering
     angle toward ``steering`` rad (scalar or (B,); 0: straight) within
     ``steering_rate_limit``."""
-    accel = np.clip((-speed - cars.speed) / dt, -accel_limit, accel_limit)
-    steer = np.clip((steering - cars.steering) / dt, -steering_rate_limit, steering_rate_limit)
-    return np.stack((accel, steer), -1)
+    return speed_steering_controls(cars, -np.asarray(speed, dtype=float), steering,
+                                   steering_rate_limit, dt, accel_limit)
 
 
 def turning_backup_steering(waypoints: np.ndarray, steering_limit: float,
