@@ -107,3 +107,29 @@ def test_a_bend_too_tight_for_one_sweep_is_taken_with_a_planned_maneuver(tmp_pat
     assert [r.outcome for r in results].count("reached") == reached
     assert all(r.outcome in ("reached", "stuck") for r in results)  # never a collision
     assert all(r.recoveries >= 1 for r in results)
+
+
+def test_where_no_maneuver_is_found_the_car_backs_up_as_backup_replan_does(tmp_path,
+                                                                            monkeypatch):
+    from neural_rmp.sim.maneuver import ManeuverPlanner
+
+    monkeypatch.setattr(ManeuverPlanner, "plan", lambda self, car, target: None)
+    scene = _world(tmp_path, "rollout.stuck_time=2.0", "rollout.recovery_attempts=2",
+                   "rollout.max_steps=300")
+    start, goal = (0.9, 2.0, np.pi / 2), np.array([4.0, 3.075])
+
+    class StandStill:
+        needs_images = False
+
+        def reset(self, cars):
+            pass
+
+        def act(self, obs):
+            return np.zeros((len(obs.car_index), 2))
+
+    with scene.open() as world:
+        [result] = world.rollout.run(StandStill(), [EpisodeSpec(
+            start, tuple(goal), scene.planner.plan(np.array(start[:2]), goal))])
+    assert result.outcome == "stuck" and result.recoveries == 2
+    assert result.poses[:, 1].min() < start[1] - 0.3  # backed up (heading north: y falls)
+    assert np.abs(result.poses[:, 0] - start[0]).max() < 0.05  # straight
