@@ -92,7 +92,7 @@ class EpisodeResult:
     collision_at: tuple[float, float] | None = None
     min_speed: float = 0.0
     guarded_steps: int = 0  # steps a learned agent gave the safe command (agents.failsafe)
-    recoveries: int = 0     # recovery attempts (rollout.recovery=backup_replan)
+    recoveries: int = 0     # recovery attempts (rollout.recovery other than none)
 
     @property
     def spl(self) -> float:

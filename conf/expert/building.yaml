@@ -1,6 +1,6 @@
 # The expert for a building's own map (ROS / SLAM occupancy grids): the default expert plus the
 # three settings chosen on the SLAM tuning maps (docs/results.md §14). Use it with
-# rollout.recovery=backup_replan:  evaluate.py spaces=[MAP.yaml] expert=building rollout.recovery=backup_replan
+# rollout.recovery=maneuver:  evaluate.py spaces=[MAP.yaml] expert=building rollout.recovery=maneuver
 defaults:
   - default
   - _self_
