@@ -141,6 +141,9 @@ class RolloutParams:
                                       # lies within this of dead ahead
     maneuver_ahead: float = 1.0    # m of path past the car where a manoeuvre ends
     maneuver_margin: float = 0.02  # m a manoeuvre keeps from obstacles (beyond collision_margin)
+    maneuver_hold_check: bool = True  # a planned step also stops the manoeuvre where holding
+                                      # its controls for 4 steps would touch (False: only where
+                                      # the step itself would)
     replan_radius: float = 0.6     # m around the stuck place that the new plan avoids
     replan_penalty: float = 500.0  # extra cost per step there (the only way stays open)
 
@@ -336,7 +339,7 @@ class Rollout:
     def _backing_blocked(self, cars: CarState, controls: np.ndarray,
                          horizon: int = 4) -> np.ndarray:
         """(B,) bool: cars whose footprint would touch an obstacle within ``horizon`` steps
-        of these controls (held)."""
+        of these controls (held); 1 step is the move itself."""
         ahead = cars
         blocked = np.zeros(len(np.atleast_1d(cars.x)), dtype=bool)
         for _ in range(horizon):

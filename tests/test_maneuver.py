@@ -133,3 +133,33 @@ def test_where_no_maneuver_is_found_the_car_backs_up_as_backup_replan_does(tmp_p
     assert result.outcome == "stuck" and result.recoveries == 2
     assert result.poses[:, 1].min() < start[1] - 0.3  # backed up (heading north: y falls)
     assert np.abs(result.poses[:, 0] - start[0]).max() < 0.05  # straight
+
+
+@pytest.mark.parametrize("hold_check, cut_short", [(True, True), (False, False)])
+def test_a_planned_step_is_cut_short_only_by_the_hold_check_when_the_step_itself_is_clear(
+        tmp_path, hold_check, cut_short):
+    """A car rolling north at 0.25 m/s with 0.04 m to the corridor's end wall: the planned
+    step (coasting, 0.025 m) is clear, the same controls held for 4 steps (0.1 m) are not."""
+    import dataclasses
+
+    from neural_rmp.sim.recovery import RecoveryState
+
+    scene = _world(tmp_path)
+    front = float(scene.expert.vehicle.points[:, 0].max())
+    car = CarState(np.array([0.9]), np.array([3.3 - front - 0.04]), np.array([np.pi / 2]),
+                   np.array([0.25]), np.array([0.0]), np.array([0.0]))
+    plan = np.zeros((5, 2))  # coast straight on
+    with scene.open() as world:
+        params = dataclasses.replace(world.rollout.params, maneuver_hold_check=hold_check)
+        state = RecoveryState(1, params, world.rollout.maneuver_planner())
+        state.plans[0], state.backing[0] = plan, len(plan) + 1
+        controls = state.override(np.array([0]), car, np.zeros((1, 2)), scene.expert.vehicle,
+                                  world.rollout._backing_blocked)
+        assert not world.rollout._backing_blocked(car, plan[:1], 1)[0]
+        assert world.rollout._backing_blocked(car, plan[:1])[0]
+    if cut_short:  # braked to rest, due for a new plan
+        assert controls[0, 0] == pytest.approx(-0.25 / params.dt) and state.due[0]
+        assert state.plans[0] is None
+    else:  # the plan's own step, and the plan goes on
+        assert controls[0] == pytest.approx(plan[0]) and not state.due[0]
+        assert state.plan_step[0] == 1 and state.backing[0] == len(plan)

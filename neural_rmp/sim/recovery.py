@@ -99,6 +99,7 @@ class RecoveryParams(Protocol):
     backup_time: float       # s
     backup_speed: float      # m/s
     backup_turn_within: float  # deg
+    maneuver_hold_check: bool  # planned steps also checked with their controls held
     dt: float                # s
 
 
@@ -180,8 +181,10 @@ class RecoveryState:
                  vehicle: Vehicle, blocked) -> np.ndarray:
         """The agent's controls (B, 2), replaced by backing up (or pulling forwards) for cars
         that are recovering; a car stops where ``blocked(cars, controls)`` says the motion
-        would touch an obstacle (turning first, then straight); the last step brakes it to
-        rest, and then it is due for a new plan."""
+        (held a few steps) would touch an obstacle (turning first, then straight), a planned
+        manoeuvre without ``maneuver_hold_check`` only where ``blocked(cars, controls, 1)``
+        says its next step would; the last step brakes it to rest, and then it is due for a
+        new plan."""
         rows = np.flatnonzero(self.backing[idx] > 0)
         if rows.size == 0:
             return controls
@@ -196,6 +199,9 @@ class RecoveryState:
             back[k] = self.plans[i][min(self.plan_step[i], len(self.plans[i]) - 1)]
             self.plan_step[i] += 1
         stop = blocked(recovering, back)
+        if not self.params.maneuver_hold_check and planned.any():  # the plan was checked
+            stepped = np.flatnonzero(planned)
+            stop[stepped] = blocked(recovering.select(stepped), back[stepped], 1)
         turning = stop & (self.steering[idx[rows]] != 0.0) & ~planned
         if turning.any():  # no room to back up turning: straight back, if there is room
             straight = backup_controls(recovering.select(np.flatnonzero(turning)),
