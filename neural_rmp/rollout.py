@@ -29,6 +29,7 @@ from neural_rmp.sim.maneuver import (
 )
 from neural_rmp.sim.planner import Planner
 from neural_rmp.sim.recovery import (
+    PATH_SEARCH_SPAN,
     RECOVERY_DIRECTIONS,
     RECOVERY_KINDS,
     RecoveryState,
@@ -191,6 +192,7 @@ class Rollout:
         self.params = params or RolloutParams()
         self.collision = FootprintChecker(world.shapes, vehicle.points,
                                           self.params.collision_margin, world.floorplan)
+        self._maneuvers: ManeuverPlanner | None = None
 
     def run(self, agent: Agent, episodes: list[EpisodeSpec], progress=None,
             observer: RolloutObserver | None = None, lights: list | None = None,
@@ -320,21 +322,23 @@ class Rollout:
         return hit, reached, stuck
 
     def maneuver_planner(self) -> ManeuverPlanner | None:
-        """The planner of ``rollout.recovery=maneuver`` (None for the other kinds): manoeuvres
-        keep ``maneuver_margin`` m from obstacles and the whole outline on known free cells of
-        the planner's map."""
+        """The planner of ``rollout.recovery=maneuver`` (None for the other kinds), built once
+        per rollout: manoeuvres keep ``maneuver_margin`` m from obstacles and the whole outline
+        on known free cells of the planner's map."""
         p = self.params
         if p.recovery != "maneuver":
             return None
-        outline = grown_outline(self.vehicle.points, p.collision_margin + p.maneuver_margin)
-        checker = FootprintChecker(self.world.shapes, outline, 0.0, self.world.floorplan)
-        plan = self.planner.floorplan
+        if self._maneuvers is None:
+            outline = grown_outline(self.vehicle.points, p.collision_margin + p.maneuver_margin)
+            checker = FootprintChecker(self.world.shapes, outline, 0.0, self.world.floorplan)
+            plan = self.planner.floorplan
 
-        def blocked(cars: CarState) -> np.ndarray:
-            return checker.collides(cars) | outline_off_free_cells(plan, outline, cars)
+            def blocked(cars: CarState) -> np.ndarray:
+                return checker.collides(cars) | outline_off_free_cells(plan, outline, cars)
 
-        return ManeuverPlanner(blocked, self.vehicle, p.dt, ManeuverParams(
-            speed=p.backup_speed, ahead=p.maneuver_ahead))
+            self._maneuvers = ManeuverPlanner(blocked, self.vehicle, p.dt, ManeuverParams(
+                speed=p.backup_speed, ahead=p.maneuver_ahead))
+        return self._maneuvers
 
     def _backing_blocked(self, cars: CarState, controls: np.ndarray,
                          horizon: int = 4) -> np.ndarray:
@@ -351,13 +355,14 @@ class Rollout:
         """Update the progress record; True where nothing improved for ``window`` steps.
 
         Progress is getting closer to the goal or further along the planned path (the nearest
-        path point within 3 m of path ahead), each by more than ``progress_step``.
+        path point within ``PATH_SEARCH_SPAN`` m of path ahead), each by more than
+        ``progress_step``.
         """
         step_cells = max(self.params.progress_step / self.planner.floorplan.resolution, 1.0)
         dist = np.hypot(*(here - goals).T)
         improved = dist < prog.best_goal_distance[idx] - self.params.progress_step
         prog.best_goal_distance[idx] = np.minimum(prog.best_goal_distance[idx], dist)
-        ahead = round(3.0 / self.planner.floorplan.resolution)
+        ahead = round(PATH_SEARCH_SPAN / self.planner.floorplan.resolution)
         nearest = _nearest_ahead(packed.points, packed.offsets, idx, here,
                                  prog.best_path_index[idx], ahead)
         moved_on = nearest >= prog.best_path_index[idx] + step_cells

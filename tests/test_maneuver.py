@@ -54,6 +54,17 @@ def test_path_pose_ahead_walks_the_path_and_heads_along_it():
     assert end[:2] == pytest.approx([2.0, 2.0]) and end[2] == pytest.approx(np.pi / 2)
 
 
+def test_path_pose_ahead_keeps_to_the_pass_the_car_is_on_where_the_path_doubles_back():
+    out = [[x, 0.0] for x in np.arange(0.0, 3.01, 0.1)]
+    back = [[x, 0.3] for x in np.arange(3.0, -0.01, -0.1)]
+    path = np.array([*out, [3.0, 0.1], [3.0, 0.2], *back])  # a hairpin 0.3 m wide
+    car = np.array([0.5, 0.2])  # nearer the way back (0.1 m) than its own pass (0.2 m)
+    whole = path_pose_ahead(path, car, ahead=1.0)
+    assert whole[:2] == pytest.approx([0.0, 0.3], abs=1e-9)  # the way back, clipped at its end
+    mine = path_pose_ahead(path, car, ahead=1.0, near_index=5, within=3.0)
+    assert mine[:2] == pytest.approx([1.5, 0.0], abs=1e-9) and mine[2] == pytest.approx(0.0)
+
+
 def _world(tmp_path, *overrides):
     cfg = compose("evaluate", ["agent=expert", "expert=building", "rollout.recovery=maneuver",
                                *overrides])

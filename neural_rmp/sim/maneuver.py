@@ -45,14 +45,19 @@ def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
     return (np.asarray(angle, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def path_pose_ahead(path: np.ndarray, xy: np.ndarray, ahead: float, span: float = 0.2
-                    ) -> np.ndarray:
+def path_pose_ahead(path: np.ndarray, xy: np.ndarray, ahead: float, span: float = 0.2,
+                    near_index: int = 0, within: float = math.inf) -> np.ndarray:
     """(x, y, heading) on ``path`` (N, 2) ``ahead`` m along it past the path point nearest to
     ``xy`` (its end when the path is shorter), headed along the path there (the direction
-    over ``span`` m of path centred on it)."""
+    over ``span`` m of path centred on it). The nearest point is sought within ``within`` m of
+    path either side of point ``near_index`` (the car's progress along it), so a path that
+    passes the car again further on is not taken for where the car is."""
     path = np.asarray(path, dtype=float)
     along = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))))
-    here = along[int(np.argmin(np.hypot(*(path - np.asarray(xy, dtype=float)).T)))]
+    centre = along[min(max(int(near_index), 0), len(path) - 1)]
+    window = np.flatnonzero(np.abs(along - centre) <= within)
+    gap = np.hypot(*(path[window] - np.asarray(xy, dtype=float)).T)
+    here = along[window[int(np.argmin(gap))]]
     s = min(here + ahead, along[-1])
     point = np.array([np.interp(s, along, path[:, 0]), np.interp(s, along, path[:, 1])])
     lo, hi = max(s - span / 2, 0.0), min(s + span / 2, along[-1])

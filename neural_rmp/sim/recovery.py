@@ -26,6 +26,7 @@ from neural_rmp.sim.planner import NoPathError, Planner
 
 RECOVERY_KINDS = ("none", "backup_replan", "backup_turn", "maneuver")
 RECOVERY_DIRECTIONS = ("back", "away")  # always backwards | forwards when the waypoint is behind
+PATH_SEARCH_SPAN = 3.0  # m of path from the car's progress point searched for its nearest point
 
 
 def backup_controls(cars: CarState, speed: np.ndarray | float, steering_rate_limit: float,
@@ -104,9 +105,11 @@ class RecoveryParams(Protocol):
 
 
 class StepProgress(Protocol):
-    """The progress record of the rollout's stuck rule: per episode the step it last improved."""
+    """The progress record of the rollout's stuck rule: per episode the step it last improved
+    and the furthest path point it reached (index)."""
 
     last_improved: np.ndarray
+    best_path_index: np.ndarray
 
 
 class RecoveryState:
@@ -164,7 +167,9 @@ class RecoveryState:
             out[k] = False
             if p.recovery == "maneuver":
                 car = cars.select(np.array([k]))
-                target = path_pose_ahead(paths[i], cars.position[k], self.maneuvers.params.ahead)
+                target = path_pose_ahead(paths[i], cars.position[k], self.maneuvers.params.ahead,
+                                         near_index=prog.best_path_index[i],
+                                         within=PATH_SEARCH_SPAN)
                 plan = self.maneuvers.plan(car, target)
                 if plan is not None:  # drive it, then brake to rest and re-plan from there
                     self.plans[i], self.plan_step[i] = plan, 0
