@@ -22,10 +22,10 @@ from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.sim.collision import FootprintChecker
 from neural_rmp.sim.episodes import EpisodeSpec
 from neural_rmp.sim.maneuver import (
+    KnownFreeTest,
     ManeuverParams,
     ManeuverPlanner,
     grown_outline,
-    outline_off_free_cells,
 )
 from neural_rmp.sim.planner import Planner
 from neural_rmp.sim.recovery import (
@@ -331,10 +331,10 @@ class Rollout:
         if self._maneuvers is None:
             outline = grown_outline(self.vehicle.points, p.collision_margin + p.maneuver_margin)
             checker = FootprintChecker(self.world.shapes, outline, 0.0, self.world.floorplan)
-            plan = self.planner.floorplan
+            off_free = KnownFreeTest(self.planner.floorplan, outline)
 
             def blocked(cars: CarState) -> np.ndarray:
-                return checker.collides(cars) | outline_off_free_cells(plan, outline, cars)
+                return checker.collides(cars) | off_free(cars)
 
             self._maneuvers = ManeuverPlanner(blocked, self.vehicle, p.dt, ManeuverParams(
                 speed=p.backup_speed, ahead=p.maneuver_ahead))

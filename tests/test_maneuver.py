@@ -12,8 +12,8 @@ from neural_rmp.config import compose
 from neural_rmp.rmp.ackermann import CarState, integrate
 from neural_rmp.scene import Scene
 from neural_rmp.sim.episodes import EpisodeSpec
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, Floorplan
-from neural_rmp.sim.maneuver import grown_outline, path_pose_ahead, wrap_angle
+from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan
+from neural_rmp.sim.maneuver import KnownFreeTest, grown_outline, path_pose_ahead, wrap_angle
 from neural_rmp.sim.rosmap import write_ros_map
 from neural_rmp.sim.spaces import resolve_spaces
 
@@ -41,6 +41,23 @@ def test_grown_outline_moves_every_side_of_a_rectangle_out_by_the_margin():
     assert grown.max(axis=0) == pytest.approx([0.33, 0.13])
     # points on a side stay on that (moved) side
     assert grown[2, 1] == pytest.approx(-0.13) and grown[5, 1] == pytest.approx(0.13)
+
+
+@pytest.mark.parametrize("yaw", [0.0, 0.7])
+def test_known_free_test_flags_a_pose_exactly_when_an_outline_point_is_off_free_cells(yaw):
+    rng = np.random.default_rng(3)
+    grid = rng.choice(np.array([FREE, OCCUPIED, UNKNOWN], np.int8), size=(40, 50),
+                      p=[0.9, 0.05, 0.05])
+    plan = Floorplan(grid, 0.05, origin=(-0.4, 0.3, yaw))
+    outline = grown_outline(np.array([[0.3, 0.1], [0.3, -0.1], [-0.1, -0.1], [-0.1, 0.1]]), 0.02)
+    centre = plan.cell_to_world(np.array([20, 25]))
+    n = 400
+    cars = CarState.at_rest(centre[0] + rng.uniform(-1.6, 1.6, n),
+                            centre[1] + rng.uniform(-1.6, 1.6, n), rng.uniform(-np.pi, np.pi, n))
+    points = cars.to_world_frame(np.broadcast_to(outline, (n, *outline.shape)))
+    brute = ~plan.is_free(points).all(axis=-1)  # off the grid counts as not free
+    assert 0.1 * n < brute.sum() < 0.9 * n  # both kinds of pose are tested
+    assert np.array_equal(KnownFreeTest(plan, outline)(cars), brute)
 
 
 def test_path_pose_ahead_walks_the_path_and_heads_along_it():

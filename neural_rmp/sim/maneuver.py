@@ -13,6 +13,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from neural_rmp.rmp.ackermann import CarState, integrate
@@ -177,13 +178,41 @@ def grown_outline(outline: np.ndarray, margin: float) -> np.ndarray:
     return centre + (outline - centre) * (half + margin) / half
 
 
-def outline_off_free_cells(floorplan, outline: np.ndarray, cars: CarState) -> np.ndarray:
-    """(B,) bool: cars with a point of their ``outline`` (P, 2, robot frame, m) on a cell of
-    ``floorplan`` that is not known free (occupied, unknown or off the grid)."""
-    points = cars.to_world_frame(np.broadcast_to(outline, (len(np.atleast_1d(cars.x)),
-                                                           *outline.shape)))
-    cells = floorplan.world_to_cell(points)
-    inside = floorplan.inside(cells)
-    rows = np.clip(cells[..., 0], 0, floorplan.shape[0] - 1)
-    cols = np.clip(cells[..., 1], 0, floorplan.shape[1] - 1)
-    return ~np.all(inside & (floorplan.grid[rows, cols] == FREE), axis=-1)
+class KnownFreeTest:
+    """Which poses put a point of a car's ``outline`` (P, 2, robot frame, m) on a cell of
+    ``floorplan`` that is not known free (occupied, unknown or off the grid): one compiled
+    loop per call, the map's free cells taken once."""
+
+    def __init__(self, floorplan, outline: np.ndarray) -> None:
+        self.free = np.ascontiguousarray(floorplan.grid == FREE)
+        self.outline = np.ascontiguousarray(outline, dtype=float)
+        self.origin = tuple(float(v) for v in floorplan.origin)  # x m, y m, yaw rad
+        self.resolution = float(floorplan.resolution)
+
+    def __call__(self, cars: CarState) -> np.ndarray:
+        """(B,) bool for the cars' poses."""
+        x = np.atleast_1d(np.asarray(cars.x, dtype=float))
+        out = np.zeros(len(x), dtype=bool)
+        _outline_off_free(x, np.atleast_1d(np.asarray(cars.y, dtype=float)),
+                          np.atleast_1d(np.asarray(cars.theta, dtype=float)), self.outline,
+                          self.free, *self.origin, self.resolution, out)
+        return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _outline_off_free(xs, ys, thetas, outline, free, ox, oy, yaw, res,
+                      out):  # pragma: no cover - compiled
+    """:class:`KnownFreeTest` per car into out (B,): outline points to the world, then to the
+    map's cells (its origin rotated by yaw), each looked up."""
+    h, w = free.shape
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    for b in range(xs.shape[0]):
+        c, s = math.cos(thetas[b]), math.sin(thetas[b])
+        for k in range(outline.shape[0]):
+            dx = xs[b] + c * outline[k, 0] - s * outline[k, 1] - ox
+            dy = ys[b] + s * outline[k, 0] + c * outline[k, 1] - oy
+            col = math.floor((cy * dx + sy * dy) / res)
+            row = math.floor((-sy * dx + cy * dy) / res)
+            if row < 0 or row >= h or col < 0 or col >= w or not free[row, col]:
+                out[b] = True
+                break
