@@ -7,7 +7,8 @@ cores, rollout.threads=2). Closed-loop car-steps include the laser scan, the way
 the expert solve, the integration and the footprint collision test. Targets (issue 3):
 ≥ 20,000 50-beam scans/s batched; ≥ 2,000 single-car steps/s and ≥ 50,000 batched car-steps/s
 (the authors' full step: 177 steps/s); frames/s at 64² and 224²; episodes per minute of the
-200 × 5 holdout evaluation.
+200 × 5 holdout evaluation; seconds of a manoeuvre search (rollout.recovery=maneuver) that
+finds nothing, its whole budget of expansions (the worst case of a recovery).
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ from neural_rmp.config import compose  # noqa: E402
 from neural_rmp.rmp import CarState, Expert  # noqa: E402
 from neural_rmp.rollout import Rollout, RolloutParams  # noqa: E402
 from neural_rmp.sim.episodes import sample_episodes  # noqa: E402
+from neural_rmp.sim.floorplan import OCCUPIED  # noqa: E402
+from neural_rmp.sim.maneuver import ManeuverParams  # noqa: E402
 from neural_rmp.sim.planner import Planner, PlannerParams  # noqa: E402
 from neural_rmp.sim.sensors import Camera, CameraParams, Laser, LaserParams  # noqa: E402
 from neural_rmp.sim.spaces import registry  # noqa: E402
@@ -70,6 +73,27 @@ def closed_loop_rate(world, overrides: list[str], cars: int, steps: int,
             best = max(best, sum(r.steps for r in results) / (time.perf_counter() - start))
     finally:
         os.sched_setaffinity(0, pinned)
+    return best
+
+
+def failing_maneuver_search_seconds(world, planner: Planner, repeats: int) -> float:
+    """Seconds (best of ``repeats``) of one manoeuvre search that spends its whole budget: a car
+    in the open, its target on an occupied cell (no plan can end there)."""
+    cfg = compose("evaluate", ["expert=building", "rollout.recovery=maneuver"])
+    expert = Expert.from_config(cfg)
+    rollout = Rollout(world, planner, expert.vehicle, Laser(world, expert.vehicle.laser_mount),
+                      RolloutParams.from_config(cfg.rollout))
+    search = rollout.maneuver_planner()
+    car = random_cars(planner, 1, seed=3)
+    plan = planner.floorplan
+    walls = plan.cell_to_world(np.argwhere(plan.grid == OCCUPIED))
+    far = walls[np.argmax(np.hypot(walls[:, 0] - car.x[0], walls[:, 1] - car.y[0]))]
+    target = np.array([far[0], far[1], 0.0])
+    best = np.inf
+    for _ in range(repeats + 1):  # the first run compiles
+        start = time.perf_counter()
+        assert search.plan(car, target) is None
+        best = min(best, time.perf_counter() - start)
     return best
 
 
@@ -123,6 +147,11 @@ def main() -> None:
             target = "≥ 2,000" if cars == 1 else "≥ 50,000"
             rows.append([f"closed-loop car-steps/s, {cars} car(s), {label}", f"{rate:,.0f}",
                          target])
+        seconds = failing_maneuver_search_seconds(world, planner, 1 if quick else 3)
+        results["maneuver_search_failing_s"] = seconds
+        budget = ManeuverParams().max_expansions
+        rows.append([f"manoeuvre search finding nothing ({budget:,} expansions), s",
+                     f"{seconds:.2f}", "—"])
         for size in (64, 224):
             camera = Camera(world, CameraParams(size, size))
             cars = random_cars(planner, 8)
