@@ -142,9 +142,9 @@ class RolloutParams:
                                       # lies within this of dead ahead
     maneuver_ahead: float = 1.0    # m of path past the car where a manoeuvre ends
     maneuver_margin: float = 0.02  # m a manoeuvre keeps from obstacles (beyond collision_margin)
-    maneuver_hold_check: bool = True  # a planned step also stops the manoeuvre where holding
-                                      # its controls for 4 steps would touch (False: only where
-                                      # the step itself would)
+    maneuver_hold_check: bool = False  # a planned step stops the manoeuvre only where the
+                                       # step itself would touch (True: also where its
+                                       # controls held for 4 steps would)
     replan_radius: float = 0.6     # m around the stuck place that the new plan avoids
     replan_penalty: float = 500.0  # extra cost per step there (the only way stays open)
 
