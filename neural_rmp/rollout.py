@@ -149,6 +149,10 @@ class RolloutParams:
     replan_penalty: float = 500.0  # extra cost per step there (the only way stays open)
 
     def __post_init__(self) -> None:
+        for name in ("record", "maneuver_hold_check"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"rollout.{name} must be true or false, "
+                                 f"got {getattr(self, name)!r}")
         if int(self.threads) != self.threads or self.threads < 1:
             raise ValueError(f"rollout.threads must be an integer ≥ 1, got {self.threads!r}")
         if self.recovery not in RECOVERY_KINDS:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from neural_rmp.config import compose
+from neural_rmp.config import ConfigError, compose
 from neural_rmp.rmp.ackermann import CarState, integrate
 from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.rollout import Observation, RolloutParams
@@ -233,3 +233,10 @@ def test_a_car_stuck_reversing_toward_a_waypoint_behind_it_pulls_forwards_with_a
 def test_recovery_direction_is_checked():
     with pytest.raises(ValueError, match="recovery_direction"):
         RolloutParams(recovery="backup_replan", recovery_direction="sideways")
+
+
+@pytest.mark.parametrize("name", ["record", "maneuver_hold_check"])
+def test_a_switch_that_is_not_true_or_false_is_one_config_error(name):
+    with pytest.raises(ConfigError, match=rf"rollout\.{name} must be true or false, got 'maybe'"):
+        RolloutParams.from_config(compose("evaluate").rollout, **{name: "maybe"})
+    assert getattr(RolloutParams.from_config(compose("evaluate").rollout, **{name: True}), name)
