@@ -203,10 +203,12 @@ class RecoveryState:
             i = idx[rows[k]]
             back[k] = self.plans[i][min(self.plan_step[i], len(self.plans[i]) - 1)]
             self.plan_step[i] += 1
-        stop = blocked(recovering, back)
-        if not self.params.maneuver_hold_check and planned.any():  # the plan was checked
-            stepped = np.flatnonzero(planned)
-            stop[stepped] = blocked(recovering.select(stepped), back[stepped], 1)
+        held = ~planned | self.params.maneuver_hold_check  # a plan's steps were checked
+        stop = np.zeros(rows.size, dtype=bool)
+        if held.any():
+            stop[held] = blocked(recovering.select(np.flatnonzero(held)), back[held])
+        if not held.all():
+            stop[~held] = blocked(recovering.select(np.flatnonzero(~held)), back[~held], 1)
         turning = stop & (self.steering[idx[rows]] != 0.0) & ~planned
         if turning.any():  # no room to back up turning: straight back, if there is room
             straight = backup_controls(recovering.select(np.flatnonzero(turning)),
