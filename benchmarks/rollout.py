@@ -38,6 +38,7 @@ from neural_rmp.sim.spaces import registry  # noqa: E402
 from neural_rmp.sim.world import World  # noqa: E402
 
 SPACE = "office_h1"
+LABELLING_EXPERT = ["expert=default", "rollout.recovery=none"]  # each row's base: the data's expert
 
 
 def random_cars(planner: Planner, n: int, seed: int = 0) -> CarState:
@@ -51,7 +52,7 @@ def closed_loop_rate(world, overrides: list[str], cars: int, steps: int,
                      threads: int = 1) -> float:
     """Car-steps/s of the expert (config ``overrides``) driving ``cars`` cars for ``steps``
     steps; with threads > 1 the process may use that many cores while it runs."""
-    cfg = compose("evaluate", overrides)
+    cfg = compose("evaluate", [*LABELLING_EXPERT, *overrides])
     planner = Planner(world.floorplan, PlannerParams.from_config(cfg.planner))
     expert = Expert.from_config(cfg)
     episodes = sample_episodes(SPACE, planner, cars, 7, expert.vehicle.radius + 0.02)
@@ -164,7 +165,8 @@ def main() -> None:
     from neural_rmp.eval.closed_loop import evaluate
 
     episodes = 20 if quick else 200
-    cfg = compose("evaluate", [f"episodes={episodes}", "plot_episodes=0", "output_dir=/tmp/x"])
+    cfg = compose("evaluate", [*LABELLING_EXPERT, f"episodes={episodes}", "plot_episodes=0",
+                               "output_dir=/tmp/x"])
     with open_dict(cfg):
         cfg.output_dir = str(common.Path("/tmp") / "neural_rmp_bench_eval")
     start = time.perf_counter()

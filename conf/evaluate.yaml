@@ -6,11 +6,12 @@ defaults:
   - rollout: default
   - laser: default
   - map_conditioning: default
+  - agent: expert        # expert | rmp | depth | controls (conf/agent/: the learned heads need ckpt;
+                         # agent=expert also selects expert=building, rollout.recovery=maneuver)
   - override hydra/launcher: joblib     # -m sweeps run in parallel locally
   - override hydra/job_logging: stdout
   - _self_
 
-agent: expert            # expert | rmp | depth | controls (the learned heads need ckpt)
 ckpt: null               # learned agents: a train.py checkpoint or an exported .onnx, or a list (mean ± std)
 device: cpu              # torch device of the learned agents' network
 rmp_metric: raw          # rmp head: raw (the predicted metrics as they are, the paper) | psd

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from neural_rmp.agents.expert_agent import ExpertAgent
+from neural_rmp.config import compose
 from neural_rmp.eval.metrics import wilson_interval
 from neural_rmp.rollout import Rollout, RolloutParams
 from neural_rmp.sim.episodes import EpisodeSpec
@@ -42,6 +43,7 @@ def test_evaluate_writes_metrics_table_and_figures(tmp_path):
     run_evaluate(tmp_path / "run", f"spaces=[home_h1,{map_yaml}]", "episodes=6", "seed=3")
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     assert metrics["agent"] == "expert" and set(metrics["spaces"]) == {"home_h1", "lab"}
+    assert (metrics["expert"], metrics["recovery"]) == ("building", "maneuver")
     for space in metrics["spaces"].values():
         assert space["episodes"] == 6 and len(space["rows"]) == 6
         total = sum(space[k] for k in ("reached", "collision", "stuck", "timeout"))
@@ -49,13 +51,26 @@ def test_evaluate_writes_metrics_table_and_figures(tmp_path):
         lo, hi = space["reached_ci95"]
         assert 0.0 <= lo <= space["reached"] <= hi <= 1.0
         assert all(row["path_length_m"] >= 3.0 for row in space["rows"])
-    assert "| expert (default, planner default) |" in (tmp_path / "run" / "table.md").read_text()
+    table = (tmp_path / "run" / "table.md").read_text()
+    assert "| expert (building, planner default, recovery maneuver) |" in table
     for name in ("home_h1", "lab"):
         assert (tmp_path / "run" / f"trajectories_{name}.png").read_bytes()[:4] == b"\x89PNG"
     # Same seed, same episodes and outcomes.
     run_evaluate(tmp_path / "again", f"spaces=[home_h1,{map_yaml}]", "episodes=6", "seed=3")
     again = json.loads((tmp_path / "again" / "metrics.json").read_text())
     assert again["spaces"]["lab"]["rows"] == metrics["spaces"]["lab"]["rows"]
+
+
+def test_agent_choice_selects_its_expert_and_recovery():
+    """agent=expert drives as for a building's map; the learned heads keep the paper's
+    protocol; an override on the command line wins over the agent's choice."""
+    cfg = compose("evaluate", [])
+    assert (cfg.agent, cfg.expert.name, cfg.rollout.recovery) == ("expert", "building", "maneuver")
+    for head in ("rmp", "depth", "controls"):
+        cfg = compose("evaluate", [f"agent={head}"])
+        assert (cfg.agent, cfg.expert.name, cfg.rollout.recovery) == (head, "default", "none")
+    cfg = compose("evaluate", ["agent=expert", "expert=reference", "rollout.recovery=none"])
+    assert (cfg.expert.name, cfg.rollout.recovery) == ("reference", "none")
 
 
 @pytest.mark.parametrize("override,message", [

@@ -222,14 +222,15 @@ def evaluate_one(cfg: DictConfig, spaces: list[Space], out_dir: Path,
     per_space = {s.name: m for s, m in zip(spaces, summaries, strict=True)}
     metrics = {"agent": cfg.agent, "expert": cfg.expert.name, "planner": cfg.planner.name,
                "jacobian": cfg.expert.jacobian, "vehicle": cfg.vehicle.name,
-               "seed": int(cfg.seed), "spaces": per_space, "mean": mean_over_spaces(per_space)}
+               "recovery": str(cfg.rollout.recovery), "seed": int(cfg.seed),
+               "spaces": per_space, "mean": mean_over_spaces(per_space)}
     if cfg.agent == "rmp":
         metrics["rmp_metric"] = str(cfg.rmp_metric)
     if ckpt is not None:
         metrics["ckpt"] = str(Path(ckpt).resolve())
     write_json(out_dir / "metrics.json", metrics)
-    label = (f"{cfg.agent} ({cfg.expert.name}, planner {cfg.planner.name})"
-             if cfg.agent == "expert" else str(cfg.agent))
+    label = (f"{cfg.agent} ({cfg.expert.name}, planner {cfg.planner.name}, "
+             f"recovery {cfg.rollout.recovery})" if cfg.agent == "expert" else str(cfg.agent))
     table = table1_markdown({label: metrics})
     write_text(out_dir / "table.md", table)
     if ckpt is not None and bool(cfg.get("log_to_run", False)):

@@ -44,6 +44,7 @@ from neural_rmp.sim.spaces import map_conditioning, resolve_spaces
 
 OBSERVATIONS = ("image", "scan", "odometry", "waypoint")
 ACTIONS = ("controls", "rmp")
+DATA_EXPERT = ("expert=default", "rollout.recovery=none")  # the expert that labels the data
 MAX_SPEED, MAX_YAW_RATE, MAX_WAYPOINT = 10.0, 50.0, 100.0  # m/s, rad/s, m: observation bounds
 DEFAULT_REWARD = {"progress": 1.0, "step": 0.0, "collision": -10.0, "reached": 10.0}
 
@@ -71,7 +72,7 @@ class Navigation:
                               f"got {list(observations)}")
         if action not in ACTIONS:
             raise ConfigError(f"action must be one of {', '.join(ACTIONS)}; got {action!r}")
-        cfg = compose("evaluate", list(overrides))
+        cfg = compose("evaluate", [*DATA_EXPERT, *overrides])
         [where] = resolve_spaces([space], map_conditioning(cfg.get("map_conditioning")))
         self.scene = Scene.from_config(cfg, where, record=False)
         self.expert = self.scene.expert
@@ -159,7 +160,8 @@ class NavigateEnv(gymnasium.Env):
                  max_accel: float = 10.0, start_heading: str = "uniform",
                  min_path_length: float = 3.0, render_mode: str | None = None) -> None:
         """``space``: a space name (conf/spaces.yaml) or a ROS map .yaml; ``overrides``: Hydra
-        overrides of the evaluation config (vehicle, expert, planner, rollout, laser);
+        overrides of the evaluation config (vehicle, expert, planner, rollout, laser), on top of
+        the expert that labels the training data (expert=default);
         ``camera``: CameraParams keys; ``max_accel`` m/s² bounds the controls action."""
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(f"render_mode must be None or 'rgb_array'; got {render_mode!r}")
