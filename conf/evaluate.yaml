@@ -1,4 +1,5 @@
-# Closed-loop evaluation (python evaluate.py): the paper's protocol (docs/reference.md §7).
+# Closed-loop evaluation (python evaluate.py): the paper's protocol (docs/reference.md §7);
+# agent= (conf/agent/) picks who drives.
 defaults:
   - vehicle: minirccar
   - expert: default

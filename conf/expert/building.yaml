@@ -1,6 +1,6 @@
 # The expert for a building's own map (ROS / SLAM occupancy grids): the default expert plus the
-# three settings chosen on the SLAM tuning maps (docs/results.md §14). Use it with
-# rollout.recovery=maneuver:  evaluate.py spaces=[MAP.yaml] expert=building rollout.recovery=maneuver
+# three settings chosen on the SLAM tuning maps (docs/results.md §14). evaluate.py agent=expert
+# uses it with rollout.recovery=maneuver (conf/agent/expert.yaml).
 defaults:
   - default
   - _self_
