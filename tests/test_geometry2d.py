@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from neural_rmp.geometry2d import Shapes2D, cast_rays, points_in_polygon, polygon_contacts
+from neural_rmp.geometry2d import (
+    Shapes2D,
+    cast_rays,
+    pairs,
+    points_in_polygon,
+    polygon_contacts,
+)
 
 ROOM = Shapes2D(Shapes2D.box(-2.0, -1.0, 3.0, 1.0))
 
@@ -74,3 +80,12 @@ def test_points_in_polygon():
 def test_bad_discs_rejected():
     with pytest.raises(ValueError, match="radii"):
         Shapes2D(discs=np.array([[0.0, 0.0, -1.0]]))
+
+
+def test_pairs_is_the_stack_of_two_arrays_along_a_new_last_axis():
+    rng = np.random.default_rng(0)
+    for shape in [(), (3,), (2, 5)]:
+        a, b = rng.normal(size=shape), rng.normal(size=shape)
+        assert np.array_equal(pairs(a, b), np.stack((a, b), -1))
+        assert np.array_equal(pairs(a, 0.0), np.stack((a, np.zeros_like(a)), -1))
+    assert pairs(np.arange(3), 0.5).dtype == np.float64

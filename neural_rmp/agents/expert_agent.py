@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from neural_rmp.agents.seen_space import SeenSpace
-from neural_rmp.geometry2d import fan_angles
+from neural_rmp.geometry2d import beam_end_points, fan_angles
 from neural_rmp.rmp.ackermann import yaw_rate
 from neural_rmp.rmp.brake_guard import brake_guard_controls
 from neural_rmp.rmp.expert import Expert
@@ -63,6 +63,7 @@ class ExpertAgent:
         if p.rear_sensing == "map" and world is None:
             raise ValueError("expert.rear_sensing=map needs the world (its map) in ExpertAgent")
         self.rear_angles = fan_angles(fov_min, fov_step, beams, p.rear_beams)  # blind sector
+        self.rear_cos, self.rear_sin = np.cos(self.rear_angles), np.sin(self.rear_angles)
         self.half_fov = np.deg2rad(max(abs(fov_min), abs(fov_min + fov_step * (beams - 1))))
         self._seen_geometry(np.deg2rad(fov_min + fov_step * np.arange(beams)),
                             np.deg2rad(fov_step))
@@ -126,8 +127,7 @@ class ExpertAgent:
             origin = state.to_world_frame(np.array([[mx, my]]))[:, 0]
             ranges = self.world.raycaster.cast(origin, state.theta[:, None] + self.rear_angles,
                                                float(obs.ranges.max(initial=50.0)))
-            rear = np.stack((mx + ranges * np.cos(self.rear_angles),
-                             my + ranges * np.sin(self.rear_angles)), -1)
+            rear = beam_end_points(ranges, self.rear_cos, self.rear_sin, (mx, my))
             return np.concatenate((points, rear), axis=1), None
         if p.rear_sensing == "memory":
             return self._remember(obs)

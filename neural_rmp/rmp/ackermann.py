@@ -13,6 +13,7 @@ from typing import Literal
 
 import numpy as np
 
+from neural_rmp.geometry2d import pairs
 from neural_rmp.rmp.vehicle import Vehicle
 
 JacobianMode = Literal["reference", "exact"]
@@ -124,12 +125,12 @@ class CarState:
     @property
     def local_velocity(self) -> np.ndarray:
         """Velocity of the reference point in the robot frame, (..., 2), m/s."""
-        return np.stack((self.speed, np.zeros_like(self.speed)), axis=-1)
+        return pairs(self.speed, 0.0)
 
     @property
     def position(self) -> np.ndarray:
         """(..., 2) world position, m."""
-        return np.stack((self.x, self.y), axis=-1)
+        return pairs(self.x, self.y)
 
     def to_robot_frame(self, world_points: np.ndarray) -> np.ndarray:
         """World points (..., M, 2) → robot frame (..., M, 2)."""
@@ -137,7 +138,7 @@ class CarState:
         s = np.sin(self.theta)[..., None]
         dx = world_points[..., 0] - self.x[..., None]
         dy = world_points[..., 1] - self.y[..., None]
-        return np.stack((c * dx + s * dy, -s * dx + c * dy), axis=-1)
+        return pairs(c * dx + s * dy, -s * dx + c * dy)
 
     def to_world_frame(self, robot_points: np.ndarray) -> np.ndarray:
         """Robot-frame points (..., M, 2) → world (..., M, 2)."""
@@ -145,8 +146,7 @@ class CarState:
         s = np.sin(self.theta)[..., None]
         px = robot_points[..., 0]
         py = robot_points[..., 1]
-        return np.stack((self.x[..., None] + c * px - s * py,
-                         self.y[..., None] + s * px + c * py), axis=-1)
+        return pairs(self.x[..., None] + c * px - s * py, self.y[..., None] + s * px + c * py)
 
     def select(self, index: np.ndarray | slice | int) -> CarState:
         """The cars at ``index`` of the batch."""

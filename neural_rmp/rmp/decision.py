@@ -222,12 +222,15 @@ def decide(consts: np.ndarray, table: np.ndarray, steering: np.ndarray, yaw_rate
         obstacles = np.zeros((*batch, 0, 2))
     obstacles = np.asarray(obstacles, dtype=np.float64)
     m = obstacles.shape[-2]
-    obstacles = np.ascontiguousarray(np.broadcast_to(obstacles, (*batch, m, 2)).reshape(cars, m, 2))
+    if obstacles.shape != (*batch, m, 2):
+        obstacles = np.broadcast_to(obstacles, (*batch, m, 2))
+    obstacles = np.ascontiguousarray(obstacles.reshape(cars, m, 2))
     if obstacle_mask is None:
         mask, has_mask = np.ones((1, 1)), False
     else:
-        mask = np.ascontiguousarray(
-            np.broadcast_to(obstacle_mask, (*batch, m)).reshape(cars, m), dtype=np.float64)
+        if np.shape(obstacle_mask) != (*batch, m):
+            obstacle_mask = np.broadcast_to(obstacle_mask, (*batch, m))
+        mask = np.ascontiguousarray(np.reshape(obstacle_mask, (cars, m)), dtype=np.float64)
         has_mask = True
     def flat(x, *tail: int) -> np.ndarray:
         """``x`` broadcast to (*batch, *tail), as contiguous float64 (cars, *tail)."""

@@ -229,8 +229,9 @@ class GridRayCaster:
     def cast(self, origins: np.ndarray, angles: np.ndarray, max_range: float) -> np.ndarray:
         """Ranges (B, R) for origins (B, 2) and world ray angles (B, R), m."""
         origins = np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 2)
-        angles = np.ascontiguousarray(
-            np.broadcast_to(angles, (origins.shape[0], angles.shape[-1])), dtype=np.float64)
+        if angles.shape != (origins.shape[0], angles.shape[-1]):
+            angles = np.broadcast_to(angles, (origins.shape[0], angles.shape[-1]))
+        angles = np.ascontiguousarray(angles, dtype=np.float64)
         out = np.empty(angles.shape)
         cast = pick(_cast_serial, _cast_parallel)
         cast(origins[:, 0].copy(), origins[:, 1].copy(), angles, self.segments, self.discs,
