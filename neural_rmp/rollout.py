@@ -284,12 +284,15 @@ class Rollout:
             outcome[idx[reached]] = "reached"
             outcome[idx[stuck]] = "stuck"
             done = hit | reached | stuck | (steps[idx] >= p.max_steps)  # else "timeout"
+            finished = int(np.count_nonzero(done))
+            if not finished:
+                continue
             active[idx[done]] = False
-            if observer is not None and done.any():
+            if observer is not None:
                 observer.finish(idx[done], [str(outcome[i]) for i in idx[done]])
-            if progress is not None and done.any():
-                progress.update(int(done.sum()))
-            start = np.arange(waiting, min(waiting + int(done.sum()), n))
+            if progress is not None:
+                progress.update(finished)
+            start = np.arange(waiting, min(waiting + finished, n))
             if start.size:  # the next episodes take the free places
                 active[start] = True
                 prog.last_improved[start] = step + 1
@@ -320,7 +323,8 @@ class Rollout:
         p = self.params
         hit = self.collision.collides(moved)
         here = moved.position
-        reached = ~hit & (np.hypot(*(here - goals).T) < p.goal_tolerance * self.vehicle.radius)
+        reached = ~hit & (np.hypot(here[:, 0] - goals[:, 0], here[:, 1] - goals[:, 1])
+                          < p.goal_tolerance * self.vehicle.radius)
         stuck = ~(hit | reached) & self._no_progress(prog, paths, here, goals, packed, step,
                                                      round(p.stuck_time / p.dt))
         return hit, reached, stuck
@@ -362,11 +366,12 @@ class Rollout:
         path point within ``PATH_SEARCH_SPAN`` m of path ahead), each by more than
         ``progress_step``.
         """
-        step_cells = max(self.params.progress_step / self.planner.floorplan.resolution, 1.0)
-        dist = np.hypot(*(here - goals).T)
+        resolution = self.planner.floorplan.resolution
+        step_cells = max(self.params.progress_step / resolution, 1.0)
+        dist = np.hypot(here[:, 0] - goals[:, 0], here[:, 1] - goals[:, 1])
         improved = dist < prog.best_goal_distance[idx] - self.params.progress_step
         prog.best_goal_distance[idx] = np.minimum(prog.best_goal_distance[idx], dist)
-        ahead = round(PATH_SEARCH_SPAN / self.planner.floorplan.resolution)
+        ahead = round(PATH_SEARCH_SPAN / resolution)
         nearest = _nearest_ahead(packed.points, packed.offsets, idx, here,
                                  prog.best_path_index[idx], ahead)
         moved_on = nearest >= prog.best_path_index[idx] + step_cells

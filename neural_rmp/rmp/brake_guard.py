@@ -97,7 +97,8 @@ def brake_guard_controls(controls: np.ndarray, speed: np.ndarray, obstacles: np.
         free = free_on_arc(obstacles, valid, curvature, half_width + margin, front)
     free = np.maximum(free - margin, 0.0)
     allowed = np.sqrt(2.0 * decel * free)
-    cap = (allowed - np.asarray(speed, dtype=float)) / dt
-    forward = np.asarray(speed, dtype=float) >= 0.0
+    speed = np.asarray(speed, dtype=float)
+    cap = (allowed - speed) / dt
+    forward = speed >= 0.0
     out[..., 0] = np.where(forward & np.isfinite(cap), np.minimum(out[..., 0], cap), out[..., 0])
     return out
