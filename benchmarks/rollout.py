@@ -26,7 +26,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from neural_rmp.agents.expert_agent import ExpertAgent  # noqa: E402
-from neural_rmp.config import compose  # noqa: E402
+from neural_rmp.config import LABELLING_EXPERT, compose  # noqa: E402
 from neural_rmp.rmp import CarState, Expert  # noqa: E402
 from neural_rmp.rollout import Rollout, RolloutParams  # noqa: E402
 from neural_rmp.sim.episodes import sample_episodes  # noqa: E402
@@ -38,7 +38,6 @@ from neural_rmp.sim.spaces import registry  # noqa: E402
 from neural_rmp.sim.world import World  # noqa: E402
 
 SPACE = "office_h1"
-LABELLING_EXPERT = ["expert=default", "rollout.recovery=none"]  # each row's base: the data's expert
 
 
 def random_cars(planner: Planner, n: int, seed: int = 0) -> CarState:

@@ -11,6 +11,9 @@ if TYPE_CHECKING:
     from omegaconf import DictConfig
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
+# evaluate.py overrides that make agent=expert the expert that labels the training data (its own
+# default, conf/agent/expert.yaml, is the building expert with planned manoeuvres)
+LABELLING_EXPERT = ("expert=default", "rollout.recovery=none")
 
 
 def config_dir() -> Path:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from neural_rmp.agents.expert_agent import ExpertAgent
-from neural_rmp.config import compose
+from neural_rmp.config import LABELLING_EXPERT, compose
 from neural_rmp.data.dataset import ShardDataset
 from neural_rmp.data.generate import generate
 from neural_rmp.rmp import CarState
@@ -45,7 +45,7 @@ def test_the_seen_expert_never_uses_a_point_the_camera_has_not_shown():
     beam inside the camera's field of view, or the end of a ray whose way out lies inside the
     start footprint or in what the in-view beams of this or an earlier step swept (checked
     brute force against every earlier fan, not against the grid)."""
-    cfg = compose("evaluate", ["expert=default", "rollout.recovery=none", *SEEN])
+    cfg = compose("evaluate", [*LABELLING_EXPERT, *SEEN])
     scene = Scene.from_config(cfg, registry()["home_01"], max_steps=120)
     expert = scene.expert
     p = expert.params

@@ -32,7 +32,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces as gspaces
 
-from neural_rmp.config import ConfigError, compose
+from neural_rmp.config import LABELLING_EXPERT, ConfigError, compose
 from neural_rmp.gym.render import TopDown
 from neural_rmp.gym.slots import CarSlots
 from neural_rmp.rmp.packed import unpack_rmp
@@ -44,7 +44,6 @@ from neural_rmp.sim.spaces import map_conditioning, resolve_spaces
 
 OBSERVATIONS = ("image", "scan", "odometry", "waypoint")
 ACTIONS = ("controls", "rmp")
-DATA_EXPERT = ("expert=default", "rollout.recovery=none")  # the expert that labels the data
 MAX_SPEED, MAX_YAW_RATE, MAX_WAYPOINT = 10.0, 50.0, 100.0  # m/s, rad/s, m: observation bounds
 DEFAULT_REWARD = {"progress": 1.0, "step": 0.0, "collision": -10.0, "reached": 10.0}
 
@@ -72,7 +71,7 @@ class Navigation:
                               f"got {list(observations)}")
         if action not in ACTIONS:
             raise ConfigError(f"action must be one of {', '.join(ACTIONS)}; got {action!r}")
-        cfg = compose("evaluate", [*DATA_EXPERT, *overrides])
+        cfg = compose("evaluate", [*LABELLING_EXPERT, *overrides])
         [where] = resolve_spaces([space], map_conditioning(cfg.get("map_conditioning")))
         self.scene = Scene.from_config(cfg, where, record=False)
         self.expert = self.scene.expert
