@@ -223,6 +223,7 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     ("expert.obstacle_surface_length", POSITIVE),
     ("expert.head_damping", Range(low=0, low_open=True, optional=True)),
     ("expert.reverse_speed_limit", Range(low=0, low_open=True, optional=True)),
+    ("expert.brake_guard", Range(low=0, low_open=True, optional=True)),
     ("expert.goal_epsilon", POSITIVE),
     ("expert.obstacle_epsilon", POSITIVE),
     ("expert.memory_time", POSITIVE),

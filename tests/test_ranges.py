@@ -21,7 +21,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def shipped_configs():
     """(entry, overrides) for every entry point and every option of every config group."""
-    combos = [("main", []), ("evaluate", []), ("generate", []), ("export", []),
+    combos = [("main", []), ("evaluate", []), ("evaluate", ["agent=rmp"]), ("generate", []),
+              ("export", []),
               ("spaces", []), ("evaluate", ["vehicle=rccar", "expert=reference",
                                             "planner=reference"]),
               ("evaluate", ["+expert.extra_rmps.slow={_target_:neural_rmp.rmp.leaves."
@@ -69,7 +70,8 @@ def test_the_shipped_configs_are_in_range(composed):
     ("evaluate", "rollout.dt=-0.1", "rollout.dt must be a number > 0, got -0.1 (in "
      "{conf}/rollout/default.yaml"),
     ("evaluate", "expert.goal_damping=-0.22999999999999998", "got -0.23 (in "
-     "{conf}/expert/default.yaml"),
+     "{conf}/expert/building.yaml"),
+    ("evaluate", "expert.brake_guard=-1", "expert.brake_guard must be a number > 0 or null"),
     ("evaluate", "laser.dropout=1.5", "laser.dropout must be a number >= 0 and <= 1"),
     ("evaluate", "vehicle.steering_limit=2", "{conf}/vehicle/minirccar.yaml"),
     ("evaluate", "start_clearance=0", "start_clearance must be a number > 0 or null"),
@@ -97,7 +99,8 @@ def test_keys_whose_range_depends_on_another_key_are_checked_by_their_consumer()
     from neural_rmp.rmp import Expert
 
     with pytest.raises(ConfigError, match=r"overflows\), got 79 × 9 \(in .*default.yaml"):
-        Expert.from_config(compose("evaluate", ["expert.obstacle_metric_offset=79"]))
+        Expert.from_config(compose("evaluate", ["expert=default",
+                                                "expert.obstacle_metric_offset=79"]))
 
 
 def test_evaluate_with_no_episodes_exits_2_with_one_line(tmp_path):
