@@ -19,8 +19,13 @@ from neural_rmp.ranges import RULES, check_ranges, numeric_leaves, rule_for
 ROOT = Path(__file__).resolve().parents[1]
 
 
+EVALUATE_GROUPS = ("agent", "vehicle", "expert", "planner", "rollout", "laser", "map_conditioning")
+TRAIN_GROUPS = ("data", "model", "dagger", "trainer", "callbacks", "logger", "debug")
+
+
 def shipped_configs():
-    """(entry, overrides) for every entry point and every option of every config group."""
+    """(entry, overrides) for every entry point and every option of every config group (but
+    hparams_search, which needs a sweep), each group through an entry point that uses it."""
     combos = [("main", []), ("evaluate", []), ("evaluate", ["agent=rmp"]), ("generate", []),
               ("export", []),
               ("spaces", []), ("evaluate", ["vehicle=rccar", "expert=reference",
@@ -30,9 +35,10 @@ def shipped_configs():
     for experiment in sorted(p.stem for p in (config_dir() / "experiment").glob("*.yaml")):
         for model in ("rmp", "depth", "controls"):
             combos.append(("train", [f"experiment={experiment}", f"model={model}"]))
-    for group in ("data", "trainer", "debug", "dagger"):
-        for option in sorted(p.stem for p in (config_dir() / group).glob("*.yaml")):
-            combos.append(("train", [f"{group}={option}"]))
+    for entry, groups in (("evaluate", EVALUATE_GROUPS), ("train", TRAIN_GROUPS)):
+        for group in groups:
+            for option in sorted(p.stem for p in (config_dir() / group).glob("*.yaml")):
+                combos.append((entry, [f"{group}={option}"]))
     return combos
 
 
