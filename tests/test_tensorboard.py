@@ -38,7 +38,8 @@ def run(checkpoints, tmp_path_factory) -> dict:
     cfg = compose("train", ["experiment=smoke", f"data.dir={data}",
                             f"paths.runs_dir={root / 'runs'}",
                             "callbacks.closed_loop.enabled=true",
-                            "callbacks.closed_loop.max_steps=150"])
+                            "callbacks.closed_loop.max_steps=150",
+                            "callbacks.epoch_checkpoints.every_n_epochs=1"])
     with open_dict(cfg):
         cfg.output_dir = str(root / "runs" / "smoke")
     metrics, _ = train(cfg)
@@ -66,6 +67,26 @@ def test_closed_loop_outcomes_per_epoch_match_evaluate(run):
     for outcome in ("reached", "collision", "stuck", "timeout"):
         assert per_tag[f"closed_loop/{outcome}_pct"][-1] == pytest.approx(100 * mean[outcome])
     assert run["metrics"]["closed_loop/episodes"] == cl.episodes_per_space
+
+
+def test_epoch_checkpoints_keep_every_epoch_and_are_off_by_default(run, checkpoints):
+    import torch
+
+    epochs = int(run["cfg"].trainer.max_epochs)
+    kept = sorted(p.name for p in (run["dir"] / "checkpoints").glob("epoch_*.ckpt"))
+    assert kept == [f"epoch_{e}.ckpt" for e in range(epochs)]
+    states = [torch.load(run["dir"] / "checkpoints" / name, map_location="cpu",
+                         weights_only=False) for name in (kept[-1], "last.ckpt")]
+    assert [s["epoch"] for s in states] == [epochs - 1, epochs - 1]
+    for key, value in states[1]["state_dict"].items():
+        assert torch.equal(states[0]["state_dict"][key], value), key
+    first = torch.load(run["dir"] / "checkpoints" / kept[0], map_location="cpu",
+                       weights_only=False)
+    assert first["epoch"] == 0
+    assert any(not torch.equal(first["state_dict"][k], v)
+               for k, v in states[1]["state_dict"].items())
+    # the default config keeps only best.ckpt and last.ckpt
+    assert not list(checkpoints["rmp"].parent.glob("epoch_*.ckpt"))
 
 
 def test_dagger_scalars_per_round_are_what_the_shards_record(run):

@@ -15,6 +15,14 @@ last_checkpoint:            # checkpoints/last.ckpt after every epoch: resume wi
   monitor: null
   save_top_k: 1
   enable_version_counter: false
+epoch_checkpoints:          # checkpoints/epoch_E.ckpt (E from 0) every every_n_epochs epochs, all
+  _target_: neural_rmp.training.checkpoints.EpochCheckpoint   # kept: to compare the epochs of
+  dirpath: ${output_dir}/checkpoints   # one run in closed loop; 0: off
+  filename: epoch_{epoch}
+  monitor: null
+  save_top_k: -1
+  every_n_epochs: 0
+  auto_insert_metric_name: false
 lr_monitor:
   _target_: lightning.pytorch.callbacks.LearningRateMonitor
   logging_interval: epoch
