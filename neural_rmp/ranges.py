@@ -139,6 +139,8 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     # training loop
     ("callbacks.model_checkpoint.save_top_k", Range(low=-1, integer=True)),
     ("callbacks.last_checkpoint.save_top_k", Range(low=-1, integer=True)),
+    ("callbacks.epoch_checkpoints.save_top_k", Range(low=-1, integer=True)),
+    ("callbacks.epoch_checkpoints.every_n_epochs", count(0)),
     ("callbacks.progress_bar.refresh_rate", count(0)),
     ("callbacks.closed_loop.episodes_per_space", count(1)),
     ("callbacks.closed_loop.every_n_epochs", count(1)),
