@@ -11,6 +11,7 @@ from pathlib import Path
 
 import h5py
 import pytest
+import torch
 from omegaconf import open_dict
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 from tensorboard.plugins.hparams import plugin_data_pb2
@@ -70,8 +71,6 @@ def test_closed_loop_outcomes_per_epoch_match_evaluate(run):
 
 
 def test_epoch_checkpoints_keep_every_epoch_and_are_off_by_default(run, checkpoints):
-    import torch
-
     epochs = int(run["cfg"].trainer.max_epochs)
     kept = sorted(p.name for p in (run["dir"] / "checkpoints").glob("epoch_*.ckpt"))
     assert kept == [f"epoch_{e}.ckpt" for e in range(epochs)]
