@@ -38,6 +38,7 @@ def test_report_from_stored_runs(tmp_path, capsys):
     assert f"| expert | {cell} |" in table and "| reference expert |" in table
     assert "[" in table  # the Wilson intervals table
     assert (tmp_path / "report" / "compare_home_h1.png").read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "report" / "outcomes.png").read_bytes()[:4] == b"\x89PNG"
     report = json.loads((tmp_path / "report" / "report.json").read_text())
     assert set(report["mean"]) == {"expert", "reference expert"}
     assert "report:" in capsys.readouterr().out
@@ -95,3 +96,52 @@ def test_mean_interval_covers_the_true_mean_95_percent_of_the_time():
     hits = [lo <= 0.9 <= hi for lo, hi in map(mean_interval, draws)]
     assert np.mean(hits) == pytest.approx(0.95, abs=0.012)
     assert mean_interval([0.4]) == (0.4, 0.4)
+
+
+def _run_metrics(reached: int, collision: int, episodes: int = 200) -> dict:
+    """A stored run's metrics (one space, no rows) with the given outcome counts."""
+    share = {"reached": reached / episodes, "collision": collision / episodes,
+             "stuck": (episodes - reached - collision) / episodes, "timeout": 0.0,
+             "unreachable": 0.0, "unmapped": 0.0, "spl": 0.9, "episodes": episodes}
+    return {"seed": 0, "spaces": {"home_h1": dict(share)}, "mean": dict(share)}
+
+
+def test_outcomes_picture_draws_each_agents_intervals_and_seeds(tmp_path):
+    """The pooled Wilson bar spans the interval of the summed counts, the seed bar the
+    Student-t interval of the seeds' shares, one circle per seed; a single run gets its own
+    Wilson bar and no seed marks. The report writes the picture beside table.md."""
+    from neural_rmp.eval.metrics import aggregate_runs
+    from neural_rmp.eval.report import outcome_rows
+    from neural_rmp.viz.outcomes import outcomes_figure
+
+    seeds = [_run_metrics(180, 4), _run_metrics(184, 2), _run_metrics(186, 1)]
+    single = _run_metrics(170, 20)
+    single["mean"]["collision_ci95"] = list(wilson_interval(20, 200))
+    single["mean"]["reached_ci95"] = list(wilson_interval(170, 200))
+    metrics = {"three seeds": aggregate_runs(seeds), "one run": single}
+    rows = outcome_rows(metrics, "collision")
+    assert rows[0].pooled == pytest.approx(wilson_interval(7, 600))
+    assert rows[0].seeds == pytest.approx((0.02, 0.01, 0.005))
+    assert rows[0].seeds_interval[1] == pytest.approx(mean_interval([0.02, 0.01, 0.005])[1])
+    assert rows[1].pooled == pytest.approx(wilson_interval(20, 200)) and rows[1].seeds == ()
+    fig = outcomes_figure({"collision %": rows})
+    ax = fig.axes[0]
+    bars = {c.get_gid(): c.get_segments() for c in ax.collections if c.get_gid()}
+    pooled = [s for c in ax.collections if c.get_gid() == "pooled" for s in c.get_segments()]
+    # the first row at the top (y = 1), the second below it
+    top = next(s for s in pooled if s[0][1] == 1)
+    assert top[:, 0] == pytest.approx(100 * np.array(wilson_interval(7, 600)))
+    assert len(bars["seeds_interval"]) == 1
+    seed_marks = [line for line in ax.lines if line.get_gid() == "seeds"]
+    assert len(seed_marks) == 1 and seed_marks[0].get_xdata() == pytest.approx([2.0, 1.0, 0.5])
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["one run", "three seeds"]
+    with pytest.raises(ValueError, match="at least one"):
+        outcomes_figure({"collision %": []})
+    # the report draws it from stored summaries alone
+    for name, m in (("s0", seeds[0]), ("s1", seeds[1]), ("s2", seeds[2]), ("one", single)):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "summary.json").write_text(json.dumps(m))
+    assert main([f"seeds={tmp_path / 's0'},{tmp_path / 's1'},{tmp_path / 's2'}",
+                 f"one={tmp_path / 'one'}", "--out", str(tmp_path / "report")]) == 0
+    assert (tmp_path / "report" / "outcomes.png").read_bytes()[:4] == b"\x89PNG"
+    assert "![outcomes](outcomes.png)" in (tmp_path / "report" / "table.md").read_text()

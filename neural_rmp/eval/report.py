@@ -9,7 +9,8 @@ separated by commas, LABEL=RUN_A,RUN_B,RUN_C (e.g. one per training seed, evalua
 whose metrics are combined into mean ± std (the pictures are RUN_A's). The runs must cover
 the same spaces with the same seed and episode count (the same episodes). Writes ``table.md``
 (reached % / collision % per space and mean, then the means with Wilson 95 % intervals),
-``report.json`` and ``compare_SPACE.png`` (the agents' trajectories side by side).
+``report.json``, ``outcomes.png`` (each agent's reached and collision shares with their
+intervals and seeds) and ``compare_SPACE.png`` (the agents' trajectories side by side).
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from pathlib import Path
 from neural_rmp.config import one_line
 from neural_rmp.eval.metrics import aggregate_runs, table1_markdown
 from neural_rmp.eval.trajectories import load_results
-from neural_rmp.io import write_json, write_text
+from neural_rmp.io import save_figure, write_json, write_text
+from neural_rmp.viz.outcomes import OutcomeRow, outcomes_figure
 
 
 class ReportError(ValueError):
@@ -95,6 +97,23 @@ def intervals_markdown(metrics: dict[str, dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def outcome_rows(metrics: dict[str, dict], outcome: str) -> list[OutcomeRow]:
+    """Each agent's mean share of ``outcome`` (reached, collision, ...) with its 95 % intervals:
+    one run's Wilson interval, or for several runs the pooled Wilson interval, the Student-t
+    interval of the runs' means and the runs' own means."""
+    rows = []
+    for label, m in metrics.items():
+        mean = m["mean"]
+        if f"{outcome}_pooled_ci95" in mean:
+            rows.append(OutcomeRow(
+                label, float(mean[outcome]), tuple(mean[f"{outcome}_pooled_ci95"]),
+                tuple(float(r[outcome]) for r in m.get("per_run_mean", [])),
+                tuple(mean[f"{outcome}_runs_ci95"])))
+        else:
+            rows.append(OutcomeRow(label, float(mean[outcome]), tuple(mean[f"{outcome}_ci95"])))
+    return rows
+
+
 def _name(parts: list[Path]) -> str:
     return ",".join(str(p) for p in parts)
 
@@ -111,7 +130,6 @@ def build_report(runs: dict[str, Path | list[Path]], out: Path, max_episodes: in
     """Write table.md, report.json and one comparison figure per space into ``out``; a label
     with a list of runs gets their mean ± std (see :func:`read_runs`)."""
     from neural_rmp.config import compose
-    from neural_rmp.io import save_figure
     from neural_rmp.rmp.vehicle import Vehicle
     from neural_rmp.sim.spaces import named_spaces
     from neural_rmp.viz.trajectories import comparison_figure
@@ -128,7 +146,10 @@ def build_report(runs: dict[str, Path | list[Path]], out: Path, max_episodes: in
     known = named_spaces()
     vehicle = first.get("vehicle", "minirccar")
     outline = Vehicle.from_config(compose("evaluate", [f"vehicle={vehicle}"]).vehicle).points
-    figures = []
+    figures = [str(save_figure(outcomes_figure(
+        {"reached %": outcome_rows(metrics, "reached"),
+         "collision %": outcome_rows(metrics, "collision")},
+        "mean over " + ", ".join(first["spaces"])), out / "outcomes.png"))]
     for space in first["spaces"]:
         files = {label: trajectory_file(parts[0], space) for label, parts in runs.items()}
         if space not in known or any(f is None for f in files.values()):
