@@ -124,6 +124,8 @@ def test_outcomes_picture_draws_each_agents_intervals_and_seeds(tmp_path):
     assert rows[0].seeds == pytest.approx((0.02, 0.01, 0.005))
     assert rows[0].seeds_interval[1] == pytest.approx(mean_interval([0.02, 0.01, 0.005])[1])
     assert rows[1].pooled == pytest.approx(wilson_interval(20, 200)) and rows[1].seeds == ()
+    del single["mean"]["collision_ci95"]  # a run stored without intervals: from its counts
+    assert outcome_rows(metrics, "collision")[1].pooled == pytest.approx(wilson_interval(20, 200))
     fig = outcomes_figure({"collision %": rows})
     ax = fig.axes[0]
     bars = {c.get_gid(): c.get_segments() for c in ax.collections if c.get_gid()}

@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 
 from neural_rmp.config import one_line
-from neural_rmp.eval.metrics import aggregate_runs, table1_markdown
+from neural_rmp.eval.metrics import aggregate_runs, table1_markdown, wilson_interval
 from neural_rmp.eval.trajectories import load_results
 from neural_rmp.io import save_figure, write_json, write_text
 from neural_rmp.viz.outcomes import OutcomeRow, outcomes_figure
@@ -109,8 +109,10 @@ def outcome_rows(metrics: dict[str, dict], outcome: str) -> list[OutcomeRow]:
                 label, float(mean[outcome]), tuple(mean[f"{outcome}_pooled_ci95"]),
                 tuple(float(r[outcome]) for r in m.get("per_run_mean", [])),
                 tuple(mean[f"{outcome}_runs_ci95"])))
-        else:
-            rows.append(OutcomeRow(label, float(mean[outcome]), tuple(mean[f"{outcome}_ci95"])))
+        else:  # a run stored without intervals: the Wilson interval of its counts
+            interval = mean.get(f"{outcome}_ci95") or wilson_interval(
+                round(float(mean[outcome]) * int(mean["episodes"])), int(mean["episodes"]))
+            rows.append(OutcomeRow(label, float(mean[outcome]), tuple(interval)))
     return rows
 
 
