@@ -27,7 +27,7 @@ from neural_rmp.training.dagger import Schedule, rounds_within_cap
 from neural_rmp.training.run import train
 
 ROOT = Path(__file__).resolve().parents[1]
-EXPERIMENTS = ("smoke", "demo", "cpu", "cpu_long", "cpu_faithful", "paper")
+EXPERIMENTS = ("smoke", "demo", "cpu", "cpu_e6", "cpu_faithful", "paper")
 HEADS = ("rmp", "depth", "controls")
 
 
@@ -62,16 +62,19 @@ def test_every_experiment_composes_and_builds(experiment, head):
              "yaw_rate": torch.zeros(2)}
     with torch.no_grad():
         assert net.eval()(batch).shape == (2, *net.label_shape)
-    rear = experiment in ("cpu", "cpu_long")
+    rear = experiment in ("cpu", "cpu_e6")
     assert net.views == (2 if rear else 1)  # the rear view: cpu; faithful: front
     if head == "depth":  # cpu: the full circle, as the rear view sees; faithful: the scan
         assert net.label_shape == ((75,) if rear else (50,))
-    if experiment == "cpu_long":  # experiment=cpu's schedule continued for 4 more epochs
-        cpu = compose("train", ["experiment=cpu", f"model={head}"])
-        assert cfg.trainer.max_epochs == cpu.trainer.max_epochs + 4
-        assert cfg.model.module.step_size == cpu.model.module.step_size
-        assert cfg.model.module.gamma == cpu.model.module.gamma
-        assert cfg.data.dir == cpu.data.dir
+    if experiment == "cpu":  # experiment=cpu_e6's schedule continued for 4 more epochs
+        short = compose("train", ["experiment=cpu_e6", f"model={head}"])
+        assert cfg.trainer.max_epochs == short.trainer.max_epochs + 4
+        assert cfg.model.module.step_size == short.model.module.step_size
+        assert cfg.model.module.gamma == short.model.module.gamma
+        assert cfg.data.dir == short.data.dir
+        assert cfg.model.module.channels_last and not short.model.module.channels_last
+    if experiment == "cpu_faithful":  # its row was trained on the 6-epoch schedule
+        assert cfg.trainer.max_epochs == compose("train", ["experiment=cpu_e6"]).trainer.max_epochs
     size = height
     if experiment == "paper":
         assert cfg.model.net.backbone == "resnet50" and size == 224

@@ -1,23 +1,17 @@
 # @package _global_
-# Trains a working agent on 2 CPU cores: the small CNN on the cpu data (about 2,000 expert
-# trajectories) seen by a front and a rear 64 x 64 view (data=cpu_rear: one backbone shared over
-# the views), 6 epochs of 60,000 samples, DAgger from the second epoch. The front camera alone:
-# data=cpu (the rows of docs/results.md §6 measured so). The depth head predicts the full circle
-# (the scan and the 25 rear beams its labelling expert casts): it sees behind, as the rear view
-# and the other heads' labelling expert do.
+# Trains a working agent on 2 CPU cores: experiment=cpu_e6's data, network and StepLR schedule
+# (front + rear 64 x 64 views, 60,000 samples an epoch, DAgger from the second epoch) trained to
+# a flat validation loss: 10 epochs instead of 6, so its first 6 epochs are cpu_e6's. The network
+# is held in the channels-last layout and every epoch's checkpoint is kept. 45-75 min per head on
+# 2 cores (docs/results.md §6: the validation loss falls under 1 % in the last epoch).
 defaults:
-  - override /data: cpu_rear
+  - cpu_e6
 name: cpu_${model.name}
 model:
-  net:
-    depth_sector: all        # depth head only (docs/results.md §6); the others ignore it
-data:
-  loader:
-    batch_size: 64
-    num_workers: 0           # in the training process: on 2 cores a worker process fights
-                             # torch's two threads (benchmarks/train.py, docs/results.md §11)
-    samples_per_epoch: 60000
+  module:
+    channels_last: true
 trainer:
-  max_epochs: 6
-dagger:
-  episodes_per_space: 4
+  max_epochs: 10
+callbacks:
+  epoch_checkpoints:
+    every_n_epochs: 1

@@ -1,11 +1,12 @@
 # @package _global_
-# The paper-faithful form of the cpu experiment: the cpu schedule and network, with what the
-# authors did where the cpu profile differs: the rmp head regresses the log-form of the metrics
-# (their released network; model.net.metric=log, ignored by the other heads) and the images
-# are randomised by lighting only (data.looks=1, its own data directory). One front camera and
-# the full per-point RMPs as the head's target, as in the paper.
+# The paper-faithful form of the cpu experiment: experiment=cpu_e6's schedule and network (the
+# 6-epoch schedule its Table-1 row was trained on), with what the authors did where the cpu
+# profile differs: the rmp head regresses the log-form of the metrics (their released network;
+# model.net.metric=log, ignored by the other heads) and the images are randomised by lighting
+# only (data.looks=1, its own data directory). One front camera and the full per-point RMPs as
+# the head's target, as in the paper.
 defaults:
-  - cpu
+  - cpu_e6
 name: cpu_faithful_${model.name}
 model:
   net:

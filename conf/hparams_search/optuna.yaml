@@ -1,6 +1,6 @@
 # @package _global_
 # Hyper-parameter search with Optuna (hydra-optuna-sweeper), as the lightning-hydra-template:
-#   python train.py -m hparams_search=optuna experiment=cpu model=rmp
+#   python train.py -m hparams_search=optuna experiment=cpu_e6 model=rmp   # the 6-epoch schedule: quicker trials
 #   python train.py -m hparams_search=optuna experiment=smoke hydra.sweeper.n_trials=2
 # Each trial is one training; train.py returns the value of `optimized_metric` from its final
 # metrics (validation loss by default; `closed_loop/reached_pct` with direction maximize when
