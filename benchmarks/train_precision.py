@@ -22,7 +22,8 @@ import torch
 
 from neural_rmp.models.network import NavigationNet
 
-MODES = ("fp32", "bf16", "channels_last", "channels_last+bf16", "compile", "compile+bf16")
+MODES = ("fp32", "bf16", "channels_last", "channels_last+bf16", "compile", "compile+bf16",
+         "channels_last+compile")
 
 
 def batches(count: int, b: int = 64, size: int = 64) -> list[dict[str, torch.Tensor]]:

@@ -332,6 +332,33 @@ def test_channels_last_changes_the_layout_not_the_numbers():
             assert torch.allclose(a.grad, b.grad, rtol=1e-3, atol=1e-5)
 
 
+@pytest.mark.slow  # about a minute of compiling on 2 cores
+def test_compiled_fitting_matches_the_plain_network():
+    """model.module.compile: the loss and gradients of the torch.compile'd forward equal the
+    plain network's (to float rounding), and the state dict keeps the plain network's keys."""
+    import copy
+
+    from neural_rmp.models.module import NavigationModule
+
+    cfg = compose("train", ["experiment=smoke", "model=controls"])
+    torch.manual_seed(0)
+    net = build_net(cfg)
+    size = int(cfg.data.camera.height)
+    batch = {"image": torch.randint(0, 256, (4, 3, size, size), dtype=torch.uint8),
+             "waypoint": torch.randn(4, 2), "local_velocity": torch.randn(4, 2),
+             "yaw_rate": torch.randn(4), net.label_key: torch.randn(4, *net.label_shape)}
+    plain, compiled = NavigationModule(net), NavigationModule(copy.deepcopy(net), compile=True)
+    compiled.on_fit_start()
+    assert set(compiled.state_dict()) == set(plain.state_dict())
+    losses = [module.losses(batch)["loss"] for module in (plain, compiled)]
+    for loss in losses:
+        loss.backward()
+    assert losses[1].detach().item() == pytest.approx(losses[0].detach().item(), rel=1e-5)
+    grads = [(a.grad, b.grad) for a, b in zip(plain.net.parameters(), compiled.net.parameters(),
+                                              strict=True) if a.grad is not None]
+    assert grads and all(torch.allclose(a, b, rtol=1e-3, atol=1e-5) for a, b in grads)
+
+
 def test_smoke_training_with_channels_last(tmp_path, base_data):
     metrics, objects = train(smoke_cfg(tmp_path, base_data, "model.module.channels_last=true"))
     assert np.isfinite(metrics["val/loss"]) and (objects["checkpoints"] / "last.ckpt").is_file()

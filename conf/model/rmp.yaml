@@ -26,3 +26,5 @@ module:
   log_images_every: 1       # epochs between TensorBoard prediction pictures
   channels_last: false      # weights and images in the channels-last layout while fitting
                             # (same numbers; faster convolutions on this CPU, docs/results.md §9)
+  compile: false            # training and validation passes through torch.compile (same
+                            # numbers to float rounding; docs/results.md §9)

@@ -5,8 +5,10 @@ The loss is the squared error summed over a sample's outputs and averaged over t
 labels normalised by the training statistics stored in the network's buffers. With
 ``channels_last`` the network's weights and the training images are held in the channels-last
 memory layout while fitting (the same numbers, a faster convolution on this CPU:
-benchmarks/train_precision.py). A non-finite loss stops the run with an error naming the epoch
-and step (the last good checkpoint stays).
+benchmarks/train_precision.py). With ``compile`` the training and validation forward passes run
+through ``torch.compile`` of the network; the checkpoint holds the plain network's weights, and
+DAgger, the driving check and export use the plain network. A non-finite loss stops the run
+with an error naming the epoch and step (the last good checkpoint stays).
 """
 
 from __future__ import annotations
@@ -25,7 +27,8 @@ class NonFiniteLossError(FloatingPointError):
 class NavigationModule(L.LightningModule):
     def __init__(self, net: NavigationNet, lr: float = 3e-4, weight_decay: float = 0.0,
                  step_size: int = 1, gamma: float = 0.7, log_images_every: int = 1,
-                 image_samples: int = 6, channels_last: bool = False) -> None:
+                 image_samples: int = 6, channels_last: bool = False,
+                 compile: bool = False) -> None:
         super().__init__()
         self.net = net
         self.save_hyperparameters(ignore=["net"], logger=False)  # train() logs the whole config
@@ -51,6 +54,8 @@ class NavigationModule(L.LightningModule):
     def on_fit_start(self) -> None:
         if self.hparams.channels_last:
             self.net.to(memory_format=torch.channels_last)
+        if self.hparams.compile:  # outside the module tree: no second copy of the state dict
+            self.__dict__["compiled_net"] = torch.compile(self.net)
 
     def forward(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         return self.net(batch)
@@ -59,7 +64,8 @@ class NavigationModule(L.LightningModule):
         if self.hparams.channels_last:
             batch = {**batch, "image": batch["image"].contiguous(
                 memory_format=torch.channels_last)}
-        error = (self.net(batch) - self.net.normalise(batch[self.net.label_key].float())) ** 2
+        fitting_net = self.__dict__.get("compiled_net", self.net)
+        error = (fitting_net(batch) - self.net.normalise(batch[self.net.label_key].float())) ** 2
         error = error.reshape(len(error), -1, error.shape[-1]) if error.ndim > 2 else \
             error.reshape(len(error), 1, -1)
         parts = {name: error[..., s].sum(dim=(1, 2)).mean()
