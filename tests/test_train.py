@@ -304,59 +304,53 @@ def test_dagger_start_heading_is_read_and_checked():
         check_dagger(compose("train", ["dagger.start_heading=sideways"]).dagger)
 
 
-def test_channels_last_changes_the_layout_not_the_numbers():
-    """model.module.channels_last: the same loss and gradients as the default layout (to float
-    rounding), with the convolution weights held channels-last while fitting."""
+def plain_and_switched(head: str, **switch):
+    """The smoke network as a plain NavigationModule and as one with `switch` set (after
+    on_fit_start), and a random batch for it."""
     import copy
 
     from neural_rmp.models.module import NavigationModule
 
-    cfg = compose("train", ["experiment=smoke", "model=rmp"])
-    torch.manual_seed(0)
-    net = build_net(cfg)
-    size = int(cfg.data.camera.height)
-    batch = {"image": torch.randint(0, 256, (4, 3, size, size), dtype=torch.uint8),
-             "waypoint": torch.randn(4, 2), "local_velocity": torch.randn(4, 2),
-             "yaw_rate": torch.randn(4), "rmp": torch.randn(4, *net.label_shape)}
-    plain, fast = NavigationModule(net), NavigationModule(copy.deepcopy(net), channels_last=True)
-    fast.on_fit_start()
-    convs = [m.weight for m in fast.net.modules() if isinstance(m, torch.nn.Conv2d)]
-    assert convs and all(w.is_contiguous(memory_format=torch.channels_last) and
-                         not w.is_contiguous() for w in convs)
-    losses = [module.losses(batch)["loss"] for module in (plain, fast)]
-    for loss in losses:
-        loss.backward()
-    assert losses[1].detach().item() == pytest.approx(losses[0].detach().item(), rel=1e-5)
-    for a, b in zip(plain.net.parameters(), fast.net.parameters(), strict=True):
-        if a.grad is not None:
-            assert torch.allclose(a.grad, b.grad, rtol=1e-3, atol=1e-5)
-
-
-@pytest.mark.slow  # about a minute of compiling on 2 cores
-def test_compiled_fitting_matches_the_plain_network():
-    """model.module.compile: the loss and gradients of the torch.compile'd forward equal the
-    plain network's (to float rounding), and the state dict keeps the plain network's keys."""
-    import copy
-
-    from neural_rmp.models.module import NavigationModule
-
-    cfg = compose("train", ["experiment=smoke", "model=controls"])
+    cfg = compose("train", ["experiment=smoke", f"model={head}"])
     torch.manual_seed(0)
     net = build_net(cfg)
     size = int(cfg.data.camera.height)
     batch = {"image": torch.randint(0, 256, (4, 3, size, size), dtype=torch.uint8),
              "waypoint": torch.randn(4, 2), "local_velocity": torch.randn(4, 2),
              "yaw_rate": torch.randn(4), net.label_key: torch.randn(4, *net.label_shape)}
-    plain, compiled = NavigationModule(net), NavigationModule(copy.deepcopy(net), compile=True)
-    compiled.on_fit_start()
-    assert set(compiled.state_dict()) == set(plain.state_dict())
-    losses = [module.losses(batch)["loss"] for module in (plain, compiled)]
+    plain, switched = NavigationModule(net), NavigationModule(copy.deepcopy(net), **switch)
+    switched.on_fit_start()
+    return plain, switched, batch
+
+
+def assert_same_loss_and_gradients(plain, switched, batch) -> None:
+    losses = [module.losses(batch)["loss"] for module in (plain, switched)]
     for loss in losses:
         loss.backward()
     assert losses[1].detach().item() == pytest.approx(losses[0].detach().item(), rel=1e-5)
-    grads = [(a.grad, b.grad) for a, b in zip(plain.net.parameters(), compiled.net.parameters(),
+    grads = [(a.grad, b.grad) for a, b in zip(plain.net.parameters(), switched.net.parameters(),
                                               strict=True) if a.grad is not None]
     assert grads and all(torch.allclose(a, b, rtol=1e-3, atol=1e-5) for a, b in grads)
+
+
+def test_channels_last_changes_the_layout_not_the_numbers():
+    """model.module.channels_last: the same loss and gradients as the default layout (to float
+    rounding), with the convolution weights held channels-last while fitting."""
+    plain, fast, batch = plain_and_switched("rmp", channels_last=True)
+    convs = [m.weight for m in fast.net.modules() if isinstance(m, torch.nn.Conv2d)]
+    assert convs and all(w.is_contiguous(memory_format=torch.channels_last) and
+                         not w.is_contiguous() for w in convs)
+    assert_same_loss_and_gradients(plain, fast, batch)
+
+
+@pytest.mark.slow  # about a minute of compiling on 2 cores
+def test_compiled_fitting_matches_the_plain_network():
+    """model.module.compile: the loss and gradients of the torch.compile'd forward equal the
+    plain network's (to float rounding), and the state dict keeps the plain network's keys."""
+    plain, compiled, batch = plain_and_switched("controls", compile=True)
+    assert "compiled_net" in compiled.__dict__
+    assert set(compiled.state_dict()) == set(plain.state_dict())
+    assert_same_loss_and_gradients(plain, compiled, batch)
 
 
 def test_smoke_training_with_channels_last(tmp_path, base_data):
