@@ -54,12 +54,23 @@ def parser(description: str) -> argparse.ArgumentParser:
     return p
 
 
+def cpu_model() -> str:
+    """The CPU's model name from /proc/cpuinfo (the VM's host can change between runs)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return "unknown"
+
+
 def environment() -> dict:
     import numpy
 
     return {"python": platform.python_version(), "numpy": numpy.__version__,
             "machine": platform.machine(), "processor": platform.processor() or "unknown",
-            "cpus": os.cpu_count()}
+            "cpu_model": cpu_model(), "cpus": os.cpu_count()}
 
 
 def print_table(headers: Sequence[str], rows: Sequence[Sequence[object]]) -> None:
