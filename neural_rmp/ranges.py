@@ -101,6 +101,7 @@ POSITIVE = Range(low=0, low_open=True)
 NONNEGATIVE = Range(low=0)
 PROBABILITY = Range(low=0, high=1)
 REAL = Range()
+JOBS = Range(low=1, integer=True, words=("auto",))  # processes: auto = every usable core
 DELEGATED = None  # validated as a whole by its consumer (e.g. the vehicle's control-point table)
 
 RULES: tuple[tuple[str, Range | None], ...] = (
@@ -191,7 +192,7 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     ("data.max_steps", count(1)),
     ("data.min_steps", count(0)),
     ("data.min_path_length", NONNEGATIVE),
-    ("data.n_jobs", count(1)),
+    ("data.n_jobs", JOBS),
     ("data.looks", count(1)),
     ("data.camera.width", count(1)),
     ("data.camera.height", count(1)),

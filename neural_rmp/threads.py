@@ -36,3 +36,23 @@ def compiled_threads(count: int) -> Iterator[int]:
 def pick(serial: Callable, parallel: Callable) -> Callable:
     """The serial or the parallel compiled loop, as the current setting asks."""
     return parallel if _threads > 1 else serial
+
+
+def usable_cores() -> int:
+    """CPU cores this process may run on (its affinity mask; ``os.cpu_count()`` elsewhere)."""
+    import os
+
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def job_count(value: int | str) -> int:
+    """A config's ``n_jobs``: ``auto`` is every usable core, an integer >= 1 itself."""
+    if str(value) == "auto":
+        return usable_cores()
+    count = int(value)
+    if count < 1:
+        raise ValueError(f"n_jobs must be auto or an integer >= 1, got {value!r}")
+    return count

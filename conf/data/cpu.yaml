@@ -15,7 +15,8 @@ min_steps: 50               # shorter episodes are dropped (the authors drop < 2
 drop_outcomes: [collision]  # episodes ending so are dropped (DAgger rounds keep all)
 min_path_length: 3.0        # m between start and goal along the path
 start_heading: uniform      # uniform (the paper) | path | behind (facing away from the path)
-n_jobs: 1                   # spaces generated in parallel processes within this worker
+n_jobs: auto                # processes writing shards (auto: every usable core; the shards are
+                            # the same bytes for any count)
 compression: null           # images: null | lzf | gzip
 looks: 4                    # looks per space a shard's episodes are spread over: its own, plus
                             # looks - 1 other colour/texture/light styles (domain randomisation

@@ -6,6 +6,5 @@ defaults:
 
 name: demo
 episodes_per_space: 16
-n_jobs: 2                   # spaces generated in 2 processes (the 2 cores)
 looks: 1                    # one look per space (the cpu profile's 4 looks are for a working agent;
                             # the demo's timing in docs/results.md §13 is with one)

@@ -8,15 +8,17 @@ looks of the space (its own and K − 1 other colour, texture and light styles o
 geometry, drawn per round and worker): domain randomisation for the image. A shard already
 complete in the manifest is skipped, so a re-run after an interruption finishes only what is
 missing (a complete shard made with other ``data.looks`` or camera views is an error, not
-skipped). Spread it over processes with Hydra: ``python -m neural_rmp.data.generate -m
-data.workers=4 data.worker=0,1,2,3``.
+skipped). The shards are written by ``data.n_jobs`` processes (``auto``: every usable core),
+one (worker, space) shard each; a shard's bytes do not depend on the process count. Spread one
+dataset over machines with Hydra: ``python -m neural_rmp.data.generate -m data.workers=4
+data.worker=0,1,2,3``.
 """
 
 from __future__ import annotations
 
 import json
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,7 +26,7 @@ from typing import Any
 import hydra
 import numpy as np
 from joblib import Parallel, delayed
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 from tqdm import tqdm
 
 from neural_rmp.agents.expert_agent import ExpertAgent
@@ -54,6 +56,7 @@ from neural_rmp.sim.generator import stable_seed
 from neural_rmp.sim.planner import NoPathError
 from neural_rmp.sim.sensors import CameraParams, Lighting
 from neural_rmp.sim.spaces import Space, map_conditioning, resolve_spaces
+from neural_rmp.threads import job_count
 
 COMPRESSIONS = (None, "lzf", "gzip")
 
@@ -102,6 +105,11 @@ class GenerationParams:
         if compression not in COMPRESSIONS:
             raise check.fail("compression", f"must be null, lzf or gzip; got {compression!r}")
         heading = check.choice("start_heading", HEADINGS)
+        try:
+            n_jobs = job_count(check.get("n_jobs"))
+        except (TypeError, ValueError):
+            raise check.fail("n_jobs", "must be auto or an integer >= 1, got "
+                             f"{check.get('n_jobs')!r}") from None
         camera = check.get("camera")
         try:
             camera_params = CameraParams(**camera)
@@ -111,7 +119,7 @@ class GenerationParams:
         return cls(Path(str(check.get("dir"))), count("episodes_per_space"), workers, worker,
                    count("round", 0), count("seed", 0), count("cars"), count("max_steps"),
                    count("min_steps", 0), tuple(check.get("drop_outcomes") or ()),
-                   check.number("min_path_length", nonnegative=True), heading, count("n_jobs"),
+                   check.number("min_path_length", nonnegative=True), heading, n_jobs,
                    compression, camera_params, bool(light.get("randomise")),
                    light.vector("ambient", 2), light.vector("diffuse", 2),
                    light.number("tint", nonnegative=True), str(node.get("run", "") or ""),
@@ -141,6 +149,19 @@ def check_complete_shard(path: Path, looks: int, image_shape: tuple[int, int, in
 def expert_driver(world: OpenWorld) -> ExpertAgent:
     """The default driver of generation: the expert itself."""
     return world.expert_agent()
+
+
+def recorded_config(cfg: DictConfig) -> DictConfig:
+    """What a shard records of its config: the nodes that shape its content, less where it
+    was written and by how many processes (``data.dir``, ``data.n_jobs``), so the same data
+    is the same bytes wherever and however it was generated."""
+    used = OmegaConf.masked_copy(cfg, ["vehicle", "expert", "planner", "rollout", "laser",
+                                       "data"])
+    OmegaConf.resolve(used)
+    with open_dict(used):
+        for key in ("dir", "n_jobs"):
+            used.data.pop(key, None)
+    return used
 
 
 def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
@@ -215,8 +236,7 @@ def _write_shard(space: Space, cfg: DictConfig, gen: GenerationParams, name: str
                 for key, value in recorder.dropped.items():
                     dropped[key] = dropped.get(key, 0) + value
         bar.close()
-        used = OmegaConf.masked_copy(cfg, ["vehicle", "expert", "planner", "rollout", "laser",
-                                           "data"])
+        used = recorded_config(cfg)
         attrs = {"config": OmegaConf.to_yaml(used, resolve=True), "seed": gen.seed,
                  "round": gen.round, "worker": gen.worker, "workers": gen.workers,
                  "space": space.name, "code_version": code_version(), "dt": params.dt,
@@ -232,11 +252,8 @@ def _write_shard(space: Space, cfg: DictConfig, gen: GenerationParams, name: str
     return record
 
 
-def generate(cfg: DictConfig) -> list[tuple[str, ShardRecord | None]]:
-    """This worker's shards for every configured space: (space, record or None if skipped)."""
-    check_ranges(cfg, "generate")
-    gen = GenerationParams.from_config(cfg.data)
-    Expert.from_config(cfg)  # a bad config fails before any work
+def training_spaces(cfg: DictConfig) -> list[Space]:
+    """The configured ``data.spaces``, resolved; a reporting space is a ConfigError."""
     spaces = resolve_spaces(OmegaConf.to_object(cfg.data.spaces)
                             if not isinstance(cfg.data.spaces, str) else cfg.data.spaces,
                             map_conditioning(cfg.get("map_conditioning")))
@@ -245,24 +262,62 @@ def generate(cfg: DictConfig) -> list[tuple[str, ShardRecord | None]]:
         raise ConfigError(f"config key data.spaces: {', '.join(held)} are for reporting only "
                           "(holdout or novel spaces, or maps drawn from them): never training "
                           "data; train spaces and slam_train maps are")
-    if gen.n_jobs == 1:
-        records = [generate_shard(s, cfg) for s in spaces]
-    else:
-        # the bar counts finished shards (results arrive in order as they complete)
-        done = Parallel(n_jobs=gen.n_jobs, return_as="generator")(
-            delayed(generate_shard)(s, cfg, False) for s in spaces)
-        records = list(tqdm(done, total=len(spaces), desc="spaces", unit="space"))
+    return spaces
+
+
+def checked_plan(cfg: DictConfig) -> tuple[GenerationParams, list[Space]]:
+    """The generation parameters and spaces of ``cfg``; a bad config fails before any work."""
+    check_ranges(cfg, "generate")
+    gen = GenerationParams.from_config(cfg.data)
+    Expert.from_config(cfg)
+    return gen, training_spaces(cfg)
+
+
+def _numbered_shard(k: int, space: Space, cfg: DictConfig) -> tuple[int, ShardRecord | None]:
+    return k, generate_shard(space, cfg, show_progress=False)
+
+
+def write_shards(tasks: Sequence[tuple[Space, DictConfig]], n_jobs: int,
+                 driver: Callable[[OpenWorld], Any] = expert_driver,
+                 show_progress: bool = True) -> list[ShardRecord | None]:
+    """The shard of each (space, worker config), in task order, over ``n_jobs`` processes.
+
+    A shard's bytes depend only on its space and config, never on the process that wrote it,
+    so any ``n_jobs`` writes the same files. One process (or one task, or a driver other than
+    the expert's, which holds a live network) runs in this process with per-episode bars;
+    otherwise a bar counts finished shards.
+    """
+    jobs = min(n_jobs, len(tasks))
+    if jobs <= 1 or driver is not expert_driver:
+        return [generate_shard(s, c, show_progress, driver) for s, c in tasks]
+    done = Parallel(n_jobs=jobs, return_as="generator_unordered")(
+        delayed(_numbered_shard)(k, s, c) for k, (s, c) in enumerate(tasks))
+    records: list[ShardRecord | None] = [None] * len(tasks)
+    for k, record in tqdm(done, total=len(tasks), desc=f"shards ({jobs} processes)",
+                          unit="shard", disable=not show_progress):
+        records[k] = record
+    return records
+
+
+def generate(cfg: DictConfig) -> list[tuple[str, ShardRecord | None]]:
+    """This worker's shards for every configured space: (space, record or None if skipped)."""
+    gen, spaces = checked_plan(cfg)
+    records = write_shards([(s, cfg) for s in spaces], gen.n_jobs)
     return [(s.name, r) for s, r in zip(spaces, records, strict=True)]
 
 
 def ensure_shards(cfg: DictConfig) -> dict[str, ShardRecord]:
-    """Generate every worker's missing shards of the configured data (one process after the
-    other); returns the manifest. ``train.py`` calls this before training."""
-    for worker in range(int(cfg.data.workers)):
+    """Generate every worker's missing shards of the configured data, all (worker, space) pairs
+    spread over ``data.n_jobs`` processes; returns the manifest. ``train.py`` calls this before
+    training."""
+    gen, spaces = checked_plan(cfg)
+    tasks = []
+    for worker in range(gen.workers):
         part = cfg.copy()
         part.data.worker = worker
-        generate(part)
-    return read_manifest(Path(str(cfg.data.dir)))
+        tasks += [(s, part) for s in spaces]
+    write_shards(tasks, gen.n_jobs)
+    return read_manifest(gen.directory)
 
 
 def summary_lines(results: list[tuple[str, ShardRecord | None]], directory: Path) -> list[str]:
