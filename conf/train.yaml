@@ -30,6 +30,9 @@ ckpt_path: null             # null | last (newest runs/NAME/*/checkpoints/last.c
 init_from: null            # fine-tuning: start from this checkpoint's network (weights and
                             # normalisation; its model config replaces model.net), new optimiser
 output_dir: ${hydra:runtime.output_dir}
+profile: false              # true: profile.json in the run directory, the fit's time by phase
+                            # (optimiser steps, data loading, DAgger, validation, driving check,
+                            # checkpoints; Lightning's SimpleProfiler)
 optimized_metric: val/loss  # what train.py returns (a key of metrics.json's metrics), for sweepers
 
 

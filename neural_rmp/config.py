@@ -151,6 +151,17 @@ class Checker:
             return None
         return self.number(key, positive=positive)
 
+    def jobs(self, key: str) -> int | str:
+        """A process count: ``auto`` (every usable core, resolved by ``threads.job_count``)
+        or an integer >= 1."""
+        value = self.get(key)
+        if value == "auto":
+            return "auto"
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 1 \
+                or value != int(value):
+            raise self.fail(key, f"must be auto or an integer >= 1, got {human(value)}")
+        return int(value)
+
     def choice(self, key: str, options: Iterable[str]) -> str:
         value = self.get(key)
         options = tuple(options)

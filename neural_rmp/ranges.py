@@ -147,6 +147,7 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     ("callbacks.closed_loop.every_n_epochs", count(1)),
     ("callbacks.closed_loop.seed", count(0)),
     ("callbacks.closed_loop.max_steps", count(1, optional=True)),
+    ("callbacks.closed_loop.n_jobs", JOBS),
     ("trainer.devices", Range(low=1, integer=True, words=("auto",))),
     ("trainer.max_epochs", count(1)),
     ("trainer.log_every_n_steps", count(1)),
@@ -180,6 +181,7 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     ("dagger.min_steps", count(0)),
     ("dagger.seed", count(0)),
     ("dagger.start_epoch", count(0)),
+    ("dagger.n_jobs", JOBS),
     ("dagger.takeover_distance", Range(low=0, optional=True)),
     # data: generation, reading, augmentation
     ("data.episodes_per_space", count(1)),

@@ -110,8 +110,8 @@ def test_the_corpus_is_its_own_selection_and_never_trained_on():
     assert not names & {s.name for s in resolve_spaces("all")}
     assert named_spaces()["slam_office_h2_10"].resolution == 0.10
     with pytest.raises(ConfigError, match="holdout spaces"):
-        ClosedLoopCallback(spaces=["slam_home_h1_10"]).scenes(compose("train",
-                                                                      ["experiment=smoke"]))
+        ClosedLoopCallback(spaces=["slam_home_h1_10"]).spaces_of(
+            compose("train", ["experiment=smoke"]))
 
 
 def test_the_tuning_corpus_maps_train_spaces_and_may_be_trained_on():
@@ -121,7 +121,7 @@ def test_the_tuning_corpus_maps_train_spaces_and_may_be_trained_on():
                for s in tuning)
     assert {s.style for s in tuning} == {"home", "office", "hall", "corridor", "openplan", "lab"}
     assert not {s.name for s in tuning} & {s.name for s in resolve_spaces("slam")}
-    ClosedLoopCallback(spaces=["slam_home_01_10"]).scenes(compose("train", ["experiment=smoke"]))
+    ClosedLoopCallback(spaces=["slam_home_01_10"]).spaces_of(compose("train", ["experiment=smoke"]))
 
 
 def test_conditioning_is_a_config_group_the_command_line_overrides():

@@ -145,4 +145,4 @@ def test_evaluation_logged_into_the_run(run):
 def test_the_closed_loop_check_never_drives_holdout_spaces():
     cfg = compose("train", ["experiment=smoke"])
     with pytest.raises(ConfigError, match="holdout spaces"):
-        ClosedLoopCallback(spaces=["home_01", "home_h1"]).scenes(cfg)
+        ClosedLoopCallback(spaces=["home_01", "home_h1"]).spaces_of(cfg)

@@ -13,7 +13,7 @@ import lightning as L
 import numpy as np
 import pytest
 import torch
-from omegaconf import open_dict
+from omegaconf import OmegaConf, open_dict
 
 from neural_rmp.camera_views import camera_image_shape
 from neural_rmp.config import ConfigError, compose
@@ -23,7 +23,9 @@ from neural_rmp.data.shards import ShardError, read_manifest
 from neural_rmp.models.build import build_net
 from neural_rmp.models.module import NonFiniteLossError
 from neural_rmp.rmp import Expert
-from neural_rmp.training.dagger import Schedule, rounds_within_cap
+from neural_rmp.training.dagger import Schedule, check_dagger, collect_round, rounds_within_cap
+from neural_rmp.training.driving import ClosedLoopCallback
+from neural_rmp.training.profile import phase_seconds
 from neural_rmp.training.run import train
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -126,9 +128,19 @@ def test_training_lowers_the_loss_on_a_fixed_tiny_set(tmp_path, base_data):
 
 
 def test_dagger_adds_expert_labelled_shards_at_the_scheduled_share(tmp_path, base_data):
-    cfg = smoke_cfg(tmp_path, base_data, "dagger.share.kind=constant", "dagger.share.start=0.5")
+    cfg = smoke_cfg(tmp_path, base_data, "dagger.share.kind=constant", "dagger.share.start=0.5",
+                    "profile=true")
     _, objects = train(cfg)
     datamodule = objects["datamodule"]
+    # profile=true: the fit's time by phase; the phases are disjoint, so they sum to the wall
+    profile = json.loads((Path(cfg.output_dir) / "profile.json").read_text())
+    phases = profile["phases_s"]
+    assert phases["DAgger collection"] > 0 and phases["optimiser steps"] > 0
+    assert phases["validation"] > 0 and phases["checkpointing"] > 0
+    assert phases["data generation"] >= 0 and phases["other"] >= 0
+    assert sum(phases.values()) == pytest.approx(profile["wall_s"], rel=1e-6)
+    assert profile["actions"]["dagger_collection"]["calls"] == 1  # one round, before epoch 1
+    assert profile["actions"]["shard_index"]["calls"] == 2  # setup, then after DAgger
     manifest = read_manifest(Path(cfg.data.dir))
     dagger = [r for r in manifest.values() if r.round == 1]
     assert len(dagger) == 1 and dagger[0].frames > 0
@@ -157,6 +169,75 @@ def test_dagger_adds_expert_labelled_shards_at_the_scheduled_share(tmp_path, bas
     assert runs == {"smoke_rmp_s0", "smoke_controls_s0"}
     mine = again["datamodule"].train_set
     assert all("dagger-smoke_rmp" not in p.name for p in mine.files)
+
+
+def test_phase_seconds_sum_each_phase_and_leave_the_rest_as_other():
+    durations = {"run_training_batch": [1.0, 2.0], "[Strategy]DDPStrategy.validation_step": [0.5],
+                 "[_EvaluationLoop].val_next": [0.25], "save_checkpoint": [0.1, 0.1],
+                 "[LightningModule]NavigationModule.setup": [0.3],
+                 "[LightningModule]NavigationModule.on_fit_start": [9.0],  # not a phase
+                 "dagger_collection": [4.0]}
+    phases = phase_seconds(durations, wall=10.0)
+    assert phases["optimiser steps"] == 3.0 and phases["validation"] == 0.75
+    assert phases["checkpointing"] == pytest.approx(0.2)
+    assert phases["normalisation statistics"] == 0.3 and phases["DAgger collection"] == 4.0
+    assert phases["data loading"] == 0.0
+    assert phases["other"] == pytest.approx(10.0 - 8.25)
+    assert phase_seconds(durations, wall=1.0)["other"] == 0.0
+
+
+def test_dagger_round_and_driving_check_over_processes_match_one_process(tmp_path, base_data):
+    """Two spaces over two processes (each worker rebuilds the network from the run config and
+    a weights-only snapshot) write the same DAgger shards and drive the same outcomes as the
+    training process, at the workers' one torch thread."""
+    cfg = smoke_cfg(tmp_path, base_data, "dagger=off", "trainer.max_epochs=1")
+    _, objects = train(cfg)
+    net = objects["module"].net.train()
+    run_cfg = OmegaConf.create(objects["module"].run_config)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        dirs = {}
+        for jobs in (1, 2):
+            part = run_cfg.copy()
+            part.data.dir = str(tmp_path / f"dagger_{jobs}")
+            shutil.copytree(base_data, part.data.dir)
+            params = check_dagger(OmegaConf.merge(part.dagger, {
+                "enabled": True, "spaces": ["home_01", "office_01"], "episodes_per_space": 2,
+                "cars": 2, "max_steps": 60, "min_steps": 5, "n_jobs": jobs}))
+            records = collect_round(part, params, net, 1)
+            assert [space for space, _ in records] == ["home_01", "office_01"]
+            dirs[jobs] = Path(part.data.dir)
+        names = [r.file for r in read_manifest(dirs[1]).values() if r.round == 1]
+        assert len(names) == 2
+        for name in names:
+            assert (dirs[1] / name).read_bytes() == (dirs[2] / name).read_bytes()
+        driven = [ClosedLoopCallback(spaces=["home_01", "office_01"], episodes_per_space=2,
+                                     max_steps=40, n_jobs=jobs).drive(run_cfg, net)
+                  for jobs in (1, 2)]
+    finally:
+        torch.set_num_threads(threads)
+    assert driven[0] == driven[1] and driven[0]["episodes"] == 4
+    assert net.training  # collection and driving put the network back in training mode
+    with pytest.raises(ConfigError, match="n_jobs must be auto or an integer"):
+        ClosedLoopCallback(n_jobs=0)
+    with pytest.raises(ConfigError, match=r"dagger\.n_jobs must be auto or an integer"):
+        check_dagger(OmegaConf.merge(run_cfg.dagger, {"n_jobs": "all"}))
+
+
+def test_precision_bf16_trains_and_auto_picks_the_faster_probe(tmp_path, base_data):
+    metrics, objects = train(smoke_cfg(tmp_path, base_data, "model.module.precision=bf16",
+                                       "dagger=off", "trainer.max_epochs=1", name="bf16"))
+    assert objects["trainer"].precision == "bf16-mixed" and metrics["bf16"] == 1.0
+    assert np.isfinite(metrics["val/loss"])
+    metrics, objects = train(smoke_cfg(tmp_path, base_data, "model.module.precision=auto",
+                                       "dagger=off", "trainer.max_epochs=1", name="auto"))
+    fp32, bf16 = metrics["precision_probe_fp32_ms"], metrics["precision_probe_bf16_ms"]
+    assert fp32 > 0 and bf16 > 0
+    assert metrics["bf16"] == float(bf16 < fp32)
+    assert objects["trainer"].precision == ("bf16-mixed" if bf16 < fp32 else "32-true")
+    with pytest.raises(ConfigError, match=r"model\.module\.precision must be one of"):
+        train(smoke_cfg(tmp_path, base_data, "model.module.precision=fp16", name="bad"))
 
 
 def test_schedules_and_cap():

@@ -38,3 +38,4 @@ closed_loop:                # after each validation: the network drives held-out
   max_steps: null           # null: rollout.max_steps
   start_heading: uniform
   enabled: true
+  n_jobs: auto              # processes driving the spaces (auto: every usable core)

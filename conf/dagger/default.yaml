@@ -5,6 +5,9 @@ start_epoch: 1              # first epoch (0-based) trained with DAgger data (th
 spaces: train               # where the learner drives
 episodes_per_space: 4       # per round
 cars: 16                    # driven side by side
+n_jobs: auto                # processes collecting a round's spaces, each with a copy of the
+                            # network (auto: every usable core; a network on a GPU collects in
+                            # the training process)
 max_steps: 600              # steps of rollout.dt per DAgger episode
 min_steps: 10               # shorter episodes are dropped (collided ones are kept: DAgger wants them)
 seed: 1000

@@ -28,3 +28,5 @@ module:
                             # (same numbers; faster convolutions on this CPU, docs/results.md §9)
   compile: false            # training and validation passes through torch.compile (same
                             # numbers to float rounding; docs/results.md §9)
+  precision: fp32           # fp32 | bf16 (bf16 autocast, fp32 weights) | auto (a start-up probe
+                            # times both on this network and batch and trains in the faster)

@@ -12,6 +12,7 @@ how new DAgger shards join training.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 from typing import Protocol
 
@@ -112,12 +113,21 @@ class ShardDataModule(L.LightningDataModule):
 
     def setup(self, stage: str | None = None) -> None:
         if self.prepare is not None and (self.trainer is None or self.trainer.is_global_zero):
-            self.prepare()
+            with self._profiled("prepare_shards"):
+                self.prepare()
         if self.trainer is not None:
             self.trainer.strategy.barrier("shards")
         self._load(0)
 
+    def _profiled(self, action: str) -> AbstractContextManager:
+        """The trainer's profiler timing ``action`` (nothing without a trainer)."""
+        return nullcontext() if self.trainer is None else self.trainer.profiler.profile(action)
+
     def _load(self, epoch: int) -> None:
+        with self._profiled("shard_index"):
+            self._read_shards(epoch)
+
+    def _read_shards(self, epoch: int) -> None:
         directory = Path(str(self.cfg.data.dir))
         rounds = [0] if self.plan is None else [0, *self.plan.rounds(directory, epoch)]
         run = None if self.plan is None else self.plan.run

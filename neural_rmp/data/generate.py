@@ -105,11 +105,7 @@ class GenerationParams:
         if compression not in COMPRESSIONS:
             raise check.fail("compression", f"must be null, lzf or gzip; got {compression!r}")
         heading = check.choice("start_heading", HEADINGS)
-        try:
-            n_jobs = job_count(check.get("n_jobs"))
-        except (TypeError, ValueError):
-            raise check.fail("n_jobs", "must be auto or an integer >= 1, got "
-                             f"{check.get('n_jobs')!r}") from None
+        n_jobs = job_count(check.jobs("n_jobs"))
         camera = check.get("camera")
         try:
             camera_params = CameraParams(**camera)

@@ -7,7 +7,9 @@ labels normalised by the training statistics stored in the network's buffers. Wi
 memory layout while fitting (the same numbers, a faster convolution on this CPU:
 benchmarks/train_precision.py). With ``compile`` the training and validation forward passes run
 through ``torch.compile`` of the network; the checkpoint holds the plain network's weights, and
-DAgger, the driving check and export use the plain network. A non-finite loss stops the run
+DAgger, the driving check and export use the plain network. ``precision`` (fp32 | bf16 |
+auto) is read by the training run, which sets the trainer's precision from it
+(:mod:`neural_rmp.training.precision`). A non-finite loss stops the run
 with an error naming the epoch and step (the last good checkpoint stays).
 """
 
@@ -28,7 +30,7 @@ class NavigationModule(L.LightningModule):
     def __init__(self, net: NavigationNet, lr: float = 3e-4, weight_decay: float = 0.0,
                  step_size: int = 1, gamma: float = 0.7, log_images_every: int = 1,
                  image_samples: int = 6, channels_last: bool = False,
-                 compile: bool = False) -> None:
+                 compile: bool = False, precision: str = "fp32") -> None:
         super().__init__()
         self.net = net
         self.save_hyperparameters(ignore=["net"], logger=False)  # train() logs the whole config

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from lightning.pytorch.profilers import PassThroughProfiler
 from omegaconf import DictConfig, OmegaConf
 
 from neural_rmp.agents.learned import LearnedAgent, MixedAgent
@@ -30,8 +31,10 @@ from neural_rmp.models.build import depth_angles
 from neural_rmp.models.predictor import TorchPredictor
 from neural_rmp.scene import OpenWorld
 from neural_rmp.sim.episodes import HEADINGS
-from neural_rmp.sim.spaces import map_conditioning, resolve_spaces
+from neural_rmp.sim.spaces import Space, map_conditioning, resolve_spaces
+from neural_rmp.threads import job_count
 from neural_rmp.training.driving import dagger_round_scalars
+from neural_rmp.training.pool import map_with_network
 
 SCHEDULES = ("constant", "linear", "exponential", "growing")
 
@@ -81,6 +84,7 @@ class DaggerParams:
     seed: int
     run: str = ""
     start_heading: str = "uniform"  # the learner's starts: uniform | path | behind
+    n_jobs: int = 1  # processes collecting a round's spaces
 
     @classmethod
     def from_config(cls, node: Mapping[str, Any]) -> DaggerParams:
@@ -100,7 +104,7 @@ class DaggerParams:
                    check.optional_number("takeover_distance", positive=True),
                    int(check.number("seed", nonnegative=True)), str(node.get("run", "") or ""),
                    check.choice("start_heading", HEADINGS) if "start_heading" in node
-                   else "uniform")
+                   else "uniform", job_count(check.jobs("n_jobs")) if "n_jobs" in node else 1)
 
     def round_for_epoch(self, epoch: int) -> int:
         """The DAgger round collected before ``epoch`` (0: none)."""
@@ -129,31 +133,51 @@ def rounds_within_cap(manifest: dict[str, ShardRecord], cap: int | None, upto: i
 
 def collect_round(cfg: DictConfig, params: DaggerParams, net, round_: int,
                   show_progress: bool = False) -> list[tuple[str, ShardRecord | None]]:
-    """Round ``round_``'s shards: the learner ``net`` mixed with the expert, expert labels."""
+    """Round ``round_``'s shards: the learner ``net`` mixed with the expert, expert labels;
+    one shard per space, the spaces over ``params.n_jobs`` processes."""
     part = cfg.copy()
     OmegaConf.set_struct(part, False)
     part.data.update(round=round_, episodes_per_space=params.episodes_per_space, workers=1,
                      worker=0, cars=params.cars, max_steps=params.max_steps,
                      min_steps=params.min_steps, seed=params.seed, run=params.run,
                      drop_outcomes=[], start_heading=params.start_heading)
+    was_training = net.training
+    try:
+        spaces = resolve_spaces(params.spaces, map_conditioning(part.get("map_conditioning")))
+        tasks = [RoundTask(s, part, params, round_, show_progress) for s in spaces]
+        records = map_with_network(collect_space, tasks, net, part, params.n_jobs)
+    finally:
+        net.train(was_training)
+    return [(s.name, r) for s, r in zip(spaces, records, strict=True)]
+
+
+@dataclass(frozen=True)
+class RoundTask:
+    """One space's share of a DAgger round."""
+
+    space: Space
+    cfg: DictConfig
+    params: DaggerParams
+    round: int
+    show_progress: bool = False
+
+
+def collect_space(task: RoundTask, net) -> ShardRecord | None:
+    """The learner ``net`` mixed with the expert (expert probability β of the round) drives
+    the task's episodes in its space; its shard, expert-labelled (None: complete already)."""
+    params, round_ = task.params, task.round
     beta = params.beta(round_ - 1)
     device = next(net.parameters()).device
-    was_training = net.training
 
     def driver(world: OpenWorld) -> MixedAgent:
         rng = np.random.default_rng([params.seed, round_, 17])
         expert = world.expert
         learner = LearnedAgent(TorchPredictor(net, device), net.head, expert,
-                               depth_angles(cfg), expert.vehicle.laser_mount,
+                               depth_angles(task.cfg), expert.vehicle.laser_mount,
                                dt=world.rollout.params.dt, rmp_form=net.rmp_form)
         return MixedAgent(learner, world.expert_agent(), beta, rng, params.takeover_distance)
 
-    try:
-        spaces = resolve_spaces(params.spaces, map_conditioning(part.get("map_conditioning")))
-        results = [(s.name, generate_shard(s, part, show_progress, driver)) for s in spaces]
-    finally:
-        net.train(was_training)
-    return results
+    return generate_shard(task.space, task.cfg, task.show_progress, driver)
 
 
 def dagger_rounds(directory, params: DaggerParams, epoch: int) -> list[int]:
@@ -186,7 +210,9 @@ class DaggerPlan:
             net = trainer.lightning_module.net if trainer is not None else None
             if net is None:
                 raise RuntimeError("DAgger needs the trainer's network")
-            collect_round(self.cfg, self.params, net, round_)
+            profiler = trainer.profiler if trainer is not None else PassThroughProfiler()
+            with profiler.profile("dagger_collection"):
+                collect_round(self.cfg, self.params, net, round_)
             if trainer is not None and trainer.logger:
                 scalars = dagger_round_scalars(str(self.cfg.data.dir), self.run, round_,
                                                self.params.beta(round_ - 1), self.share(epoch))

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import h5py
@@ -32,7 +33,9 @@ from neural_rmp.models.predictor import TorchPredictor
 from neural_rmp.rollout import OUTCOMES
 from neural_rmp.scene import Scene
 from neural_rmp.sim.sensors import CameraParams
-from neural_rmp.sim.spaces import map_conditioning, resolve_spaces
+from neural_rmp.sim.spaces import Space, map_conditioning, resolve_spaces
+from neural_rmp.threads import job_count
+from neural_rmp.training.pool import map_with_network
 
 
 def outcome_percentages(outcomes: Sequence[str]) -> dict[str, float]:
@@ -46,7 +49,8 @@ class ClosedLoopCallback(L.Callback):
 
     def __init__(self, spaces: str | Sequence[str] = "train", episodes_per_space: int = 2,
                  every_n_epochs: int = 1, seed: int = 2718, max_steps: int | None = None,
-                 start_heading: str = "uniform", enabled: bool = True) -> None:
+                 start_heading: str = "uniform", enabled: bool = True,
+                 n_jobs: int | str = 1) -> None:
         if int(episodes_per_space) < 1 or int(every_n_epochs) < 1:
             raise ConfigError("config keys callbacks.closed_loop.episodes_per_space and "
                               "every_n_epochs must be integers >= 1")
@@ -57,40 +61,36 @@ class ClosedLoopCallback(L.Callback):
         self.max_steps = None if max_steps is None else int(max_steps)
         self.start_heading = str(start_heading)
         self.enabled = bool(enabled)
-        self._scenes: list[Scene] | None = None
+        try:
+            self.n_jobs = job_count(n_jobs)
+        except (TypeError, ValueError):
+            raise ConfigError("config key callbacks.closed_loop.n_jobs must be auto or an "
+                              f"integer >= 1, got {n_jobs!r}") from None
+        self._spaces: list[Space] | None = None
 
-    def scenes(self, cfg: DictConfig) -> list[Scene]:
-        """The spaces' scenes (planners built once per run); a holdout space is refused."""
-        if self._scenes is None:
+    def spaces_of(self, cfg: DictConfig) -> list[Space]:
+        """The spaces driven (resolved once per run); a holdout space is refused."""
+        if self._spaces is None:
             spaces = resolve_spaces(self.spaces,
                                     map_conditioning(cfg.get("map_conditioning")))
             held = [s.name for s in spaces if s.reporting_only]
             if held:
                 raise ConfigError(f"config key callbacks.closed_loop.spaces: {', '.join(held)} "
                                   "are holdout spaces (for reporting, never during training)")
-            extra = {} if self.max_steps is None else {"max_steps": self.max_steps}
-            self._scenes = [Scene.from_config(cfg, s, record=False, **extra) for s in spaces]
-        return self._scenes
+            self._spaces = spaces
+        return self._spaces
 
     def drive(self, cfg: DictConfig, net) -> dict[str, float]:
-        """The network drives every scene's held-out episodes; outcome percentages."""
-        camera = CameraParams(**cfg.data.camera)
-        device = next(net.parameters()).device
-        outcomes: list[str] = []
+        """The network drives every space's held-out episodes (the spaces over ``n_jobs``
+        processes); outcome percentages."""
         was_training = net.training
+        tasks = [DrivingTask(s, cfg, self.episodes_per_space, self.seed, self.start_heading,
+                             self.max_steps) for s in self.spaces_of(cfg)]
         try:
-            for scene in self.scenes(cfg):
-                episodes = scene.episodes(self.episodes_per_space, self.seed,
-                                          heading=self.start_heading)
-                with scene.open(camera=camera) as world:
-                    expert = world.expert
-                    agent = LearnedAgent(TorchPredictor(net, device), net.head, expert,
-                                         depth_angles(cfg),
-                                         expert.vehicle.laser_mount,
-                                         dt=world.rollout.params.dt, rmp_form=net.rmp_form)
-                    outcomes += [r.outcome for r in world.rollout.run(agent, episodes)]
+            per_space = map_with_network(drive_space, tasks, net, cfg, self.n_jobs)
         finally:
             net.train(was_training)
+        outcomes = [o for space in per_space for o in space]
         return {**outcome_percentages(outcomes), "episodes": float(len(outcomes))}
 
     def on_validation_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
@@ -105,6 +105,33 @@ class ClosedLoopCallback(L.Callback):
             values = dict.fromkeys([f"{o}_pct" for o in OUTCOMES] + ["episodes"], 0.0)
         pl_module.log_dict({f"closed_loop/{k}": v for k, v in values.items()},
                            rank_zero_only=True, on_epoch=True)
+
+
+@dataclass(frozen=True)
+class DrivingTask:
+    """One space of the driving check."""
+
+    space: Space
+    cfg: DictConfig
+    episodes: int
+    seed: int
+    start_heading: str
+    max_steps: int | None
+
+
+def drive_space(task: DrivingTask, net) -> list[str]:
+    """The network drives the task's episodes in its space; their outcomes in order."""
+    extra = {} if task.max_steps is None else {"max_steps": task.max_steps}
+    scene = Scene.from_config(task.cfg, task.space, record=False, **extra)
+    episodes = scene.episodes(task.episodes, task.seed, heading=task.start_heading)
+    camera = CameraParams(**task.cfg.data.camera)
+    device = next(net.parameters()).device
+    with scene.open(camera=camera) as world:
+        expert = world.expert
+        agent = LearnedAgent(TorchPredictor(net, device), net.head, expert, depth_angles(task.cfg),
+                             expert.vehicle.laser_mount, dt=world.rollout.params.dt,
+                             rmp_form=net.rmp_form)
+        return [r.outcome for r in world.rollout.run(agent, episodes)]
 
 
 def dagger_round_scalars(directory: str | Path, run: str, round_: int, beta: float,

@@ -2,16 +2,20 @@
 
 Instantiates the network, LightningModule, DataModule (with DAgger), callbacks, logger and
 Trainer from their config groups (``_target_``), resolves ``ckpt_path=last`` to the newest
-``runs/NAME/*/checkpoints/last.ckpt``, fits, and writes ``metrics.json`` into the run directory.
+``runs/NAME/*/checkpoints/last.ckpt``, fits, and writes ``metrics.json`` into the run
+directory (with ``profile=true`` also ``profile.json``: where the fit's time went,
+:mod:`neural_rmp.training.profile`).
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
 import lightning as L
 from hydra.utils import instantiate
+from lightning.pytorch.profilers import SimpleProfiler
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from neural_rmp.config import ConfigError
@@ -24,6 +28,8 @@ from neural_rmp.ranges import check_ranges
 from neural_rmp.training.console import quiet_lightning_logging
 from neural_rmp.training.dagger import DaggerPlan, check_dagger
 from neural_rmp.training.driving import log_run_hparams
+from neural_rmp.training.precision import choose_precision
+from neural_rmp.training.profile import phase_seconds
 
 
 def resolve_checkpoint(cfg: DictConfig) -> str | None:
@@ -70,6 +76,15 @@ def initial_network(cfg: DictConfig):
     return loaded.net.train()
 
 
+def write_profile(path: Path, profiler: SimpleProfiler, wall: float, epochs: int) -> None:
+    """The fit's phases (s) and every profiled action's calls and total seconds, as JSON."""
+    actions = {name: {"calls": len(times), "total_s": float(sum(times))}
+               for name, times in profiler.recorded_durations.items()}
+    write_json(path, {"wall_s": wall, "epochs": epochs,
+                      "phases_s": phase_seconds(profiler.recorded_durations, wall),
+                      "actions": actions})
+
+
 def train(cfg: DictConfig, extra_callbacks: Sequence[L.Callback] = ()) -> tuple[dict, dict]:
     """Fit one head; returns (final metrics, {trainer, module, datamodule, checkpoint dir})."""
     check_ranges(cfg, "train")
@@ -88,17 +103,29 @@ def train(cfg: DictConfig, extra_callbacks: Sequence[L.Callback] = ()) -> tuple[
     callbacks = [instantiate(node) for node in (cfg.callbacks or {}).values()]
     callbacks += list(extra_callbacks)
     logger = instantiate(cfg.logger) if cfg.get("logger") else False
+    out = Path(str(cfg.output_dir))
+    profiler = SimpleProfiler(dirpath=out, filename="profiler") if cfg.get("profile") else None
+    precision = choose_precision(cfg, net)
+    extra = {} if precision is None else {"precision": precision.lightning}
     trainer: L.Trainer = instantiate(cfg.trainer, callbacks=callbacks, logger=logger,
                                      reload_dataloaders_every_n_epochs=1,
-                                     use_distributed_sampler=False)
-    out = Path(str(cfg.output_dir))
+                                     use_distributed_sampler=False, profiler=profiler, **extra)
+    if precision is not None and precision.step_ms and trainer.is_global_zero:
+        print(precision.describe(), flush=True)
     if trainer.is_global_zero:
         out.mkdir(parents=True, exist_ok=True)
         (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    start = time.perf_counter()
     trainer.fit(module, datamodule=datamodule, ckpt_path=checkpoint)
+    wall = time.perf_counter() - start
+    if profiler is not None and trainer.is_global_zero:
+        write_profile(out / "profile.json", profiler, wall, int(trainer.current_epoch))
     metrics = {k: float(v) for k, v in trainer.callback_metrics.items() if v.numel() == 1}
     metrics.update(epoch=int(trainer.current_epoch), global_step=int(trainer.global_step),
                    parameters=sum(p.numel() for p in net.parameters()))
+    if precision is not None:
+        metrics["bf16"] = float(precision.chosen == "bf16")
+        metrics.update({f"precision_probe_{k}_ms": v for k, v in precision.step_ms.items()})
     if trainer.is_global_zero:
         log_run_hparams(logger, cfg, metrics)
         write_json(out / "metrics.json", {"name": str(cfg.name), "head": str(cfg.model.name),
