@@ -34,9 +34,16 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.config import one_line
 from neural_rmp.data.recorder import EpisodeRecorder
-from neural_rmp.data.shards import ShardRecord, ShardWriter, add_to_manifest, shard_name
+from neural_rmp.data.shards import (
+    ShardRecord,
+    ShardWriter,
+    add_to_manifest,
+    declared_shapes,
+    shard_name,
+)
 from neural_rmp.geometry2d import beam_end_points
 from neural_rmp.io import atomic_path
+from neural_rmp.limits import InputTooLarge, check_declared
 from neural_rmp.rmp import CarState, Expert
 from neural_rmp.rollout import Observation
 from neural_rmp.sim.episodes import EpisodeSpec
@@ -63,6 +70,23 @@ def write_log(path: str | Path, frames: dict[str, np.ndarray], angles: np.ndarra
     return path
 
 
+def check_log_shapes(f: h5py.File, path: Path) -> None:
+    """LogError when the log's declared shapes disagree (frames, dimensions) or claim more
+    than the file can hold; read from the headers, before any dataset is read."""
+    frames = f["images"].shape[0] if f["images"].ndim else -1
+    for name, ndim in {**REQUIRED, "pose": 2, "episode": 1}.items():
+        if name not in f:
+            continue
+        shape = f[name].shape
+        if len(shape) != ndim or shape[0] != frames:
+            raise LogError(f"{path}: dataset {name} has shape {shape}; expected {ndim} "
+                           f"dimensions and {frames} frames (those of images)")
+    try:
+        check_declared(declared_shapes(f), frames, path.stat().st_size, str(path))
+    except InputTooLarge as exc:
+        raise LogError(str(exc)) from None
+
+
 def read_log(path: str | Path) -> dict:
     """The arrays of a log, checked: every required dataset, equal lengths, finite values."""
     path = Path(path)
@@ -73,6 +97,7 @@ def read_log(path: str | Path) -> dict:
             missing = [n for n in (*REQUIRED, "laser/angles") if n not in f]
             if missing:
                 raise LogError(f"{path}: missing dataset(s) {', '.join(missing)}")
+            check_log_shapes(f, path)
             out = {name: f[name][()] for name in (*REQUIRED, "pose", "episode") if name in f}
             out["angles"] = f["laser/angles"][()]
             out["mount"] = np.asarray(f["laser/angles"].attrs.get("mount", (0.0, 0.0)), float)

@@ -47,6 +47,7 @@ import h5py
 import numpy as np
 
 from neural_rmp.io import write_json
+from neural_rmp.limits import InputTooLarge, check_declared
 
 FORMAT_VERSION = 1
 MANIFEST = "manifest.json"
@@ -183,6 +184,8 @@ def check_shard(path: Path, record: ShardRecord | None = None, verify: str = "si
             for name in FRAME_DATASETS:
                 if name not in f:
                     raise ShardError(f"{path}: dataset {name!r} is missing")
+            check_declared(declared_shapes(f), frames, path.stat().st_size, str(path))
+            for name in FRAME_DATASETS:
                 if f[name].shape[0] != frames:
                     raise ShardError(f"{path}: dataset {name!r} has {f[name].shape[0]} frames, "
                                      f"the shard says {frames}")
@@ -190,11 +193,25 @@ def check_shard(path: Path, record: ShardRecord | None = None, verify: str = "si
                 raise ShardError(f"{path}: laser geometry or episode table missing")
     except ShardError:
         raise
+    except InputTooLarge as exc:
+        raise ShardError(str(exc)) from None
     except Exception as exc:  # h5py raises OSError/KeyError subclasses for corrupt files
         raise ShardError(f"{path}: cannot be read as an HDF5 shard ({exc})") from None
     if record is not None and frames != record.frames:
         raise ShardError(f"{path}: {frames} frames but the manifest says {record.frames}")
     return frames
+
+
+def declared_shapes(f: h5py.File) -> dict[str, tuple[tuple[int, ...], int]]:
+    """Every dataset's declared (shape, bytes per item), read from the headers alone."""
+    out: dict[str, tuple[tuple[int, ...], int]] = {}
+
+    def visit(name: str, node) -> None:
+        if isinstance(node, h5py.Dataset):
+            out[name] = (tuple(int(n) for n in node.shape), int(node.dtype.itemsize))
+
+    f.visititems(visit)
+    return out
 
 
 @contextmanager

@@ -7,9 +7,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import torch
-
 from neural_rmp.config import ConfigError
+from neural_rmp.models.checkpoint import read_checkpoint
 
 RATES = ("reached", "collision", "stuck", "timeout")
 
@@ -40,8 +39,7 @@ def evaluation_scalars(metrics: dict, label: str) -> dict[str, float]:
 def log_evaluation(ckpt: str | Path, metrics: dict, table: str, label: str) -> Path:
     """Write one evaluation into its run's TensorBoard; returns that directory."""
     board = run_tensorboard_dir(ckpt)
-    step = int(torch.load(str(ckpt), map_location="cpu", weights_only=False
-                          ).get("global_step", 0))
+    step = int(read_checkpoint(ckpt).get("global_step", 0))
     from torch.utils.tensorboard import SummaryWriter
 
     writer = SummaryWriter(str(board))

@@ -5,16 +5,24 @@ added by :class:`neural_rmp.models.module.NavigationModule`); older ones are rea
 ``config.yaml`` of their run directory (``RUN/checkpoints/x.ckpt`` → ``RUN/config.yaml``).
 The network is rebuilt from the config's ``model`` and ``vehicle`` nodes and gets the saved
 weights and normalisation statistics; pretrained backbone files are not needed again.
+
+A checkpoint is data: it is read with ``torch.load(weights_only=True)``, which unpickles only
+tensors, numbers, strings and containers, so a file crafted to run code when unpickled is
+refused before anything in it runs (:func:`read_checkpoint`).
 """
 
 from __future__ import annotations
 
+import pickle
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from neural_rmp.config import one_line
+from neural_rmp.limits import UnsafeYAML, load_yaml
 from neural_rmp.models.build import build_net
 from neural_rmp.models.network import NavigationNet
 
@@ -39,22 +47,41 @@ def _run_config(path: Path, checkpoint: dict) -> DictConfig:
         return OmegaConf.create(checkpoint[CONFIG_KEY])
     beside = path.parent.parent / "config.yaml"
     if beside.is_file():
-        return OmegaConf.load(beside)
+        try:
+            return OmegaConf.create(load_yaml(beside.read_bytes(), str(beside)))
+        except UnsafeYAML as exc:
+            raise CheckpointError(str(exc)) from None
     raise CheckpointError(f"{path}: holds no training config and there is no {beside}")
+
+
+def read_checkpoint(path: str | Path) -> dict:
+    """The contents of checkpoint ``path``, read as data: ``torch.load`` in its weights-only
+    mode (tensors, numbers, strings and plain containers; nothing in the file runs) with the
+    tensors memory-mapped from the file, so a storage can never claim more memory than the
+    file holds. A file that asks for anything else is refused, naming what it asked for."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: checkpoint does not exist")
+    try:
+        checkpoint = torch.load(path, map_location="cpu", weights_only=True, mmap=True)
+    except pickle.UnpicklingError as exc:
+        asked = re.search(r"GLOBAL ([\w.]+)", str(exc))
+        what = f"the global {asked.group(1)}" if asked else "an object that is not data"
+        raise CheckpointError(f"{path}: refused: it asks to load {what}, which a checkpoint "
+                              "of train.py never holds (only weights, numbers, strings and "
+                              "containers are read; nothing in the file ran)") from None
+    except Exception as exc:  # truncated, not a torch file, …
+        raise CheckpointError(f"{path}: not a readable checkpoint ({type(exc).__name__}: "
+                              f"{one_line(exc)})") from None
+    if not isinstance(checkpoint, dict) or "state_dict" not in checkpoint:
+        raise CheckpointError(f"{path}: not a Lightning checkpoint (no state_dict)")
+    return checkpoint
 
 
 def load_network(path: str | Path, device: str | torch.device = "cpu") -> LoadedNetwork:
     """The trained network of checkpoint ``path`` in eval mode on ``device``."""
     path = Path(path)
-    if not path.is_file():
-        raise CheckpointError(f"{path}: checkpoint does not exist")
-    try:
-        checkpoint = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as exc:  # truncated, not a torch file, …
-        raise CheckpointError(f"{path}: not a readable checkpoint ({type(exc).__name__}: "
-                              f"{exc})") from None
-    if not isinstance(checkpoint, dict) or "state_dict" not in checkpoint:
-        raise CheckpointError(f"{path}: not a Lightning checkpoint (no state_dict)")
+    checkpoint = read_checkpoint(path)
     cfg = _run_config(path, checkpoint)
     OmegaConf.set_struct(cfg, False)
     cfg.model.net.weights = None  # the saved weights replace any pretrained file

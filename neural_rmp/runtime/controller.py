@@ -32,13 +32,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from neural_rmp.agents.failsafe import BRAKE_DECEL, brake_controls
 from neural_rmp.agents.heads import controls_from_prediction
 from neural_rmp.camera_views import camera_image_shape
 from neural_rmp.compiled import HAVE_NUMBA
 from neural_rmp.config import human, rmp_form
+from neural_rmp.limits import load_yaml
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.runtime.model_file import ExportError, read_metadata
 from neural_rmp.runtime.predictors import OnnxPredictor, TensorRTPredictor
@@ -123,7 +123,7 @@ class Controller:
         self.predict = predictor
         self.head = meta["head"]
         self.inputs = json.loads(meta["inputs"])
-        cfg = yaml.safe_load(meta["config"])
+        cfg = load_yaml(meta["config"], origin)
         self.expert = Expert.from_config(cfg, origin=origin)
         if not HAVE_NUMBA and self.expert.params.backend != "numpy":
             # without numba the expert's array form is the fast one

@@ -6,15 +6,27 @@ trained with (float32, robot frame) and returns ``prediction`` in label units.
 
 The metadata is read by a small protobuf reader of our own (:func:`read_metadata`), so the car
 needs neither the ``onnx`` package nor onnxruntime to read it (a TensorRT-only Jetson). Where
-``onnx`` is installed, :func:`load_onnx` also runs its checker. Runs on Python >= 3.8.
+``onnx`` is installed, :func:`load_onnx` also runs its checker. The metadata is data from
+outside: each entry's length is checked before it is decoded (``neural_rmp.limits``), and each
+entry a runtime reads must hold its type (:func:`check_metadata`). Runs on Python >= 3.8.
 """
 
 from __future__ import annotations
 
+import json
+import math
 import mmap
 from pathlib import Path
 
 import numpy as np
+
+from neural_rmp.limits import (
+    MAX_METADATA_BYTES,
+    MAX_METADATA_ENTRY_BYTES,
+    InputTooLarge,
+    UnsafeYAML,
+    load_yaml,
+)
 
 OUTPUT = "prediction"
 META_PREFIX = "neural_rmp."
@@ -69,17 +81,70 @@ def _fields(buf, start: int, end: int):
 
 
 def _metadata_props(buf) -> list[tuple[str, str]]:
-    """The (key, value) pairs of an ONNX ModelProto's ``metadata_props``, in file order."""
+    """The (key, value) pairs of an ONNX ModelProto's ``metadata_props``, in file order; each
+    entry's length is checked against the limits before its bytes are decoded."""
     out = []
+    total = 0
     for number, wire, value in _fields(buf, 0, len(buf)):
-        if number != METADATA_FIELD or wire != 2:
+        if number != METADATA_FIELD:
             continue
+        if wire != 2:
+            raise _ProtobufError(f"a metadata_props entry of wire type {wire} (not a message)")
         entry = {1: "", 2: ""}
         for sub, sub_wire, span in _fields(buf, *value):
-            if sub in entry and sub_wire == 2:
-                entry[sub] = bytes(buf[span[0]:span[1]]).decode("utf-8")
+            if sub not in entry:
+                continue
+            if sub_wire != 2:
+                raise _ProtobufError(f"a metadata_props key or value of wire type {sub_wire} "
+                                     "(not a string)")
+            size = span[1] - span[0]
+            total += size
+            if size > MAX_METADATA_ENTRY_BYTES or total > MAX_METADATA_BYTES:
+                raise InputTooLarge(f"metadata over the limit ({size:,} bytes in one entry, "
+                                    f"{total:,} so far; at most {MAX_METADATA_ENTRY_BYTES:,} an "
+                                    f"entry and {MAX_METADATA_BYTES:,} in all)")
+            entry[sub] = bytes(buf[span[0]:span[1]]).decode("utf-8")
         out.append((entry[1], entry[2]))
     return out
+
+
+# neural_rmp.* metadata a runtime reads, with the JSON type each must hold ("yaml": a YAML
+# mapping; "str": text)
+METADATA_TYPES = {"head": "str", "inputs": list, "label_shape": list, "camera": dict,
+                  "laser_angles": list, "normalisation": dict, "config": "yaml"}
+
+
+def check_metadata(meta: dict[str, str], path: Path) -> None:
+    """ExportError naming the file when a required entry is missing or not of its type (JSON
+    lists and objects, a YAML mapping without aliases, numbers finite)."""
+    missing = [k for k in METADATA_TYPES if k not in meta]
+    if missing:
+        raise ExportError(f"{path}: neural_rmp metadata lacks {', '.join(missing)}")
+    for key, kind in METADATA_TYPES.items():
+        text = meta[key]
+        if kind == "str":
+            continue
+        try:
+            value = (load_yaml(text, f"{path}: metadata {key}") if kind == "yaml"
+                     else json.loads(text))
+        except UnsafeYAML as exc:
+            raise ExportError(str(exc)) from None
+        except ValueError as exc:  # json.JSONDecodeError and yaml's errors
+            raise ExportError(f"{path}: metadata {key} is not valid "
+                              f"{'YAML' if kind == 'yaml' else 'JSON'} ({exc})") from None
+        except Exception as exc:  # yaml.YAMLError is not a ValueError
+            raise ExportError(f"{path}: metadata {key} is not valid YAML ({exc})") from None
+        wanted = dict if kind == "yaml" else kind
+        if not isinstance(value, wanted):
+            raise ExportError(f"{path}: metadata {key} must be a JSON "
+                              f"{'mapping' if wanted is dict else 'list'}, got "
+                              f"{type(value).__name__}")
+    if not all(isinstance(v, str) for v in json.loads(meta["inputs"])):
+        raise ExportError(f"{path}: metadata inputs must be a list of input names")
+    angles = json.loads(meta["laser_angles"])
+    if not all(isinstance(a, (int, float)) and not isinstance(a, bool) and math.isfinite(a)
+               for a in angles):
+        raise ExportError(f"{path}: metadata laser_angles must be finite numbers (rad)")
 
 
 def read_metadata(path: str | Path) -> dict[str, str]:
@@ -91,6 +156,8 @@ def read_metadata(path: str | Path) -> dict[str, str]:
     try:
         with open(path, "rb") as f, mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as buf:
             props = _metadata_props(buf)
+    except InputTooLarge as exc:
+        raise ExportError(f"{path}: {exc}") from None
     except (_ProtobufError, UnicodeDecodeError, ValueError, OSError) as exc:
         raise ExportError(f"{path}: not a valid ONNX model ({type(exc).__name__}: {exc})"
                           ) from None
@@ -98,6 +165,7 @@ def read_metadata(path: str | Path) -> dict[str, str]:
     if "head" not in meta:
         raise ExportError(f"{path}: an ONNX model without neural_rmp metadata (not exported by "
                           "export_tensorrt.py)")
+    check_metadata(meta, path)
     return meta
 
 

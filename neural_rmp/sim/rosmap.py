@@ -8,7 +8,9 @@ YAML keys (ROS 1 map_server / ROS 2 nav2_map_server): ``image`` (path, relative 
 (``scale`` mode's intermediate probabilities are kept as unknown: they are not safe to drive).
 ``raw`` mode reads 0 as free, 100 as occupied and anything else as unknown. Colour images are
 averaged over their colour channels, alpha is ignored. The image's first row is the map's top
-(largest y), so rows are flipped on the way in and out.
+(largest y), so rows are flipped on the way in and out. A map is data from outside: its YAML
+may not use aliases and its image may hold at most ``neural_rmp.limits.MAX_MAP_CELLS`` cells,
+both checked before the image is decoded.
 """
 
 from __future__ import annotations
@@ -22,6 +24,13 @@ import yaml
 
 from neural_rmp.config import one_line
 from neural_rmp.io import atomic_path
+from neural_rmp.limits import (
+    MAX_MAP_CELLS,
+    InputTooLarge,
+    UnsafeYAML,
+    check_map_cells,
+    load_yaml,
+)
 from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan, FloorplanError
 
 REQUIRED_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
@@ -37,7 +46,9 @@ def read_ros_map(yaml_path: str | Path, name: str | None = None) -> Floorplan:
     if not yaml_path.is_file():
         raise FloorplanError(f"{yaml_path}: map YAML file does not exist")
     try:
-        meta = yaml.safe_load(yaml_path.read_text())
+        meta = load_yaml(yaml_path.read_bytes(), str(yaml_path))
+    except UnsafeYAML as exc:
+        raise FloorplanError(str(exc)) from None
     except yaml.YAMLError as exc:
         raise FloorplanError(f"{yaml_path}: not valid YAML ({one_line(exc)})") from None
     if not isinstance(meta, dict):
@@ -68,12 +79,32 @@ def read_ros_map(yaml_path: str | Path, name: str | None = None) -> Floorplan:
         image_path = yaml_path.parent / image_path
     if not image_path.is_file():
         raise FloorplanError(f"{yaml_path}: image {image_path} (key image) does not exist")
+    try:
+        width, height = image_header_size(image_path)
+        check_map_cells(width, height, f"{yaml_path}: image {image_path}")
+    except InputTooLarge as exc:
+        raise FloorplanError(str(exc)) from None
     pixels = cv2.imread(str(image_path), cv2.IMREAD_UNCHANGED)
     if pixels is None:
         raise FloorplanError(f"{yaml_path}: image {image_path} could not be decoded")
     grid = _classify(_grey(pixels), bool(negate), occupied, free, mode)
     return Floorplan(grid[::-1].copy(), resolution, origin_values,
                      name=name or yaml_path.stem, source=str(yaml_path))
+
+
+def image_header_size(path: Path) -> tuple[int, int]:
+    """(width, height) of an image from its header alone (Pillow opens lazily; nothing is
+    decoded); a file Pillow cannot identify is left to the decoder's own error."""
+    from PIL import Image
+
+    try:
+        with Image.open(path) as image:
+            return image.size
+    except Image.DecompressionBombError as exc:  # Pillow's own header check, far over ours
+        raise InputTooLarge(f"{path}: over the limit of {MAX_MAP_CELLS:,} cells of a map "
+                            f"({exc})") from None
+    except (OSError, ValueError, SyntaxError):
+        return (1, 1)
 
 
 def write_ros_map(floorplan: Floorplan, yaml_path: str | Path, image_format: str = "pgm") -> Path:

@@ -24,6 +24,7 @@ from neural_rmp.data.generate import ensure_shards
 from neural_rmp.data.logs import check_imported
 from neural_rmp.io import write_json
 from neural_rmp.models.build import build_net
+from neural_rmp.models.checkpoint import CheckpointError, load_network, read_checkpoint
 from neural_rmp.ranges import check_ranges
 from neural_rmp.training.console import quiet_lightning_logging
 from neural_rmp.training.dagger import DaggerPlan, check_dagger
@@ -52,6 +53,18 @@ def resolve_checkpoint(cfg: DictConfig) -> str | None:
     return str(path)
 
 
+def checked_resume(cfg: DictConfig) -> str | None:
+    """:func:`resolve_checkpoint`, read once as data first (a file that is not plain data is
+    a ConfigError before Lightning opens it; Lightning then reads it weights-only too)."""
+    path = resolve_checkpoint(cfg)
+    if path is not None:
+        try:
+            read_checkpoint(path)
+        except CheckpointError as exc:
+            raise ConfigError(f"config key ckpt_path: {exc}") from None
+    return path
+
+
 def prepare_shards(cfg: DictConfig) -> None:
     """Before training reads them: generate the configured data's missing shards, or check
     that recorded logs were imported (``data.source=logs``)."""
@@ -64,8 +77,6 @@ def prepare_shards(cfg: DictConfig) -> None:
 def initial_network(cfg: DictConfig):
     """Fine-tuning: the network of checkpoint ``init_from`` (weights and normalisation kept);
     its model config replaces ``cfg.model.net`` (and ``model.name``) so the run records it."""
-    from neural_rmp.models.checkpoint import CheckpointError, load_network
-
     try:
         loaded = load_network(str(cfg.init_from))
     except CheckpointError as exc:
@@ -90,7 +101,7 @@ def train(cfg: DictConfig, extra_callbacks: Sequence[L.Callback] = ()) -> tuple[
     check_ranges(cfg, "train")
     quiet_lightning_logging()
     L.seed_everything(int(cfg.seed), workers=True)
-    checkpoint = resolve_checkpoint(cfg)
+    checkpoint = checked_resume(cfg)
     dagger = check_dagger(cfg.dagger)
     plan = DaggerPlan(cfg, dagger) if dagger.enabled else None
     datamodule = ShardDataModule(cfg, plan, lambda: prepare_shards(cfg))
@@ -116,7 +127,7 @@ def train(cfg: DictConfig, extra_callbacks: Sequence[L.Callback] = ()) -> tuple[
         out.mkdir(parents=True, exist_ok=True)
         (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
     start = time.perf_counter()
-    trainer.fit(module, datamodule=datamodule, ckpt_path=checkpoint)
+    trainer.fit(module, datamodule=datamodule, ckpt_path=checkpoint, weights_only=True)
     wall = time.perf_counter() - start
     if profiler is not None and trainer.is_global_zero:
         write_profile(out / "profile.json", profiler, wall, int(trainer.current_epoch))
