@@ -56,6 +56,37 @@ def checkpoints(tmp_path_factory) -> dict:
 
 
 @pytest.fixture(scope="session")
+def structured(tmp_path_factory) -> dict:
+    """A smoke run of the structured rmp head (rmp_form=obstacle, log metric; 2 epochs with a
+    DAgger round) and its ONNX export with parity: {cfg, metrics, module, ckpt, onnx,
+    summary}. Its goal and heading RMPs are closed-form, so even this smoke network drives
+    toward a goal."""
+    from omegaconf import open_dict
+
+    from neural_rmp.data.generate import generate
+    from neural_rmp.deploy.export import export
+    from neural_rmp.training.run import train
+
+    root = tmp_path_factory.mktemp("structured")
+    overrides = ["experiment=smoke", f"data.dir={root / 'data'}",
+                 f"paths.runs_dir={root / 'runs'}", "model.net.rmp_form=obstacle",
+                 "model.net.metric=log"]
+    generate(compose("train", overrides))
+    cfg = compose("train", overrides)
+    with open_dict(cfg):
+        cfg.output_dir = str(root / "runs" / "structured")
+    metrics, objects = train(cfg)
+    ckpt = objects["checkpoints"] / "last.ckpt"
+    export_cfg = compose("export", [f"ckpt={ckpt}", f"out={root / 'structured.onnx'}",
+                                    "tensorrt.build=off"])
+    with open_dict(export_cfg):
+        export_cfg.output_dir = str(root)
+    summary = export(export_cfg)
+    return {"cfg": cfg, "metrics": metrics, "module": objects["module"], "ckpt": ckpt,
+            "onnx": root / "structured.onnx", "summary": summary}
+
+
+@pytest.fixture(scope="session")
 def exported(checkpoints, tmp_path_factory):
     """The smoke rmp checkpoint exported to ONNX (no TensorRT, no parity frames)."""
     from omegaconf import open_dict

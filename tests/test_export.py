@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import subprocess
@@ -112,44 +113,64 @@ def test_exported_model_closed_loop_equals_torch(checkpoints, tmp_path):
         assert abs(a["travelled_m"] - b["travelled_m"]) < 1e-3
 
 
-def test_runtime_controller_drives_a_smoke_episode(checkpoints, tmp_path):
-    """The controller alone closes the loop: camera → ONNX → solve → speed/steering commands,
-    which the car tracks (speed and steering set to the commands each period)."""
-    from neural_rmp.rmp import CarState
+def drive_toward_goal(onnx: Path, steps: int = 30, ahead: float = 2.0):
+    """The runtime controller of ``onnx`` alone closes the loop in home_h1 (camera → ONNX →
+    solve → speed/steering commands, which the car tracks: speed and steering set to the
+    commands each period, the pose integrated with the Ackermann yaw rate) toward a goal
+    ``ahead`` m in front of the start; (distances to the goal after each step, controller)."""
+    from neural_rmp.rmp.ackermann import yaw_rate
     from neural_rmp.runtime.controller import Controller
     from neural_rmp.sim.sensors import Camera, CameraParams
     from neural_rmp.sim.spaces import registry
     from neural_rmp.sim.world import World
 
-    export(export_cfg(tmp_path, checkpoints["controls"], "tensorrt.build=off",
-                      "parity.frames=0"))
-    ctl = Controller.from_file(tmp_path / "model.onnx", rate_hz=10.0)
+    dt = 0.1
+    ctl = Controller.from_file(onnx, rate_hz=1 / dt)
     space = registry()["home_h1"]
     free = space.floorplan.cell_to_world(np.argwhere(space.floorplan.grid == 0))
-    start = free[len(free) // 2]
-    goal = start + np.array([1.5, 0.0])
-    state = CarState.at_rest(start[0], start[1], 0.0)
-    speeds, steerings = [], []
+    x, y = (float(v) for v in free[len(free) // 2])
+    theta, speed, steering = 0.0, 0.0, 0.0
+    goal = np.array([x + ahead, y])
+    distances = []
     with World.from_space(space) as world:
         camera = Camera(world, CameraParams(**ctl.camera))
-        for _ in range(20):
-            image = camera.render(float(state.x), float(state.y), float(state.theta))
-            dx, dy = goal[0] - float(state.x), goal[1] - float(state.y)
-            c, s = np.cos(float(state.theta)), np.sin(float(state.theta))
+        for _ in range(steps):
+            image = camera.render(x, y, theta)
+            dx, dy = goal[0] - x, goal[1] - y
+            c, s = np.cos(theta), np.sin(theta)
             waypoint = np.array([c * dx + s * dy, -s * dx + c * dy])  # robot frame
-            speed, steering = ctl.step(image, float(state.speed), float(state.steering),
-                                       float(state.yaw_rate), waypoint)
-            assert abs(steering) <= ctl.vehicle.steering_limit + 1e-12
-            assert abs(speed - float(state.speed)) <= 0.1 * 10 + 1e-9  # one period's change
-            speeds.append(speed)
-            steerings.append(steering)
-            state = CarState(state.x + speed * np.cos(state.theta) * 0.1,
-                             state.y + speed * np.sin(state.theta) * 0.1, state.theta,
-                             np.asarray(speed), np.asarray(steering), state.yaw_rate)
+            omega = float(yaw_rate(np.asarray(speed), np.asarray(steering),
+                                   ctl.vehicle.wheelbase))
+            command = ctl.step(image, speed, steering, omega, waypoint)
+            assert not command.safe, command.reason
+            assert abs(command.steering) <= ctl.vehicle.steering_limit + 1e-12
+            speed, steering = command
+            omega = float(yaw_rate(np.asarray(speed), np.asarray(steering),
+                                   ctl.vehicle.wheelbase))
+            theta += omega * dt
+            x, y = x + speed * np.cos(theta) * dt, y + speed * np.sin(theta) * dt
+            distances.append(float(np.hypot(goal[0] - x, goal[1] - y)))
+    return distances, ctl
+
+
+def test_runtime_controller_drives_a_smoke_episode(exported):
+    """The smoke rmp head (one epoch on a few episodes) through the controller: every command
+    trusted, within the steering limit, timed."""
+    distances, ctl = drive_toward_goal(exported, steps=20)
     timing = ctl.timing.summary()
     assert ctl.timing.steps == 20 and timing["step"]["mean_ms"] > 0
     assert timing["network"]["mean_ms"] < 100  # a 64² smoke network on one CPU thread
-    assert np.isfinite(speeds).all() and np.isfinite(steerings).all()
+    assert np.isfinite(distances).all()
+
+
+def test_runtime_controller_drives_an_exported_head_toward_its_goal(structured):
+    """The exported structured rmp head through the runtime controller alone: from rest, 2 m
+    from the goal, it closes at least 0.5 m in 3 s (wrong frames, signs or a solve that
+    ignores the waypoint would not)."""
+    distances, ctl = drive_toward_goal(structured["onnx"])
+    assert ctl.faults.total() == 0
+    assert distances[-1] < 1.5, distances
+    assert all(b <= a + 1e-9 for a, b in itertools.pairwise(distances))
 
 
 def test_controller_bad_files(tmp_path):

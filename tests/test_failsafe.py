@@ -146,7 +146,7 @@ def test_fresh_frames_pass_and_bad_guards_are_refused(exported):
 
 def test_learned_agent_guards_nan_cars_in_closed_loop(tmp_path):
     """A controls predictor that returns NaN for every second car: those cars brake and never
-    move (the step counts as guarded), the others drive; evaluate's rows count the steps."""
+    move (every step counts as guarded), the others drive away from their starts."""
     from neural_rmp.rollout import Rollout, RolloutParams
     from neural_rmp.sim.episodes import sample_episodes
     from neural_rmp.sim.planner import Planner
@@ -157,9 +157,13 @@ def test_learned_agent_guards_nan_cars_in_closed_loop(tmp_path):
     expert = Expert.from_config(compose("evaluate", []))
 
     def predictor(batch):
-        out = np.tile([0.5, 0.0], (len(batch["waypoint"]), 1))
-        out[np.asarray(batch["local_velocity"])[:, 0] == 0.0] = np.nan  # cars at rest
-        return out
+        return np.tile([0.5, 0.0], (len(batch["waypoint"]), 1))
+
+    class HalfBroken(LearnedAgent):
+        def predict(self, obs):  # cars 1 and 3 (the rollout's car index) get NaN
+            out = super().predict(obs)
+            out[np.asarray(obs.car_index) % 2 == 1] = np.nan
+            return out
 
     space = registry()["home_h1"]
     planner = Planner(space.floorplan)
@@ -168,12 +172,13 @@ def test_learned_agent_guards_nan_cars_in_closed_loop(tmp_path):
         laser = Laser(world, expert.vehicle.laser_mount, LaserParams())
         rollout = Rollout(world, planner, expert.vehicle, laser, RolloutParams(max_steps=15),
                           Camera(world, CameraParams(64, 64)))
-        agent = LearnedAgent(predictor, "controls", expert, laser.params.angles,
-                             expert.vehicle.laser_mount)
+        agent = HalfBroken(predictor, "controls", expert, laser.params.angles,
+                           expert.vehicle.laser_mount)
         results = rollout.run(agent, episodes)
-    # every car starts at rest, so every car is guarded every step and never moves
-    assert agent.guarded.tolist() == [r.steps for r in results] == [15] * 4
-    assert all(r.travelled == 0.0 for r in results)
+    assert results[1].steps == results[3].steps == 15  # guarded cars neither end nor move
+    assert agent.guarded.tolist() == [0, 15, 0, 15]
+    assert results[1].travelled == results[3].travelled == 0.0
+    assert results[0].travelled > 0.05 and results[2].travelled > 0.05  # they accelerate
 
 
 def test_evaluation_rows_count_guarded_steps(checkpoints, tmp_path, monkeypatch):

@@ -5,13 +5,17 @@ command-line overrides either builds the entry point's objects or gives that one
 from __future__ import annotations
 
 import fnmatch
+import math
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, event, given, settings
+from hydra.errors import HydraException
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from neural_rmp.config import ConfigError, compose, config_dir
 from neural_rmp.ranges import RULES, check_ranges, numeric_leaves, rule_for
@@ -160,11 +164,13 @@ def _builds_train(cfg) -> None:
 
 def fuzz_override(entry: str, key: str, value) -> str:
     """Compose ``entry`` with ``key=value`` and build what its entry point builds before work;
-    returns "refused by hydra", "built" or "config error" (anything else fails the test)."""
+    returns "refused by hydra" (Hydra's or OmegaConf's own error for the override), "built"
+    (the value reached the key and its range rule accepts it) or "config error" (one line
+    naming a key); anything else fails the test."""
     base = [] if entry == "evaluate" else ["experiment=smoke"]
     try:
         cfg = compose(entry, [*base, _override(key, value)])
-    except Exception:  # Hydra refuses the override itself, with its own message
+    except (HydraException, OmegaConfBaseException):
         return "refused by hydra"
     build = _builds_evaluate if entry == "evaluate" else _builds_train
     try:
@@ -172,22 +178,37 @@ def fuzz_override(entry: str, key: str, value) -> str:
     except ConfigError as exc:
         assert "\n" not in str(exc) and "config" in str(exc)
         return "config error"
+    stored = OmegaConf.select(cfg, key)
+    pattern, rule = rule_for(key)
+    assert pattern is not None or stored is None or math.isfinite(stored), (key, stored)
+    assert rule is None or rule.problem(stored) is None, (key, stored)
     return "built"
 
 
 FUZZ = given(entry=st.sampled_from(["evaluate", "train"]), data=st.data(), value=VALUES)
 
 
-@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@FUZZ
-def test_fuzzed_numeric_overrides_build_or_give_one_config_error(entry, data, value):
-    key = data.draw(st.sampled_from(EVALUATE_KEYS if entry == "evaluate" else TRAIN_KEYS))
-    event(fuzz_override(entry, key, value))  # counted by --hypothesis-show-statistics
+def run_fuzz(examples: int) -> list[str]:
+    """The outcomes of ``examples`` derandomized fuzz draws (the same draws on every run)."""
+    outcomes: list[str] = []
+
+    @settings(max_examples=examples, deadline=None, derandomize=True, database=None,
+              suppress_health_check=[HealthCheck.too_slow])
+    @FUZZ
+    def draw(entry, data, value):
+        key = data.draw(st.sampled_from(EVALUATE_KEYS if entry == "evaluate" else TRAIN_KEYS))
+        outcomes.append(fuzz_override(entry, key, value))
+
+    draw()
+    return outcomes
+
+
+def test_fuzzed_numeric_overrides_build_or_give_one_config_error():
+    outcomes = run_fuzz(50)
+    assert "built" in outcomes and "config error" in outcomes, outcomes
 
 
 @pytest.mark.slow
-@settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@FUZZ
-def test_fuzzed_numeric_overrides_many(entry, data, value):
-    key = data.draw(st.sampled_from(EVALUATE_KEYS if entry == "evaluate" else TRAIN_KEYS))
-    event(fuzz_override(entry, key, value))  # counted by --hypothesis-show-statistics
+def test_fuzzed_numeric_overrides_many():
+    outcomes = run_fuzz(1000)
+    assert {"built", "config error", "refused by hydra"} <= set(outcomes), set(outcomes)

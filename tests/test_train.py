@@ -338,27 +338,22 @@ def test_lightning_events_print_once_and_without_vendor_tips():
     assert not any("Tip" in line for line in lines)
 
 
-def test_structured_rmp_head_trains_drives_and_exports(tmp_path, base_data):
+def test_structured_rmp_head_trains_drives_and_exports(tmp_path, structured):
     """rmp_form=obstacle: the network regresses the obstacle RMPs (the rmp_obstacle labels),
     DAgger's learner and the evaluation drive with it, and its ONNX export passes parity
     (controls through the structured solve)."""
-    from omegaconf import open_dict
-
-    from neural_rmp.deploy.export import export
     from neural_rmp.eval.closed_loop import evaluate
 
-    cfg = smoke_cfg(tmp_path, base_data, "model.net.rmp_form=obstacle", "model.net.metric=log")
-    metrics, objects = train(cfg)
-    net = objects["module"].net
+    cfg, net = structured["cfg"], structured["module"].net
     assert net.rmp_form == "obstacle" and net.label_key == "rmp_obstacle"
-    assert np.isfinite(metrics["val/loss"])
+    assert np.isfinite(structured["metrics"]["val/loss"])
     manifest = read_manifest(Path(cfg.data.dir))
     assert any(r.round == 1 for r in manifest.values())  # the structured learner drove DAgger
-    ckpt = objects["checkpoints"] / "last.ckpt"
-    summary = export(_export_cfg(tmp_path, ckpt))
+    summary = structured["summary"]
     assert summary["parity_ok"] and summary["parity"]["controls_max_abs"] <= 1e-4
-    eval_cfg = compose("evaluate", ["agent=rmp", f"ckpt={ckpt}", "spaces=[home_h1]",
-                                    "episodes=2", "rollout.max_steps=30", "plot_episodes=0"])
+    eval_cfg = compose("evaluate", ["agent=rmp", f"ckpt={structured['ckpt']}",
+                                    "spaces=[home_h1]", "episodes=2", "rollout.max_steps=30",
+                                    "plot_episodes=0"])
     with open_dict(eval_cfg):
         eval_cfg.output_dir = str(tmp_path / "eval")
     rows = evaluate(eval_cfg)["spaces"]["home_h1"]["rows"]
@@ -366,8 +361,6 @@ def test_structured_rmp_head_trains_drives_and_exports(tmp_path, base_data):
 
 
 def _export_cfg(tmp_path: Path, ckpt: Path):
-    from omegaconf import open_dict
-
     cfg = compose("export", [f"ckpt={ckpt}", f"out={tmp_path / 'structured.onnx'}",
                              "tensorrt.build=off"])
     with open_dict(cfg):
