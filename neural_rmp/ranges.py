@@ -209,6 +209,7 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     ("data.loader.num_workers", count(0)),
     ("data.loader.val_fraction", Range(low=0, high=1, high_open=True)),
     ("data.loader.samples_per_epoch", count(1, optional=True)),
+    ("data.loader.val_frames", count(1, optional=True)),
     ("data.augment.image_probability", PROBABILITY),
     ("data.augment.velocity_probability", PROBABILITY),
     ("data.augment.waypoint_probability", PROBABILITY),

@@ -3,6 +3,7 @@ timing, and the learned agents' guard in closed loop (counted in the evaluation 
 
 from __future__ import annotations
 
+import logging
 import time
 
 import numpy as np
@@ -85,7 +86,7 @@ def slow_predictor(path):
     ("yaw rate inf", "input"), ("waypoint nan", "input"), ("waypoint far", "input"),
     ("no image", "input"), ("image wrong shape", "input"), ("stale frame", "stale frame"),
     ("over deadline", "deadline")])
-def test_every_fault_gives_the_safe_command_with_its_reason(exported, case, kind):
+def test_every_fault_gives_the_safe_command_with_its_reason(exported, case, kind, caplog):
     predictor = {"nan prediction": nan_predictor, "predictor raises": raising_predictor,
                  "over deadline": slow_predictor(exported)}.get(case)
     ctl = controller(exported, predictor, clock=lambda: 100.0)
@@ -109,8 +110,10 @@ def test_every_fault_gives_the_safe_command_with_its_reason(exported, case, kind
         image = image[:10]
     elif case == "stale frame":
         image_time = 99.0  # 1 s old, the guard allows 0.2 s
-    with pytest.warns(RuntimeWarning, match="safe command"):
+    with caplog.at_level(logging.WARNING, logger="neural_rmp.runtime.controller"):
         command = ctl.step(image, speed, steering, yaw, waypoint, image_time=image_time)
+    assert [r.getMessage().split(":")[0] for r in caplog.records] == [
+        "safe command (brake, steering held)"]
     assert command.safe and command.reason.split(":")[0] == kind, command.reason
     assert "\n" not in command.reason
     assert ctl.faults[kind] == 1
@@ -123,15 +126,16 @@ def test_every_fault_gives_the_safe_command_with_its_reason(exported, case, kind
     assert command.steering == pytest.approx(held)  # the last command (0) when not trusted
 
 
-def test_a_car_under_a_broken_network_stops_and_stays_stopped(exported):
+def test_a_car_under_a_broken_network_stops_and_stays_stopped(exported, caplog):
     ctl = controller(exported, nan_predictor, warn_every=1000)
     speed, steering = 0.9, -0.2
-    with pytest.warns(RuntimeWarning):
+    with caplog.at_level(logging.WARNING, logger="neural_rmp.runtime.controller"):
         for _ in range(10):
             command = ctl.step(image_for(ctl), speed, steering, 0.0, WAYPOINT)
             assert 0.0 <= command.speed <= speed and command.steering == steering
             speed = command.speed
     assert speed == 0.0 and ctl.faults["not finite"] == 10 and ctl.timing.steps == 10
+    assert len(caplog.records) == 1  # one report per 1,000 faults: the first
 
 
 def test_fresh_frames_pass_and_bad_guards_are_refused(exported):

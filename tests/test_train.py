@@ -240,6 +240,25 @@ def test_precision_bf16_trains_and_auto_picks_the_faster_probe(tmp_path, base_da
         train(smoke_cfg(tmp_path, base_data, "model.module.precision=fp16", name="bad"))
 
 
+def test_validation_frames_are_a_fixed_sample_and_leave_training_alone(tmp_path, base_data):
+    from neural_rmp.data.datamodule import ShardDataModule, validation_sample
+
+    pool = np.arange(0, 1000, 3)
+    picked = validation_sample(pool, 50, seed=0)
+    assert len(picked) == 50 and np.isin(picked, pool).all() and (np.diff(picked) > 0).all()
+    assert np.array_equal(picked, validation_sample(pool, 50, seed=0))
+    assert picked.min() < 200 and picked.max() > 800  # spread over the whole pool
+    assert np.array_equal(validation_sample(pool, None, 0), pool)
+    modules = {}
+    for frames in ("null", "5"):
+        cfg = smoke_cfg(tmp_path, base_data, f"data.loader.val_frames={frames}")
+        modules[frames] = ShardDataModule(cfg)
+        modules[frames].setup("fit")
+    full, few = modules["null"], modules["5"]
+    assert np.array_equal(full.expert_indices, few.expert_indices)
+    assert len(few.val_indices) == 5 and np.isin(few.val_indices, full.val_indices).all()
+
+
 def test_schedules_and_cap():
     assert Schedule("constant", 0.3)(5) == 0.3
     linear = Schedule("linear", 0.0, 1.0, rounds=5)

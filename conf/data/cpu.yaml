@@ -55,4 +55,6 @@ loader:
   batch_size: 64
   num_workers: 2
   val_fraction: 0.05        # of the expert episodes, held out for validation
+  val_frames: null          # validate on this many of their frames (a fixed seeded sample;
+                            # null: all); training is the same either way
   samples_per_epoch: null   # frames per training epoch (null: all expert training frames)

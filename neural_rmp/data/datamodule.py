@@ -21,7 +21,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Sampler
 
-from neural_rmp.data.dataset import ShardDataset, collate, dataset_from_config
+from neural_rmp.data.dataset import ShardDataset, Unaugmented, collate, dataset_from_config
 from neural_rmp.data.shards import read_manifest
 from neural_rmp.sim.generator import stable_seed
 
@@ -70,6 +70,16 @@ def validation_mask(dataset: ShardDataset, fraction: float, seed: int) -> np.nda
     return mask
 
 
+def validation_sample(indices: np.ndarray, frames: int | None, seed: int) -> np.ndarray:
+    """``frames`` of the validation frames, drawn once with ``seed`` and kept in file order
+    (all of them when None or when there are fewer): the same frames every epoch, spread over
+    every shard and episode, so a smaller validation costs less without a bias."""
+    if frames is None or len(indices) <= frames:
+        return indices
+    rng = np.random.default_rng([seed, 7919])
+    return np.sort(rng.choice(indices, frames, replace=False))
+
+
 class EpochPlan(Protocol):
     """What each epoch trains on beyond the expert's round 0, and what happens before it
     (DAgger: :class:`neural_rmp.training.dagger.DaggerPlan` collects a round)."""
@@ -105,6 +115,8 @@ class ShardDataModule(L.LightningDataModule):
         self.batch_size = int(loader.batch_size)
         self.num_workers = int(loader.num_workers)
         self.val_fraction = float(loader.val_fraction)
+        frames = loader.get("val_frames")
+        self.val_frames = None if frames is None else int(frames)
         self.samples_per_epoch = loader.samples_per_epoch
         self.seed = int(cfg.data.seed)
         self.train_set: ShardDataset | None = None
@@ -132,14 +144,14 @@ class ShardDataModule(L.LightningDataModule):
         rounds = [0] if self.plan is None else [0, *self.plan.rounds(directory, epoch)]
         run = None if self.plan is None else self.plan.run
         self.train_set = dataset_from_config(self.cfg, augment=True, rounds=rounds, run=run)
-        self.val_set = dataset_from_config(self.cfg, augment=False, rounds=rounds, run=run)
+        self.val_set = Unaugmented(self.train_set)
         rounds = np.zeros(len(self.train_set), np.int64)  # per frame; validation: round 0 only
         manifest = read_manifest(self.train_set.directory)
         for k, path in enumerate(self.train_set.files):
             rounds[self.train_set.offsets[k]:self.train_set.offsets[k + 1]] = \
                 manifest[path.name].round
         val = validation_mask(self.train_set, self.val_fraction, self.seed) & (rounds == 0)
-        self.val_indices = np.flatnonzero(val)
+        self.val_indices = validation_sample(np.flatnonzero(val), self.val_frames, self.seed)
         self.expert_indices = np.flatnonzero(~val & (rounds == 0))
         self.dagger_indices = np.flatnonzero(rounds > 0)
 

@@ -304,12 +304,33 @@ class ShardDataset(Dataset):
     def __getitems__(self, indices: Sequence[int]) -> SampleList:
         """The samples at ``indices`` (a list of per-sample dicts that also carries the stacked
         batch, which :func:`collate` hands on without restacking)."""
-        b = self.batch(indices)
+        return self.samples(indices)
+
+    def samples(self, indices: Sequence[int], augment: bool = True) -> SampleList:
+        """:meth:`__getitems__`, augmented or not."""
+        b = self.batch(indices, augment)
         stacked = {"image": torch.from_numpy(np.ascontiguousarray(
             b["images"].transpose(0, 3, 1, 2))), "index": torch.from_numpy(b["index"])}
         stacked.update({name: torch.from_numpy(b[name].astype(np.float32)) for name in
                         (*INPUTS, *LABELS, *(name for name in OPTIONAL_LABELS if name in b))})
         return SampleList(stacked, len(indices))
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        return self.__getitems__([int(index)])[0]
+
+
+class Unaugmented(Dataset):
+    """The frames of a :class:`ShardDataset` without augmentation (validation), sharing its
+    open shards, frame offsets and small-array cache instead of reading the shards again."""
+
+    def __init__(self, dataset: ShardDataset) -> None:
+        self.dataset = dataset
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def __getitems__(self, indices: Sequence[int]) -> SampleList:
+        return self.dataset.samples(indices, augment=False)
 
     def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
         return self.__getitems__([int(index)])[0]

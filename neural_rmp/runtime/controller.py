@@ -17,15 +17,16 @@ yaw rate or waypoint, a camera frame older than ``Guard.max_frame_age``, a netwo
 command that is not finite, any exception of the network or the solve, or a step over
 ``Guard.deadline`` gives the safe command instead (brake toward rest at ``Guard.brake_decel``,
 hold the steering) with the reason in ``Command.reason``; ``step`` itself never raises.
-``faults`` counts the reasons by kind; one warning per ``warn_every`` faults.
+``faults`` counts the reasons by kind; one warning per ``warn_every`` faults is logged to the
+``neural_rmp.runtime.controller`` logger.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import time
-import warnings
 from collections import Counter
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -42,6 +43,9 @@ from neural_rmp.limits import load_yaml
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.runtime.model_file import ExportError, read_metadata
 from neural_rmp.runtime.predictors import OnnxPredictor, TensorRTPredictor
+
+LOG = logging.getLogger(__name__)  # the fault reports (a long-running loop: no warnings
+                                   # registry that grows with every distinct message)
 
 
 @dataclass
@@ -299,8 +303,8 @@ class Controller:
         self.faults[kind] += 1
         total = sum(self.faults.values())
         if total % self.warn_every == 1 or self.warn_every == 1:
-            warnings.warn(f"safe command (brake, steering held): {reason} ({total} of "
-                          f"{self.timing.steps + 1} steps)", RuntimeWarning, stacklevel=3)
+            LOG.warning("safe command (brake, steering held): %s (%d of %d steps)", reason,
+                        total, self.timing.steps + 1)
 
 
 def _numeric(value) -> bool:

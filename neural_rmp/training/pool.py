@@ -21,6 +21,9 @@ from neural_rmp.models.network import NavigationNet
 from neural_rmp.threads import usable_cores
 
 Item = TypeVar("Item")
+# s the worker processes stay alive between calls: longer than an epoch, so each epoch's DAgger
+# round and driving check reuse the workers (and their imports and compiled code) of the last
+WORKERS_KEPT_S = 1800
 
 
 def _rebuilt(cfg: DictConfig, weights: str, threads: int) -> NavigationNet:
@@ -49,5 +52,5 @@ def map_with_network(function: Callable[[Item, NavigationNet], Any], items: Sequ
         weights = str(Path(scratch) / "state.pt")
         state = {k: v.detach().contiguous() for k, v in net.state_dict().items()}
         torch.save(state, weights)
-        return list(Parallel(n_jobs=jobs)(
+        return list(Parallel(n_jobs=jobs, idle_worker_timeout=WORKERS_KEPT_S)(
             delayed(_run)(function, item, cfg, weights, threads) for item in items))
