@@ -66,8 +66,13 @@ def profile_training(variant: str, data: Path, scratch: Path, quick: bool) -> di
     checkpoints = list((runs / variant / "checkpoints").glob("*.ckpt"))
     profile["checkpoint_files"] = len(checkpoints)
     profile["checkpoint_mb"] = sum(p.stat().st_size for p in checkpoints) / 1e6
-    profile["overrides"] = overrides
+    profile["overrides"] = [portable(o, scratch) for o in overrides]
     return profile
+
+
+def portable(text: str, scratch: Path) -> str:
+    """``text`` with the repository's path made relative and the scratch directory named so."""
+    return text.replace(str(scratch), "SCRATCH").replace(f"{ROOT}/", "")
 
 
 def time_generation(n_jobs: str, spaces: int, scratch: Path, quick: bool) -> float:

@@ -22,7 +22,8 @@ torch_threads: 1         # per evaluating process (spaces run in parallel with n
 spaces: holdout          # holdout | train | all | a list of names or ROS map .yaml paths
 episodes: 200            # per space
 seed: 0
-n_jobs: 1                # spaces evaluated in parallel processes (joblib)
+n_jobs: auto             # spaces evaluated in parallel processes (auto: every usable core;
+                         # the same results for any count)
 plot_episodes: 12        # trajectories drawn per space
 video_episodes: 0        # the first K episodes per space filmed: film_SPACE_K.mp4 + rmps_SPACE.png
 min_path_length: 3.0     # m between start and goal along the planned path

@@ -22,7 +22,7 @@ train_overrides: [experiment=demo]   # train.py overrides for every head (the da
 evaluation:
   spaces: [home_h1, office_h1]
   episodes: 25         # per space
-  n_jobs: 2            # spaces evaluated in parallel processes
+  n_jobs: auto         # spaces evaluated in parallel processes (auto: every usable core)
   overrides: []        # more evaluate.py overrides, e.g. [planner=reference]
 export_overrides: [parity.frames=32]   # export_tensorrt.py overrides
 output_dir: ${hydra:runtime.output_dir}

@@ -13,14 +13,16 @@ import-linter contract in ``pyproject.toml`` holds this order, top to bottom:
 ``data``                HDF5 shards, generation, the dataset with expert labels, logs
 ``viz``                 pictures and films of runs, RMPs and predictions
 ``scene``               one door to the simulator: space, planner, episodes, world, rollout
+``ros2``                the ROS 2 node: message conversion, its ROS-free core, the rclpy wiring
 ``runtime``             what runs on the car: exported model files, predictors, the controller
 ``agents``              observations → commands: the expert agent, learned agents, head solves
 ``rollout``, ``scripted``  the batched closed loop | the analytic scripted scenarios
 ``sim``                 spaces, floorplans, ROS maps, pybullet world, sensors, planner, episodes
 ``rmp``                 the RMP mathematics and the expert (the paper's section III)
 ``config``, ``io``,      config access and errors, atomic files and figures,
-``threads``, ``geometry2d``,  compiled-loop threads, 2-D geometry and laser end points,
-``camera_views``        the camera views and the image they make side by side
+``threads``, ``geometry2d``,  compiled-loop threads and core counts, 2-D geometry and laser end
+``camera_views``,       points, the camera views and the image they make side by side, the
+``limits``              limits on files from outside (checked on headers before reading)
 ``compiled``            numba's njit/prange, or plain Python where numba is not installed
 ====================  =========================================================================
 

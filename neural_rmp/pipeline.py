@@ -110,7 +110,7 @@ def evaluation_config(cfg: DictConfig, agent: str, out: Path, ckpt: Path | None)
     e = cfg.evaluation
     spaces = ",".join(str(s) for s in e.spaces)
     overrides = [*_shared(cfg), f"agent={agent}", f"episodes={int(e.episodes)}",
-                 f"spaces=[{spaces}]", f"n_jobs={int(e.n_jobs)}", f"output_dir={out}",
+                 f"spaces=[{spaces}]", f"n_jobs={e.n_jobs}", f"output_dir={out}",
                  *(str(o) for o in e.overrides)]
     if ckpt is not None:
         overrides.append(f"ckpt={ckpt}")

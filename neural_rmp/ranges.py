@@ -108,7 +108,7 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     # top level of the entry configs
     ("episodes", count(1)),
     ("seed", count(0)),
-    ("n_jobs", count(1)),
+    ("n_jobs", JOBS),
     ("torch_threads", count(1)),
     ("plot_episodes", count(0)),
     ("video_episodes", count(0)),
@@ -127,7 +127,7 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     ("map_conditioning.min_passage", Range(low=0, low_open=True, optional=True)),
     ("opset", Range(low=11, high=30, integer=True)),
     ("evaluation.episodes", count(1)),
-    ("evaluation.n_jobs", count(1)),
+    ("evaluation.n_jobs", JOBS),
     # export
     ("parity.atol", NONNEGATIVE),
     ("parity.rtol", NONNEGATIVE),

@@ -33,6 +33,7 @@ class Block(importlib.abc.MetaPathFinder):
             raise ImportError("blocked: " + name)
 sys.meta_path.insert(0, Block())
 from neural_rmp.runtime.controller import Controller
+import neural_rmp.ros2.core  # the ROS 2 node's core runs on the car too
 print(json.dumps(sorted(m.__file__ for n, m in sys.modules.items()
                         if n.startswith("neural_rmp") and getattr(m, "__file__", None))))
 """
@@ -42,6 +43,7 @@ DRIVE = """
 import json, sys
 import numpy as np
 from neural_rmp.runtime.controller import Controller, Guard
+import neural_rmp.ros2.core
 ctl = Controller.from_file(sys.argv[1], guard=Guard(deadline=5.0))
 rng = np.random.default_rng(0)
 image = rng.integers(0, 255, (ctl.camera["height"], ctl.camera["width"], 3), dtype=np.uint8)
@@ -65,6 +67,7 @@ def test_the_controller_imports_without_the_training_stack_and_is_python_3_8():
     files = runtime_files()
     names = {f.relative_to(ROOT).as_posix() for f in files}
     assert "neural_rmp/runtime/controller.py" in names and "neural_rmp/rmp/expert.py" in names
+    assert "neural_rmp/ros2/core.py" in names
     vermin = subprocess.run([str(Path(sys.executable).parent / "vermin"), "--no-tips",
                              "--violations", "-t=3.8-", *map(str, files)],
                             capture_output=True, text=True, timeout=300)

@@ -266,6 +266,7 @@ def checked_plan(cfg: DictConfig) -> tuple[GenerationParams, list[Space]]:
     check_ranges(cfg, "generate")
     gen = GenerationParams.from_config(cfg.data)
     Expert.from_config(cfg)
+    read_manifest(gen.directory)  # a malformed manifest fails here, before any process starts
     return gen, training_spaces(cfg)
 
 
@@ -283,16 +284,32 @@ def write_shards(tasks: Sequence[tuple[Space, DictConfig]], n_jobs: int,
     the expert's, which holds a live network) runs in this process with per-episode bars;
     otherwise a bar counts finished shards.
     """
-    jobs = min(n_jobs, len(tasks))
-    if jobs <= 1 or driver is not expert_driver:
+    if driver is not expert_driver:
         return [generate_shard(s, c, show_progress, driver) for s, c in tasks]
-    done = Parallel(n_jobs=jobs, return_as="generator_unordered")(
-        delayed(_numbered_shard)(k, s, c) for k, (s, c) in enumerate(tasks))
+    pending = [k for k, (s, c) in enumerate(tasks) if not complete_already(s, c)]
+    jobs = min(n_jobs, len(pending))
     records: list[ShardRecord | None] = [None] * len(tasks)
-    for k, record in tqdm(done, total=len(tasks), desc=f"shards ({jobs} processes)",
+    if jobs <= 1:
+        for k in pending:
+            records[k] = generate_shard(*tasks[k], show_progress)
+        return records
+    done = Parallel(n_jobs=jobs, return_as="generator_unordered")(
+        delayed(_numbered_shard)(k, *tasks[k]) for k in pending)
+    for k, record in tqdm(done, total=len(pending), desc=f"shards ({jobs} processes)",
                           unit="shard", disable=not show_progress):
         records[k] = record
     return records
+
+
+def complete_already(space: Space, cfg: DictConfig) -> bool:
+    """Whether this worker's shard of ``space`` is complete (ShardError when it was made with
+    other looks or another camera); checked before any process starts."""
+    gen = GenerationParams.from_config(cfg.data)
+    name = shard_name(space.name, gen.round, gen.worker, gen.workers, gen.run)
+    if not is_complete(gen.directory, name):
+        return False
+    check_complete_shard(gen.directory / name, gen.looks, camera_image_shape(cfg.data.camera))
+    return True
 
 
 def generate(cfg: DictConfig) -> list[tuple[str, ShardRecord | None]]:

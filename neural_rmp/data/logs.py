@@ -235,9 +235,6 @@ def record_log(space_name: str, cfg: DictConfig, path: str | Path, episodes: int
 
 
 def main(argv: list[str] | None = None) -> int:
-    from neural_rmp.config import ConfigError, compose
-    from neural_rmp.ranges import check_ranges
-
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     imp = sub.add_parser("import", help="label logs with the expert into shards")
@@ -252,9 +249,8 @@ def main(argv: list[str] | None = None) -> int:
     for p in (imp, rec):
         p.add_argument("overrides", nargs="*", default=[], help="Hydra overrides (train config)")
     args = parser.parse_args(argv)
-    try:
-        cfg = compose("train", list(args.overrides))
-        check_ranges(cfg, "train")
+
+    def run(cfg: DictConfig) -> None:
         if args.command == "record":
             path = record_log(args.space, cfg, args.out, args.episodes, args.seed, args.style)
             print(f"log: {path}")
@@ -263,6 +259,20 @@ def main(argv: list[str] | None = None) -> int:
                 r = import_log(log, cfg, args.out)
                 print(f"{r.file}: {r.episodes} segments, {r.frames} frames")
             print(f"shards and manifest: {args.out / 'manifest.json'}")
+
+    return with_train_config(args.overrides, run)
+
+
+def with_train_config(overrides: list[str], run) -> int:
+    """``run(cfg)`` on the train config with ``overrides``, range-checked; a LogError or
+    ConfigError is one line on stderr and exit status 2."""
+    from neural_rmp.config import ConfigError, compose
+    from neural_rmp.ranges import check_ranges
+
+    try:
+        cfg = compose("train", list(overrides))
+        check_ranges(cfg, "train")
+        run(cfg)
     except (LogError, ConfigError) as exc:
         print(f"error: {one_line(exc)}", file=sys.stderr)
         return 2

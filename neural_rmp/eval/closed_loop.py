@@ -31,6 +31,7 @@ from neural_rmp.scene import OpenWorld, Scene
 from neural_rmp.sim.episodes import HEADINGS, EpisodeSpec
 from neural_rmp.sim.sensors import CameraParams, LaserParams
 from neural_rmp.sim.spaces import Space, map_conditioning, resolve_spaces
+from neural_rmp.threads import job_count
 
 AGENTS = ("expert", "rmp", "depth", "controls")
 LEARNED = ("rmp", "depth", "controls")
@@ -212,7 +213,11 @@ def write_films(film, space: Space, results, expert: Expert, camera: CameraParam
 def evaluate_one(cfg: DictConfig, spaces: list[Space], out_dir: Path,
                  ckpt: str | None = None) -> dict:
     """One agent (one checkpoint) on all spaces: metrics.json, table.md, figures in out_dir."""
-    jobs = int(cfg.n_jobs)
+    try:
+        jobs = min(job_count(cfg.n_jobs), len(spaces))
+    except (TypeError, ValueError):
+        raise ConfigError(f"config key n_jobs must be auto or an integer >= 1, got "
+                          f"{cfg.n_jobs!r}") from None
     if jobs == 1:
         summaries = [evaluate_space(s, cfg, out_dir, True, ckpt) for s in spaces]
     else:
