@@ -61,7 +61,7 @@ def test_a_checkpoint_that_would_run_code_is_refused_in_process(tmp_path, checkp
     target = tmp_path / "created_by_the_pickle"
     evil = malicious_checkpoint(tmp_path / "evil.ckpt", target, checkpoints["rmp"])
     with pytest.raises(CheckpointError, match=r"evil\.ckpt: refused: it asks to load the "
-                                              r"global builtins\.open"):
+                                              r"global (builtins|io)\.open"):
         load_network(evil)
     with pytest.raises(CheckpointError, match="refused"):
         read_checkpoint(evil)
