@@ -25,6 +25,7 @@ from neural_rmp.models.module import NonFiniteLossError
 from neural_rmp.rmp import Expert
 from neural_rmp.training.dagger import Schedule, check_dagger, collect_round, rounds_within_cap
 from neural_rmp.training.driving import ClosedLoopCallback
+from neural_rmp.training.precision import choose_precision
 from neural_rmp.training.profile import phase_seconds
 from neural_rmp.training.run import train
 
@@ -238,6 +239,13 @@ def test_precision_bf16_trains_and_auto_picks_the_faster_probe(tmp_path, base_da
     assert objects["trainer"].precision == ("bf16-mixed" if bf16 < fp32 else "32-true")
     with pytest.raises(ConfigError, match=r"model\.module\.precision must be one of"):
         train(smoke_cfg(tmp_path, base_data, "model.module.precision=fp16", name="bad"))
+    net = objects["module"].net
+    # fp32 (the default) and auto on an accelerator keep the trainer's own precision
+    assert choose_precision(compose("train", ["trainer=gpu"]), net) is None
+    assert choose_precision(compose("train", ["trainer=gpu", "model.module.precision=auto"]),
+                            net) is None
+    assert choose_precision(compose("train", ["trainer=gpu", "model.module.precision=bf16"]),
+                            net).lightning == "bf16-mixed"
 
 
 def test_validation_frames_are_a_fixed_sample_and_leave_training_alone(tmp_path, base_data):

@@ -275,17 +275,15 @@ def _numbered_shard(k: int, space: Space, cfg: DictConfig) -> tuple[int, ShardRe
 
 
 def write_shards(tasks: Sequence[tuple[Space, DictConfig]], n_jobs: int,
-                 driver: Callable[[OpenWorld], Any] = expert_driver,
                  show_progress: bool = True) -> list[ShardRecord | None]:
-    """The shard of each (space, worker config), in task order, over ``n_jobs`` processes.
+    """The expert's shard of each (space, worker config), in task order (None: complete
+    already), over ``n_jobs`` processes.
 
     A shard's bytes depend only on its space and config, never on the process that wrote it,
-    so any ``n_jobs`` writes the same files. One process (or one task, or a driver other than
-    the expert's, which holds a live network) runs in this process with per-episode bars;
-    otherwise a bar counts finished shards.
+    so any ``n_jobs`` writes the same files. Complete shards are checked here first; one
+    pending shard (or one job) is written in this process with a per-episode bar, more over
+    processes with a bar of finished shards.
     """
-    if driver is not expert_driver:
-        return [generate_shard(s, c, show_progress, driver) for s, c in tasks]
     pending = [k for k, (s, c) in enumerate(tasks) if not complete_already(s, c)]
     jobs = min(n_jobs, len(pending))
     records: list[ShardRecord | None] = [None] * len(tasks)

@@ -5,7 +5,8 @@ shapes in both, alternating, and picks the faster (which one is faster depends o
 benchmarks/train_precision.py measured bf16 at 1.7x fp32's speed on one host and 0.7x on
 another).
 
-On an accelerator ``auto`` keeps the trainer's own ``trainer.precision``.
+``fp32`` keeps the trainer's own ``trainer.precision`` (``32-true`` on the CPU, ``16-mixed`` of
+``trainer=gpu``), as does ``auto`` on an accelerator.
 """
 
 from __future__ import annotations
@@ -101,13 +102,15 @@ def probe(net: NavigationNet, batch: dict[str, torch.Tensor], channels_last: boo
 
 
 def choose_precision(cfg, net: NavigationNet) -> PrecisionChoice | None:
-    """The run's precision from ``cfg.model.module.precision`` (fp32 when absent); None on an
-    accelerator with ``auto`` (the trainer's own setting stays)."""
+    """The precision ``cfg.model.module.precision`` asks for, or None to keep the trainer's
+    own ``trainer.precision`` (``fp32``, the default, and ``auto`` on an accelerator)."""
     asked = str(cfg.model.module.get("precision", "fp32"))
     if asked not in PRECISIONS:
         raise ConfigError(f"config key model.module.precision must be one of "
                           f"{', '.join(PRECISIONS)}; got {asked!r}")
-    if asked != "auto":
+    if asked == "fp32":
+        return None
+    if asked == "bf16":
         return PrecisionChoice(asked, asked)
     if str(cfg.trainer.get("accelerator", "cpu")) != "cpu":
         return None

@@ -134,8 +134,8 @@ def train(cfg: DictConfig, extra_callbacks: Sequence[L.Callback] = ()) -> tuple[
     metrics = {k: float(v) for k, v in trainer.callback_metrics.items() if v.numel() == 1}
     metrics.update(epoch=int(trainer.current_epoch), global_step=int(trainer.global_step),
                    parameters=sum(p.numel() for p in net.parameters()))
+    metrics["bf16"] = float(str(trainer.precision) == "bf16-mixed")
     if precision is not None:
-        metrics["bf16"] = float(precision.chosen == "bf16")
         metrics.update({f"precision_probe_{k}_ms": v for k, v in precision.step_ms.items()})
     if trainer.is_global_zero:
         log_run_hparams(logger, cfg, metrics)
