@@ -277,6 +277,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from neural_rmp.data import logs
 
     argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] in (["-h"], ["--help"]):
+        print("neural-rmp-logs import-bag BAG [BAG ...] --out DIR [topics] [overrides]: a ROS "
+              "bag of a real drive → a log → expert-labelled shards (import-bag --help)\n")
     if not argv or argv[0] != "import-bag":
         return logs.main(argv)
     parser = argparse.ArgumentParser(prog="neural-rmp-logs import-bag",
