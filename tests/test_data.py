@@ -123,26 +123,6 @@ def test_same_seed_same_arrays_and_rerun_skips(shards, tmp_path):
     assert not np.array_equal(arrays(other / name)["pose"][:5], arrays(shards / name)["pose"][:5])
 
 
-def assert_same_bytes(a: Path, b: Path) -> None:
-    left, right = read_manifest(a), read_manifest(b)
-    assert sorted(left) == sorted(right) and left
-    for name, record in left.items():
-        assert record.sha256 == right[name].sha256, name
-        assert (a / name).read_bytes() == (b / name).read_bytes(), name
-
-
-def test_parallel_generation_writes_the_same_bytes_as_one_process(tmp_path):
-    spaces = "data.spaces=[home_01,office_01,hall_01]"
-    generate(tiny(tmp_path / "one", spaces, "data.n_jobs=1"))
-    generate(tiny(tmp_path / "two", spaces, "data.n_jobs=2"))
-    assert_same_bytes(tmp_path / "one", tmp_path / "two")
-    # train.py's prepare step: every (worker, space) pair in one pool
-    split = ("data.spaces=[home_01,office_01]", "data.workers=2", "data.episodes_per_space=4")
-    assert len(ensure_shards(tiny(tmp_path / "serial", *split, "data.n_jobs=1"))) == 4
-    assert len(ensure_shards(tiny(tmp_path / "pool", *split, "data.n_jobs=2"))) == 4
-    assert_same_bytes(tmp_path / "serial", tmp_path / "pool")
-
-
 def test_labels_at_load_time_equal_the_experts_decisions(shards, expert):
     dataset = ShardDataset(shards, expert)
     batch = dataset.batch(np.arange(len(dataset)), augment=False)

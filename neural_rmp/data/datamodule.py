@@ -11,7 +11,7 @@ how new DAgger shards join training.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 from typing import Protocol
@@ -19,9 +19,9 @@ from typing import Protocol
 import lightning as L
 import numpy as np
 import torch
-from torch.utils.data import DataLoader, Sampler
+from torch.utils.data import DataLoader, Dataset, Sampler
 
-from neural_rmp.data.dataset import ShardDataset, Unaugmented, collate, dataset_from_config
+from neural_rmp.data.dataset import SampleList, ShardDataset, collate, dataset_from_config
 from neural_rmp.data.shards import read_manifest
 from neural_rmp.sim.generator import stable_seed
 
@@ -68,6 +68,23 @@ def validation_mask(dataset: ShardDataset, fraction: float, seed: int) -> np.nda
         if len(keys):
             mask[dataset.offsets[k]:dataset.offsets[k + 1]] = keys[episode] < fraction * 10_000
     return mask
+
+
+class Unaugmented(Dataset):
+    """The frames of a :class:`ShardDataset` without augmentation (validation), sharing its
+    open shards, frame offsets and small-array cache instead of reading the shards again."""
+
+    def __init__(self, dataset: ShardDataset) -> None:
+        self.dataset = dataset
+
+    def __len__(self) -> int:
+        return len(self.dataset)
+
+    def __getitems__(self, indices: Sequence[int]) -> SampleList:
+        return self.dataset.samples(indices, augment=False)
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        return self.__getitems__([int(index)])[0]
 
 
 def validation_sample(indices: np.ndarray, frames: int | None, seed: int) -> np.ndarray:

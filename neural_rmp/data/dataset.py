@@ -319,23 +319,6 @@ class ShardDataset(Dataset):
         return self.__getitems__([int(index)])[0]
 
 
-class Unaugmented(Dataset):
-    """The frames of a :class:`ShardDataset` without augmentation (validation), sharing its
-    open shards, frame offsets and small-array cache instead of reading the shards again."""
-
-    def __init__(self, dataset: ShardDataset) -> None:
-        self.dataset = dataset
-
-    def __len__(self) -> int:
-        return len(self.dataset)
-
-    def __getitems__(self, indices: Sequence[int]) -> SampleList:
-        return self.dataset.samples(indices, augment=False)
-
-    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
-        return self.__getitems__([int(index)])[0]
-
-
 class FrameReader:
     """Frames of a one-frame-per-chunk image dataset. When the chunks are stored unfiltered
     (the default), their byte offsets are listed once and frames are read with ``os.preadv``,
