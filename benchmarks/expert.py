@@ -8,7 +8,8 @@ compiled obstacle sums (numba), the all-numpy array form for comparison, and the
 (obstacle RMPs on all 12 points; its 2.5 m obstacle cutoff), fused and as arrays.
 A "solve" is the whole expert decision: 12 control points × 50 obstacle points of leaf RMPs,
 the per-point combine, the Jacobians and the pull-back solve (what the authors' solver does in
-1.15 ms, 872 solves/s, on one core of the development machine: docs/reference.md §9).
+1.15 ms, 872 solves/s, on one core of the development machine: docs/reference.md, "Reported figures
+to compare with").
 Targets: ≥ 5,000 single-car solves/s; ≥ 100,000 car-solves/s batched.
 """
 
@@ -23,7 +24,9 @@ import numpy as np  # noqa: E402
 from neural_rmp.config import compose  # noqa: E402
 from neural_rmp.rmp import Expert  # noqa: E402
 
-AUTHORS_SOLVES_PER_S = 872.0  # docs/reference.md §9, measured by the project on this machine kind
+# docs/reference.md, "Reported figures to compare with": measured by the project on this machine
+# kind
+AUTHORS_SOLVES_PER_S = 872.0
 BATCHES = (1, 4, 16, 64, 256, 1024)
 
 
@@ -72,7 +75,7 @@ def main() -> None:
     common.print_table(["expert", "jacobian", "backend", "cars/call", "car-solves/s",
                         "us/call", "vs authors"], rows)
     print(f"targets: single >= 5,000/s, batched >= 100,000/s; authors: {AUTHORS_SOLVES_PER_S:.0f}"
-          "/s single (docs/reference.md §9, not re-measured here)")
+          "/s single (docs/reference.md, 'Reported figures to compare with'; not re-measured here)")
     common.write_json(args.json, results)
 
 

@@ -1,4 +1,5 @@
-"""The expert against the authors' figures (docs/reference.md §5) and the two Jacobians side by
+"""The expert against the authors' figures (docs/reference.md, "Integration") and the two Jacobians
+side by
 side.
 
     python benchmarks/reference_checks.py [--quick] [--json PATH]
@@ -51,7 +52,7 @@ def main() -> None:
     results["reverse_min_speed"] = float(back.min())
     rows.append(["min speed, goal behind", f"≈{AUTHORS['reverse_speed']:.2f}",
                  f"{back.min():.3f}", "—"])
-    print("minirccar, expert=reference, integrated alone (docs/reference.md §5)")
+    print("minirccar, expert=reference, integrated alone (docs/reference.md, 'Integration')")
     common.print_table(["quantity", "authors", "neural_rmp", "difference"], rows)
 
     rows = []

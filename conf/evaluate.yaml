@@ -1,4 +1,4 @@
-# Closed-loop evaluation (python evaluate.py): the paper's protocol (docs/reference.md §7);
+# Closed-loop evaluation (python evaluate.py): the paper's protocol (docs/reference.md, "Episodes, planner and outcomes");
 # agent= (conf/agent/) picks who drives.
 defaults:
   - vehicle: minirccar

@@ -1,7 +1,7 @@
 """Scripted scenarios: small analytic worlds the expert drives through without a simulator.
 
 Each scenario is a set of walls and discs (world frame, m), a start pose and a list of
-waypoints. A laser is cast analytically (docs/reference.md §6 geometry; an expert with
+waypoints. A laser is cast analytically (docs/reference.md, "Laser"; an expert with
 ``rear_sensing=map`` also sees its blind sector, the world being its own map), the expert
 decides, the car is integrated at dt, and the footprint (the outline through the control
 points) is tested for contact. Used by the main job's demo and by behaviour tests (the

@@ -8,7 +8,8 @@ import pytest
 from neural_rmp.rmp import CarState, Expert, integrate
 from tests.conftest import make_expert
 
-REFERENCE_SPEEDS = {10: 0.253, 20: 0.435, 50: 0.727, 100: 0.867, 200: 0.898}  # docs/reference.md §5
+# docs/reference.md, "Integration"
+REFERENCE_SPEEDS = {10: 0.253, 20: 0.435, 50: 0.727, 100: 0.867, 200: 0.898}
 
 
 def drive(expert, goal, steps=2000, start=(0.0, 0.0, 0.0), obstacles=None):

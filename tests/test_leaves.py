@@ -1,4 +1,5 @@
-"""Leaf RMPs: the goal, obstacle and heading formulas (docs/reference.md §3), the fast obstacle
+"""Leaf RMPs: the goal, obstacle and heading formulas (docs/reference.md, "The RMPs and their
+combination"), the fast obstacle
 sums held to the plain formula, and extra RMPs."""
 
 from __future__ import annotations
@@ -56,7 +57,8 @@ def test_obstacle_metric_weight_values():
 
 
 def brute_force_obstacle(point, velocity, obstacles, gain, k=0.2, eta=0.2, gamma=0.1, eps=0.001):
-    """docs/reference.md §3 obstacle RMP written per obstacle, combined by a direct loop."""
+    """docs/reference.md, "The RMPs and their combination" obstacle RMP written per obstacle,
+    combined by a direct loop."""
     force, metric = np.zeros(2), np.zeros((2, 2))
     for o in obstacles:
         d = np.linalg.norm(o - point)

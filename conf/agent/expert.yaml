@@ -1,5 +1,5 @@
 # @package _global_
-# agent=expert: the expert drives, with the settings for real buildings (docs/results.md §14):
+# agent=expert: the expert drives, with the settings for real buildings (docs/results.md, "The expert in real buildings"):
 # expert=building (the brake guard, the closing-speed obstacle metric, the scan read as
 # surfaces) and planned manoeuvres when it makes no progress. The expert that labels the
 # training data is expert=default with recovery none (conf/generate.yaml); evaluate it with

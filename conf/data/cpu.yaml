@@ -1,5 +1,5 @@
 # Expert data for the CPU profile: about 2,000 trajectories from the 15 train spaces at 64 x 64
-# (docs/reference.md §8 at a 30th of the paper's size). Shared by generation and the training loader.
+# (docs/reference.md, "Data, labels, networks and training" at a 30th of the paper's size). Shared by generation and the training loader.
 name: cpu
 dir: data/${data.name}      # shards + manifest.json (relative paths: the working directory)
 source: expert              # expert (generated when missing) | logs (imported recorded logs)
@@ -20,7 +20,7 @@ n_jobs: auto                # processes writing shards (auto: every usable core;
 compression: null           # images: null | lzf | gzip
 looks: 4                    # looks per space a shard's episodes are spread over: its own, plus
                             # looks - 1 other colour/texture/light styles (domain randomisation
-                            # for the camera: docs/results.md §10.4; 1 = the paper's lighting-only
+                            # for the camera: docs/results.md, "The learned agents"; 1 = the paper's lighting-only
                             # randomisation; another value needs another data.dir)
 camera:
   width: 64                 # px
@@ -41,7 +41,7 @@ lighting:                   # one random light per episode (the paper's lighting
 verify: size                # size | checksum: how shards are checked against the manifest
 on_corrupt: fail            # fail | skip: a truncated or corrupt shard stops the run or is skipped
 rounds: null                # DAgger rounds to read (null: all)
-augment:                    # the paper's randomisation (docs/reference.md §8), per sample
+augment:                    # the paper's randomisation (docs/reference.md, "Data, labels, networks and training"), per sample
   enabled: true
   velocity_probability: 0.5
   velocity_scale: [0.0, 2.0]

@@ -7,4 +7,4 @@ defaults:
 name: demo
 episodes_per_space: 16
 looks: 1                    # one look per space (the cpu profile's 4 looks are for a working agent;
-                            # the demo's timing in docs/results.md §13 is with one)
+                            # the timing in docs/results.md, "The main job", is with one)

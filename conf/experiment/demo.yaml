@@ -9,7 +9,7 @@ data:
   loader:
     batch_size: 64
     num_workers: 0           # in the training process: on 2 cores a worker process fights
-                             # torch's two threads (benchmarks/train.py, docs/results.md §11)
+                             # torch's two threads (benchmarks/train.py)
     samples_per_epoch: 12000
 trainer:
   max_epochs: 4

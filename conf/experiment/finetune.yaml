@@ -1,5 +1,5 @@
 # @package _global_
-# Fine-tune a trained checkpoint on imported logs (docs/reference.md §8: the authors fine-tune on
+# Fine-tune a trained checkpoint on imported logs (docs/reference.md, "Data, labels, networks and training": the authors fine-tune on
 # 13k real hallway images labelled by the expert):
 #   python train.py experiment=finetune init_from=runs/cpu_rmp/TIME/checkpoints/last.ckpt \
 #       data.dir=data/finetune

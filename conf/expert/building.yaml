@@ -1,5 +1,5 @@
 # The expert for a building's own map (ROS / SLAM occupancy grids): the default expert plus the
-# three settings chosen on the SLAM tuning maps (docs/results.md §14). evaluate.py agent=expert
+# three settings chosen on the SLAM tuning maps (docs/results.md, "The expert in real buildings"). evaluate.py agent=expert
 # uses it with rollout.recovery=maneuver (conf/agent/expert.yaml).
 defaults:
   - default

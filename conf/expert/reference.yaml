@@ -1,4 +1,4 @@
-# The authors' expert, faithfully (docs/reference.md §3-4). Per-car gains (obstacle repel gain k,
+# The authors' expert, faithfully (docs/reference.md, "The RMPs and their combination" and "Ackermann kinematics and the Jacobian"). Per-car gains (obstacle repel gain k,
 # heading gain G and damping D, per-point gains) live in conf/vehicle/*.yaml.
 name: reference
 jacobian: reference            # reference (authors': no 1/L, no velocity terms) | exact

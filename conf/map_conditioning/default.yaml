@@ -1,6 +1,6 @@
 # ROS and SLAM maps on load (neural_rmp/sim/conditioning.py); the procedural spaces are never
 # conditioned. Values chosen on the SLAM maps of train spaces (spaces=slam_train, seed 300,
-# docs/results.md §14); the dataclass defaults are the same.
+# docs/results.md, "The expert in real buildings"); the dataclass defaults are the same.
 enabled: true       # false: maps are read and planned on as written
 speck_area: 0.08    # m²: grey (unknown) blobs up to this size inside free space become free
 occupied_speck_area: 0.04  # m²: occupied blobs up to this size with nothing else blocked within

@@ -25,8 +25,8 @@ module:
   gamma: 0.7                # ... times 0.7
   log_images_every: 1       # epochs between TensorBoard prediction pictures
   channels_last: false      # weights and images in the channels-last layout while fitting
-                            # (same numbers; faster convolutions on this CPU, docs/results.md §9)
+                            # (same numbers; faster convolutions on most CPUs; docs/results.md, "Training speed")
   compile: false            # training and validation passes through torch.compile (same
-                            # numbers to float rounding; docs/results.md §9)
+                            # numbers to float rounding; docs/results.md, "Training speed")
   precision: fp32           # fp32 | bf16 (bf16 autocast, fp32 weights) | auto (a start-up probe
                             # times both on this network and batch and trains in the faster)

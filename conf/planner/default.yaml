@@ -1,6 +1,6 @@
 # The project's default: the authors' planner, with a waypoint line that keeps 0.3 m from
 # obstacles, so the waypoint never sits behind a door frame or a corner the car would cut
-# (docs/results.md §4: reached 72 % -> 89 % for the default expert at 100 episodes per space).
+# (docs/results.md, "The expert in closed loop").
 defaults:
   - reference
   - _self_

@@ -1,4 +1,4 @@
-# The authors' planner and waypoint rule (docs/reference.md §7).
+# The authors' planner and waypoint rule (docs/reference.md, "Episodes, planner and outcomes").
 name: reference
 inflation_radius: 0.15      # m, impassable around obstacles (authors: 2-6 cells of 0.05 m)
 soft_radius: 0.45           # m, paths pay more closer than this

@@ -1,4 +1,4 @@
-# The authors' "minirccar" (docs/reference.md §1-2): the car of the released Gibson-trained agent.
+# The authors' "minirccar" (docs/reference.md, "Vehicles" and "Control points"): the car of the released Gibson-trained agent.
 # Robot frame: origin at the wheelbase midpoint, x forward, y left.
 name: minirccar
 wheelbase: 0.16            # L, m

@@ -1,4 +1,4 @@
-# The authors' larger "rccar" (docs/reference.md §1-2): 0.62 m x 0.33 m outline.
+# The authors' larger "rccar" (docs/reference.md, "Vehicles" and "Control points"): 0.62 m x 0.33 m outline.
 # Robot frame: origin at the wheelbase midpoint, x forward, y left.
 name: rccar
 wheelbase: 0.32            # L, m

@@ -1,7 +1,8 @@
 """The expert RMP controller as a closed-loop agent, with the default expert's improvements.
 
 The authors' expert sees only the 240° laser, and its rear control points ignore obstacles, so
-it reverses blind (docs/reference.md §9: all its collisions). Per config (``conf/expert/*.yaml``):
+it reverses blind (docs/reference.md, "Reported figures to compare with": all its collisions). Per
+config (``conf/expert/*.yaml``):
 
 - ``rear_sensing: map`` casts ``rear_beams`` more beams into the laser's blind sector against
   the known map (the car localises on that map to plan, as the paper's car does);

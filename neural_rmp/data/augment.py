@@ -1,4 +1,5 @@
-"""The paper's randomisation of training samples (docs/reference.md §8), per sample and seeded.
+"""The paper's randomisation of training samples (docs/reference.md, "Data, labels, networks and
+training"), per sample and seeded.
 
 Velocity: with probability ``velocity_probability`` the local velocity (vx, vy) is scaled by
 U(velocity_scale) and rotated by U(velocity_rotation) rad (the speed input follows its new x).

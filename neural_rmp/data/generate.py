@@ -2,7 +2,8 @@
 
 Per space of ``data.spaces`` this worker writes one shard (``data.worker`` of ``data.workers``,
 DAgger round ``data.round``): its share of ``data.episodes_per_space`` sampled start/goal
-pairs (docs/reference.md §7), driven by the expert in pybullet with one random light per episode,
+pairs (docs/reference.md, "Episodes, planner and outcomes"), driven by the expert in pybullet with
+one random light per episode,
 collided and short episodes dropped. With ``data.looks`` = K > 1 the episodes are spread over K
 looks of the space (its own and K − 1 other colour, texture and light styles of the same
 geometry, drawn per round and worker): domain randomisation for the image. A shard already

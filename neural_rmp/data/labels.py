@@ -1,4 +1,5 @@
-"""Labels computed by the expert at load time (docs/reference.md §8), vectorised over a batch.
+"""Labels computed by the expert at load time (docs/reference.md, "Data, labels, networks and
+training"), vectorised over a batch.
 
 From the stored scan, the expert's extra obstacle points, the (augmented) odometry and the
 (augmented) waypoint, the expert gives the three heads' targets:

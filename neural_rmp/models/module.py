@@ -1,5 +1,6 @@
 """The LightningModule: L2 loss on normalised labels, Adam + StepLR (the authors' conventions,
-docs/reference.md §8), per-component losses and pictures in TensorBoard.
+docs/reference.md, "Data, labels, networks and training"), per-component losses and pictures in
+TensorBoard.
 
 The loss is the squared error summed over a sample's outputs and averaged over the batch, on
 labels normalised by the training statistics stored in the network's buffers. With

@@ -1,4 +1,5 @@
-"""The navigation network (docs/reference.md §8, the paper's section IV), readable top to bottom.
+"""The navigation network (docs/reference.md, "Data, labels, networks and training", the paper's
+section IV), readable top to bottom.
 
 image (B, 3, H, W) uint8 ─► /255, ImageNet normalisation ─► backbone ─► linear to 512
     (V camera views side by side in the width: each view through the same backbone, the V

@@ -2,7 +2,8 @@
 
 Robot frame: origin at the wheelbase midpoint, x forward, y left; metres, radians, seconds.
 Controls u = [v̇, ψ̇]: forward acceleration (m/s²) and steering rate (rad/s).
-Model (docs/reference.md §4): β = atan(tan ψ / 2), ω = s·sin 2β / L with s the signed speed along
+Model (docs/reference.md, "Ackermann kinematics and the Jacobian"): β = atan(tan ψ / 2), ω = s·sin
+2β / L with s the signed speed along
 the heading; the reference point moves along the heading.
 """
 
@@ -168,7 +169,8 @@ _FIELDS = ("x", "y", "theta", "speed", "steering", "yaw_rate")
 def integrate(state: CarState, controls: np.ndarray, vehicle: Vehicle, dt: float) -> CarState:
     """Advance the cars one step of ``dt`` seconds with controls (..., 2) = [v̇, ψ̇].
 
-    The authors' order (docs/reference.md §5): position += velocity·dt and heading += ω·dt with the
+    The authors' order (docs/reference.md, "Integration"): position += velocity·dt and heading +=
+    ω·dt with the
     old values; s = old velocity projected on the new heading; speed ← s + v̇·dt (then the
     optional speed cap); ω ← s·sin 2β(ψ_old)/L; ψ ← clip(ψ + clip(ψ̇)·dt, ±limit).
     """

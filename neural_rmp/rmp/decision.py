@@ -1,7 +1,8 @@
 """The expert's whole decision for each car in one compiled loop (``expert.backend=fused``).
 
 The same formulas as :meth:`neural_rmp.rmp.expert.Expert.solve` in its array form (docs/
-reference.md §3–4): per car, the control points' velocities, the goal RMP, the obstacle RMP sums,
+reference.md, "The RMPs and their combination" and "Ackermann kinematics and the Jacobian"): per
+car, the control points' velocities, the goal RMP, the obstacle RMP sums,
 the heading RMP, the per-point resolve a_i = A_i⁺ f_i × accel gain, the Ackermann Jacobians
 (reference or exact, with the exact mode's velocity terms), the pull-back Σ Jᵀ A J, Σ Jᵀ A ẍ and
 the configuration-space resolve with the steering-rate clip — one pass in registers instead of

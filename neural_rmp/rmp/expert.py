@@ -1,6 +1,7 @@
 """The expert RMP controller: obstacle points + waypoint + odometry → per-point RMPs → controls.
 
-Pipeline (the paper's section III, docs/reference.md §3–4), vectorised over cars (...):
+Pipeline (the paper's section III, docs/reference.md, "The RMPs and their combination" and
+"Ackermann kinematics and the Jacobian"), vectorised over cars (...):
 1. leaf RMPs on the 12 control points (goal, obstacle, heading, plus any extra RMPs);
 2. combine per point: A_i = Σ M_j, ẍ_i = A_i⁺ Σ M_j a_j, times the point's combined gain —
    these (ẍ_i, A_i) are the labels of the network's RMP head;

@@ -2,7 +2,8 @@
 
 All inputs are in the robot frame (x forward, y left, metres, seconds). Points (P, 2) are the
 control point positions, velocities (..., P, 2) their velocities; outputs are per point:
-force (..., P, 2) in m/s² × metric and metric (..., P, 2, 2). Formulas: docs/reference.md §3.
+force (..., P, 2) in m/s² × metric and metric (..., P, 2, 2). Formulas: docs/reference.md, "The
+RMPs and their combination".
 
 The three leaves of the paper (goal, obstacle, heading) are functions, each its formula in plain
 numpy; extra leaves that a user adds from YAML (``expert.extra_rmps``) are classes deriving from

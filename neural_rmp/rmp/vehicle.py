@@ -1,7 +1,8 @@
 """Vehicle parameters: geometry, limits, control points and the per-car RMP tuning.
 
 Robot frame: origin at the wheelbase midpoint, x forward, y left, metres, radians.
-The numbers come from ``conf/vehicle/*.yaml`` (docs/reference.md §1–2) and are validated on load.
+The numbers come from ``conf/vehicle/*.yaml`` (docs/reference.md, "Vehicles" and "Control points")
+and are validated on load.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Episode sampling (docs/reference.md §7): start and goal are distinct reachable cells at least
+"""Episode sampling (docs/reference.md, "Episodes, planner and outcomes"): start and goal are
+distinct reachable cells at least
 ``min_path_length`` m apart along the planned path; the heading is uniform in [0, 2π)
 (``heading="uniform"``, the paper's protocol), along the path's first 0.5 m (``"path"``) or
 facing away from it, within ±45° of the reverse direction (``"behind"``: the manoeuvre the

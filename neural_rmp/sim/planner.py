@@ -1,4 +1,4 @@
-"""Global planner and waypoint choice (docs/reference.md §7).
+"""Global planner and waypoint choice (docs/reference.md, "Episodes, planner and outcomes").
 
 A* on the 8-connected occupancy grid: obstacles are inflated by ``inflation_radius`` (hard:
 impassable) and cells within ``soft_radius`` of an obstacle cost more (a step costs its length

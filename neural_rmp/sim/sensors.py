@@ -1,6 +1,7 @@
 """Sensors in a pybullet world: a planar laser and a pinhole camera, both on the car.
 
-Robot frame: x forward, y left, z up, metres and radians. The laser (docs/reference.md §6) casts
+Robot frame: x forward, y left, z up, metres and radians. The laser (docs/reference.md, "Laser")
+casts
 ``beams`` rays in a horizontal plane at ``height`` from its mount; a ray that hits nothing
 returns ``max_range``. Two backends see the same geometry: ``analytic`` (default; a compiled
 2-D cast against the world's footprint shapes, exact because every obstacle is taller than the
@@ -247,7 +248,8 @@ class Lighting:
     def random(cls, rng: np.random.Generator, ambient: tuple[float, float] = (0.4, 0.8),
                diffuse: tuple[float, float] = (0.2, 0.6),
                tint: float = 0.15) -> Lighting:
-        """A random light above the floor (lighting randomisation, docs/reference.md §8): direction
+        """A random light above the floor (lighting randomisation, docs/reference.md, "Data,
+        labels, networks and training"): direction
         uniform over the upper hemisphere's upper part, coefficients uniform in their ranges,
         colour 1 − U(0, tint) per channel."""
         azimuth = rng.uniform(0.0, 2 * np.pi)
