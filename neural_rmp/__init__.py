@@ -15,10 +15,12 @@ import-linter contract in ``pyproject.toml`` holds this order, top to bottom:
 ``scene``               one door to the simulator: space, planner, episodes, world, rollout
 ``ros2``                the ROS 2 node: message conversion, its ROS-free core, the rclpy wiring
 ``runtime``             what runs on the car: exported model files, predictors, the controller
-``agents``              observations → commands: the expert agent, learned agents, head solves
+``agents``              observations → commands: the expert agent, learned agents, fail-safe
 ``rollout``, ``scripted``  the batched closed loop | the analytic scripted scenarios
-``sim``                 spaces, floorplans, ROS maps, pybullet world, sensors, planner, episodes
+``sim``, ``heads``      spaces, floorplans, ROS maps, pybullet world, sensors, planner,
+                        episodes | the heads' registry: label, decode into a command, loss
 ``rmp``                 the RMP mathematics and the expert (the paper's section III)
+``ranges``              the range rule of every numeric config key
 ``config``, ``io``,      config access and errors, atomic files and figures,
 ``threads``, ``geometry2d``,  compiled-loop threads and core counts, 2-D geometry and laser end
 ``camera_views``,       points, the camera views and the image they make side by side, the

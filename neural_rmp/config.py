@@ -45,25 +45,6 @@ class ConfigError(ValueError):
     """A config value is missing or invalid; the message names the key and the file."""
 
 
-def _model_net(cfg: Mapping) -> Mapping:
-    """The ``model.net`` node of a training config (empty when it has none)."""
-    return (cfg.get("model") or {}).get("net") or {}
-
-
-def rmp_form(cfg: Mapping) -> str:
-    """What the rmp head of training config ``cfg`` predicts: ``full`` (the paper's combined
-    RMPs; also before ``model.net.rmp_form`` existed) or ``obstacle`` (the obstacle RMPs)."""
-    return str(_model_net(cfg).get("rmp_form", "full"))
-
-
-def depth_sector(cfg: Mapping) -> str:
-    """What the depth head of training config ``cfg`` predicts: ``laser`` (the scan; also
-    before ``model.net.depth_sector`` existed, and for the other heads) or ``all`` (the scan
-    and the expert's rear beams)."""
-    net = _model_net(cfg)
-    return str(net.get("depth_sector", "laser")) if str(net.get("head")) == "depth" else "laser"
-
-
 def _hydra_runtime() -> Any | None:
     """This Hydra app's ``hydra.runtime`` node (None outside a running Hydra app)."""
     try:

@@ -21,7 +21,8 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from neural_rmp.config import ConfigError, compose
+from neural_rmp import heads as head_registry
+from neural_rmp.config import ConfigError, compose, group_file
 
 STAGES = ("scenarios", "data", "train", "evaluate", "export")
 
@@ -45,10 +46,10 @@ def check_stages(cfg: DictConfig) -> list[str]:
         raise ConfigError(f"config key stages names unknown stage(s) {unknown}; known: "
                           f"{list(STAGES)}")
     heads = [str(h) for h in cfg.heads]
-    bad = [h for h in heads if h not in ("rmp", "depth", "controls")]
+    bad = [h for h in heads if h not in head_registry.names()]
     if bad:
-        raise ConfigError(f"config key heads names unknown head(s) {bad}; known: rmp, depth, "
-                          "controls")
+        raise ConfigError(f"config key heads names unknown head(s) {bad}; known: "
+                          f"{', '.join(head_registry.names())}")
     if "export" in stages and "train" not in stages:
         raise ConfigError("config key stages: export needs the train stage (it exports the "
                           "checkpoints this run trains)")
@@ -106,8 +107,18 @@ def stage_train(cfg: DictConfig, state: PipelineState) -> None:
                                         "parameters": metrics["parameters"], **val}
 
 
+def evaluation_agent(head: str) -> str:
+    """The ``agent=`` that drives a trained head: its own where ``conf/agent/`` has it, else
+    ``learned`` (whichever head the checkpoint holds)."""
+    agent = head_registry.get(head).agent
+    return agent if Path(group_file("agent", agent)).is_file() else "learned"
+
+
 def evaluation_config(cfg: DictConfig, agent: str, out: Path, ckpt: Path | None) -> DictConfig:
+    """The evaluation of ``agent`` (the expert, or a trained head's name with its ``ckpt``)."""
     e = cfg.evaluation
+    if ckpt is not None:
+        agent = evaluation_agent(agent)
     spaces = ",".join(str(s) for s in e.spaces)
     overrides = [*_shared(cfg), f"agent={agent}", f"episodes={int(e.episodes)}",
                  f"spaces=[{spaces}]", f"n_jobs={e.n_jobs}", f"output_dir={out}",

@@ -57,7 +57,7 @@ def checkpoints(tmp_path_factory) -> dict:
 
 @pytest.fixture(scope="session")
 def structured(tmp_path_factory) -> dict:
-    """A smoke run of the structured rmp head (rmp_form=obstacle, log metric; 2 epochs with a
+    """A smoke run of the structured rmp head (rmp_obstacle, log metric; 2 epochs with a
     DAgger round) and its ONNX export with parity: {cfg, metrics, module, ckpt, onnx,
     summary}. Its goal and heading RMPs are closed-form, so even this smoke network drives
     toward a goal."""
@@ -69,7 +69,7 @@ def structured(tmp_path_factory) -> dict:
 
     root = tmp_path_factory.mktemp("structured")
     overrides = ["experiment=smoke", f"data.dir={root / 'data'}",
-                 f"paths.runs_dir={root / 'runs'}", "model.net.rmp_form=obstacle",
+                 f"paths.runs_dir={root / 'runs'}", "model=rmp_obstacle",
                  "model.net.metric=log"]
     generate(compose("train", overrides))
     cfg = compose("train", overrides)

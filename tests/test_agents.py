@@ -13,6 +13,7 @@ import pytest
 import torch
 from omegaconf import open_dict
 
+from neural_rmp import heads
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.agents.learned import LearnedAgent
 from neural_rmp.config import ConfigError, compose
@@ -116,7 +117,8 @@ class ExpertLabelsAgent(LearnedAgent):
         params = LaserParams()
         self.teacher = ExpertAgent(expert, world, RolloutParams().dt, params.fov_min,
                                    params.fov_step, params.beams)
-        self.predictor, self.head, self.metric, self.rmp_form = None, "rmp", "raw", "full"
+        self.predictor, self.spec, self.metric = None, heads.get("rmp"), "raw"
+        self.head = self.spec.name
         self.expert = expert
         self._cos = self._sin = self.mount = None  # no scan: the rmp head
         self.expert_controls: list[np.ndarray] = []
@@ -146,7 +148,6 @@ def test_rmp_agent_fed_the_experts_labels_reproduces_its_controls():
 
 
 def test_psd_metric_projection_of_the_rmp_head(rng):
-    from neural_rmp.agents.heads import controls_from_prediction
     from neural_rmp.rmp.algebra import project_psd
 
     expert = Expert.from_config(compose("evaluate"))
@@ -157,8 +158,8 @@ def test_psd_metric_projection_of_the_rmp_head(rng):
     odometry = (rng.uniform(-0.3, 0.3, b), rng.normal(0, 0.3, b), rng.normal(0, 0.3, (b, 2)),
                 rng.normal(0, 2, (b, 2)), None)
     def controls(metric, mode):
-        return controls_from_prediction("rmp", expert, pack_rmp(accel, metric), *odometry,
-                                        metric=mode)
+        return heads.solve(heads.get("rmp"), expert, pack_rmp(accel, metric), *odometry,
+                           metric=mode)
     # PSD predictions: projecting changes nothing
     np.testing.assert_allclose(controls(psd, "psd"), controls(psd, "raw"), atol=1e-9)
     # indefinite ones: the projection is what the solve sees
@@ -259,9 +260,9 @@ def test_learned_agent_escape_hands_the_network_the_escape_waypoint():
 
     params = LaserParams()
     agent = LearnedAgent(predictor, "controls", expert, params.angles,
-                         expert.vehicle.laser_mount)
-    agent.use_escape(ExpertAgent(expert, None, 0.1, params.fov_min, params.fov_step,
-                                 params.beams))
+                         expert.vehicle.laser_mount,
+                         escape=ExpertAgent(expert, None, 0.1, params.fov_min, params.fov_step,
+                                            params.beams))
     agent.reset(1)
     state = CarState.at_rest(np.zeros(1), np.zeros(1), np.zeros(1))
     ahead = np.array([[3.0, 0.5]])

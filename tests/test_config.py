@@ -110,24 +110,37 @@ def test_an_expert_config_saved_before_the_closing_metric_still_builds():
         ExpertParams.from_config(old)
 
 
-@pytest.mark.parametrize("overrides, rmp, sector", [
-    ([], "full", "laser"),
-    (["model=rmp", "model.net.rmp_form=obstacle"], "obstacle", "laser"),
-    (["model=depth", "model.net.depth_sector=all"], "full", "all"),
-    (["model=controls", "model.net.depth_sector=all"], "full", "laser"),  # depth head only
+@pytest.mark.parametrize("overrides, head, base", [
+    ([], "rmp", "rmp"),
+    (["model=rmp", "model.net.rmp_form=obstacle"], "rmp_obstacle", "rmp"),
+    (["model=rmp_obstacle"], "rmp_obstacle", "rmp_obstacle"),
+    (["model=depth", "model.net.depth_sector=all"], "depth_all", "depth"),
+    (["model=depth_all"], "depth_all", "depth_all"),
+    (["model=controls", "model.net.depth_sector=all"], "controls", "controls"),  # depth only
 ])
-def test_what_the_network_predicts_is_read_the_same_from_a_composed_or_saved_config(
-        overrides, rmp, sector):
+def test_the_head_is_read_the_same_from_a_composed_or_saved_config(overrides, head, base):
     """The composed config, the plain mapping an exported model stores, and a saved config from
-    before the switches existed all answer the same (the old one with the paper's forms)."""
+    before the variant keys existed all name the same head (the old one the base head); the
+    older spellings (rmp_form, depth_sector) map onto the heads."""
     from omegaconf import OmegaConf
 
-    from neural_rmp.config import depth_sector, rmp_form
+    from neural_rmp import heads
 
     cfg = compose("train", overrides)
     plain = {"model": OmegaConf.to_container(cfg.model, resolve=True)}
-    assert (rmp_form(cfg), depth_sector(cfg)) == (rmp, sector)
-    assert (rmp_form(plain), depth_sector(plain)) == (rmp, sector)
+    assert heads.from_config(cfg).name == head
+    assert heads.from_config(plain).name == head
+    assert heads.from_file(base, plain).name == head  # an exported file names its head so
     for key in ("rmp_form", "depth_sector"):
         plain["model"]["net"].pop(key, None)
-    assert (rmp_form(plain), depth_sector(plain)) == ("full", "laser")
+    assert heads.from_config(plain).name == base
+
+
+def test_an_unknown_head_or_variant_is_one_config_error():
+    from neural_rmp import heads
+
+    with pytest.raises(ConfigError, match=r"unknown head 'radar'; registered heads: rmp, "
+                                          r"rmp_obstacle, depth, depth_all, controls"):
+        heads.from_config(compose("train", ["model.net.head=radar"]))
+    with pytest.raises(ConfigError, match=r"model.net.rmp_form must be one of full, obstacle"):
+        heads.from_config(compose("train", ["model.net.rmp_form=half"]))

@@ -276,7 +276,7 @@ def test_labeller_obstacle_rmps_reproduce_the_labelled_controls(rng):
              "steering": rng.uniform(-0.3, 0.3, n), "yaw_rate": rng.normal(0, 0.4, n),
              "local_velocity": np.stack((rng.uniform(-0.3, 0.9, n), np.zeros(n)), -1),
              "waypoint": rng.uniform(-3, 3, (n, 2))}
-    labels = Labeller(expert, angles, expert.vehicle.laser_mount, obstacle_rmps=True)(batch)
+    labels = Labeller(expert, angles, expert.vehicle.laser_mount, ("rmp_obstacle",))(batch)
     accel, metric = unpack_rmp(labels["rmp_obstacle"])
     got = expert.controls_from_obstacle_rmps(accel, metric, batch["steering"],
                                              batch["yaw_rate"], batch["local_velocity"],
@@ -286,11 +286,11 @@ def test_labeller_obstacle_rmps_reproduce_the_labelled_controls(rng):
 
 
 def test_full_circle_depth_fed_the_labels_drives_as_the_labelling_expert(rng):
-    """model.net.depth_sector=all: the depth_all label (the scan and the ranges of the rear beams
+    """The depth_all head: its label (the scan and the ranges of the rear beams
     an expert with rear_sensing=map recorded) handed to the depth head's expert at the bearings
     of depth_angles gives the labelling expert's controls; the scan alone does not."""
+    from neural_rmp import heads
     from neural_rmp.agents.expert_agent import ExpertAgent
-    from neural_rmp.agents.heads import controls_from_prediction
     from neural_rmp.config import compose
     from neural_rmp.data.labels import Labeller
     from neural_rmp.models.build import depth_angles
@@ -311,14 +311,15 @@ def test_full_circle_depth_fed_the_labels_drives_as_the_labelling_expert(rng):
              "steering": rng.uniform(-0.3, 0.3, n), "yaw_rate": rng.normal(0, 0.4, n),
              "local_velocity": np.stack((rng.uniform(-0.6, 0.2, n), np.zeros(n)), -1),
              "waypoint": rng.uniform(-3, 3, (n, 2)) * [[-1, 1]]}  # goals behind: reversing
-    labels = Labeller(expert, laser.angles, mount, rear_beams=cfg.expert.rear_beams)(batch)
+    labels = Labeller(expert, laser.angles, mount, ("depth_all",),
+                      rear_beams=cfg.expert.rear_beams)(batch)
     assert labels["depth_all"].shape == (n, 360 / laser.fov_step)  # the full circle
     np.testing.assert_allclose(labels["depth_all"][:, laser.beams:], rear, rtol=1e-12)
     odometry = (batch["steering"], batch["yaw_rate"], batch["local_velocity"], batch["waypoint"])
 
     def drive(prediction, angles):
-        return controls_from_prediction("depth", expert, prediction, *odometry,
-                                        (np.cos(angles), np.sin(angles), mount))
+        return heads.solve(heads.get("depth_all"), expert, prediction, *odometry,
+                           (np.cos(angles), np.sin(angles), mount))
 
     full = drive(labels["depth_all"], depth_angles(cfg))
     np.testing.assert_allclose(full, labels["controls"], rtol=1e-9, atol=1e-12)

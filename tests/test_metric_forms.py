@@ -7,7 +7,12 @@ import numpy as np
 import pytest
 import torch
 
-from neural_rmp.models.heads import cholesky_metric, exp_metric, log_metric, symmetric_function
+from neural_rmp.models.metric_forms import (
+    cholesky_metric,
+    exp_metric,
+    log_metric,
+    symmetric_function,
+)
 from neural_rmp.models.network import NavigationNet
 
 

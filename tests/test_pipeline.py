@@ -94,6 +94,6 @@ def test_main_job_bad_stages_are_one_clear_line(tmp_path, override, message):
     assert result.returncode == 2
     assert result.stderr.strip().splitlines()[-1] == "error: " + message + (
         "; known: ['scenarios', 'data', 'train', 'evaluate', 'export']" if "fly" in override
-        else "; known: rmp, depth, controls" if "steer" in override
+        else "; known: rmp, rmp_obstacle, depth, depth_all, controls" if "steer" in override
         else " (it exports the checkpoints this run trains)")
     assert "Traceback" not in result.stderr

@@ -55,7 +55,9 @@ def test_every_experiment_composes_and_builds(experiment, head):
     cfg = compose("train", [f"experiment={experiment}", f"model={head}"])
     assert cfg.model.net.head == head and cfg.name == f"{experiment}_{head}"
     net = build_net(cfg)
-    assert net.head == head
+    # the cpu experiments' depth head sees the full circle (model.net.depth_sector: all)
+    full_circle = head == "depth" and experiment in ("cpu", "cpu_e6")
+    assert net.head == ("depth_all" if full_circle else head)
     height, width, _ = camera_image_shape(cfg.data.camera)
     batch = {"image": torch.zeros(2, 3, height, width, dtype=torch.uint8),
              "waypoint": torch.ones(2, 2), "local_velocity": torch.zeros(2, 2),
@@ -268,13 +270,13 @@ def test_lightning_events_print_once_and_without_vendor_tips():
 
 
 def test_structured_rmp_head_trains_drives_and_exports(tmp_path, structured):
-    """rmp_form=obstacle: the network regresses the obstacle RMPs (the rmp_obstacle labels),
+    """The rmp_obstacle head: the network regresses the obstacle RMPs (their own labels),
     DAgger's learner and the evaluation drive with it, and its ONNX export passes parity
     (controls through the structured solve)."""
     from neural_rmp.eval.closed_loop import evaluate
 
     cfg, net = structured["cfg"], structured["module"].net
-    assert net.rmp_form == "obstacle" and net.label_key == "rmp_obstacle"
+    assert net.head == "rmp_obstacle" and net.label_key == "rmp_obstacle"
     assert np.isfinite(structured["metrics"]["val/loss"])
     manifest = read_manifest(Path(cfg.data.dir))
     assert any(r.round == 1 for r in manifest.values())  # the structured learner drove DAgger
@@ -361,7 +363,7 @@ def test_smoke_training_with_channels_last(tmp_path, base_data):
 
 
 def test_full_circle_depth_head_trains_drives_and_exports(tmp_path, base_data):
-    """model.net.depth_sector=all: the depth head regresses the scan and the expert's 25 rear
+    """The depth_all head regresses the scan and the expert's 25 rear
     beams (depth_all), DAgger's learner and the evaluation drive with all 75 bearings, and the
     export records them and passes parity; shards whose expert cast other rear beams, or an
     expert without them, are one clear error."""
@@ -371,7 +373,7 @@ def test_full_circle_depth_head_trains_drives_and_exports(tmp_path, base_data):
     from neural_rmp.eval.closed_loop import evaluate
     from neural_rmp.runtime.model_file import read_metadata
 
-    cfg = smoke_cfg(tmp_path, base_data, "model=depth", "model.net.depth_sector=all")
+    cfg = smoke_cfg(tmp_path, base_data, "model=depth_all")
     metrics, objects = train(cfg)
     net = objects["module"].net
     assert net.label_key == "depth_all" and net.label_shape == (75,)
@@ -390,10 +392,10 @@ def test_full_circle_depth_head_trains_drives_and_exports(tmp_path, base_data):
     assert len(evaluate(eval_cfg)["spaces"]["home_h1"]["rows"]) == 2
     from neural_rmp.eval.fit import fit_report
 
-    assert set(fit_report(ckpt, frames=64)["r2"]) == {"depth", "laser", "rear"}
+    assert set(fit_report(ckpt, frames=64)["r2"]) == {"depth_all", "laser", "rear"}
     with pytest.raises(ShardError, match=r"rear_beams=25.*needs .*rear_beams=20"):
-        train(smoke_cfg(tmp_path, base_data, "model=depth", "model.net.depth_sector=all",
-                        "expert.rear_beams=20", name="other_beams"))
-    with pytest.raises(ConfigError, match=r"depth_sector=all.*rear_sensing=map"):
-        train(smoke_cfg(tmp_path, base_data, "model=depth", "model.net.depth_sector=all",
-                        "expert.rear_sensing=none", name="no_rear"))
+        train(smoke_cfg(tmp_path, base_data, "model=depth_all", "expert.rear_beams=20",
+                        name="other_beams"))
+    with pytest.raises(ConfigError, match=r"depth_all label needs expert.rear_sensing=map"):
+        train(smoke_cfg(tmp_path, base_data, "model=depth_all", "expert.rear_sensing=none",
+                        name="no_rear"))

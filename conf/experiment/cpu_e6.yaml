@@ -11,7 +11,7 @@ defaults:
 name: cpu_e6_${model.name}
 model:
   net:
-    depth_sector: all        # depth head only; the others ignore it
+    depth_sector: all        # model=depth trains the depth_all head; the others ignore it
 data:
   loader:
     batch_size: 64

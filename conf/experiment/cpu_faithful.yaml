@@ -11,7 +11,7 @@ name: cpu_faithful_${model.name}
 model:
   net:
     metric: log
-    depth_sector: laser      # the paper's depth head: the 240-degree scan
+    depth_sector: laser      # model=depth is the paper's depth head: the 240-degree scan
 data:
   looks: 1
   dir: data/cpu_looks1

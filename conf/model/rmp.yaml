@@ -2,16 +2,16 @@
 name: rmp
 net:
   _target_: neural_rmp.models.network.NavigationNet
-  head: rmp
+  head: rmp                 # a registered head (neural_rmp.heads): rmp | rmp_obstacle | depth |
+                            # depth_all | controls | your own
   backbone: small_cnn       # small_cnn (the authors' 64 x 64 scale) | resnet18 | resnet50 (paper)
   weights: null             # a local torchvision state-dict file for the backbone (no download)
   widths: [32, 64, 128, 256, 512]   # small_cnn channel widths
   metric: raw               # raw (the paper's text) | cholesky (always positive semi-definite) |
                             # log (the authors' released network: log-form targets)
-  rmp_form: full            # full (the paper: every point's combined RMP) | obstacle (only the
-                            # obstacle RMPs; goal and heading RMPs added in closed form)
-  depth_sector: laser       # depth head: laser (the paper: the 240 deg scan) | all (the scan and
-                            # the expert's rear beams: the full circle, expert.rear_sensing=map)
+  rmp_form: full            # older spelling of a head: head=rmp with obstacle is rmp_obstacle
+  depth_sector: laser       # older spelling of a head: head=depth with all is depth_all (the
+                            # scan and the expert's rear beams, expert.rear_sensing=map)
   inputs: [waypoint, local_velocity, yaw_rate]   # (+ steering) odometry encoders, 256 each
   beams: ${laser.beams}
   image_features: 512

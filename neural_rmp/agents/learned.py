@@ -1,5 +1,5 @@
-"""Learned agents: a network's prediction turned into controls through the expert's own solver
-(the three heads share one solver and one rollout; :mod:`neural_rmp.agents.heads`).
+"""Learned agents: a network's prediction turned into controls through its head's solve
+(:func:`neural_rmp.heads.solve`; every head shares the expert's solver and one rollout).
 
 The network is any *predictor*: a callable from a numpy batch (``image`` (B, H, W, 3) uint8 and
 the odometry inputs, robot frame) to predictions in label units — a torch network
@@ -22,9 +22,9 @@ from dataclasses import replace
 
 import numpy as np
 
+from neural_rmp import heads
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.agents.failsafe import BRAKE_DECEL, brake_controls, untrusted_rows
-from neural_rmp.agents.heads import METRIC_MODES, controls_from_prediction
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.rollout import Observation
 
@@ -36,32 +36,36 @@ class LearnedAgent:
 
     needs_images = True
 
-    def __init__(self, predictor: Predictor, head: str, expert: Expert,
+    def __init__(self, predictor: Predictor, head: heads.HeadSpec | str, expert: Expert,
                  laser_angles: np.ndarray, laser_mount, metric: str = "raw", dt: float = 0.1,
-                 brake_decel: float = BRAKE_DECEL, rmp_form: str = "full") -> None:
-        """``predictor``: numpy batch → predictions of ``head`` in label units; ``laser_angles``
-        (beams,) rad and ``laser_mount`` (x, y) m: the depth head's beams; ``metric``: see
-        :func:`neural_rmp.agents.heads.controls_from_prediction`; ``dt`` s and ``brake_decel``
-        m/s²: the safe command of a guarded step; ``rmp_form``: what the rmp head predicts
-        (``full`` or ``obstacle``)."""
+                 brake_decel: float = BRAKE_DECEL, escape: ExpertAgent | None = None) -> None:
+        """``predictor``: numpy batch → predictions of ``head`` (a spec or a registered name)
+        in label units; ``laser_angles`` (beams,) rad and ``laser_mount`` (x, y) m: a range
+        head's bearings; ``metric``: see :class:`neural_rmp.heads.CommandInputs`; ``dt`` s and
+        ``brake_decel`` m/s²: the safe command of a guarded step; ``escape``: the expert agent
+        whose deadlock escape the network is given: after standing still
+        ``expert.escape_after`` s it is handed the escape waypoint (behind it, away from the
+        waypoint) for ``escape_time`` s, as the expert was while its labels were recorded (the
+        direction from the waypoint only, no laser); None: the paper's protocol."""
         self.predictor = predictor
-        self.head = str(head)
+        self.spec = head if isinstance(head, heads.HeadSpec) else heads.get(head)
+        self.head = self.spec.name
         self.expert = expert
         angles = np.asarray(laser_angles, dtype=float)
         self._cos, self._sin = np.cos(angles), np.sin(angles)
         self.mount = np.asarray(laser_mount, dtype=float)
         self.last_prediction: np.ndarray | None = None
-        if metric not in METRIC_MODES:
-            raise ValueError(f"metric must be one of {METRIC_MODES}, got {metric!r}")
+        if metric not in heads.METRIC_MODES:
+            raise ValueError(f"metric must be one of {heads.METRIC_MODES}, got {metric!r}")
         self.metric = metric
-        self.rmp_form = str(rmp_form)
         self.dt, self.brake_decel = float(dt), float(brake_decel)
         self.guarded = np.zeros(0, dtype=int)  # per episode: steps given the safe command
+        self.escape = escape
 
     def reset(self, cars: int) -> None:
         self.last_prediction = None
         self.guarded = np.zeros(cars, dtype=int)
-        if getattr(self, "escape", None) is not None:
+        if self.escape is not None:
             self.escape.reset(cars)
 
     def predict(self, obs: Observation) -> np.ndarray:
@@ -74,23 +78,13 @@ class LearnedAgent:
 
     def controls_from_prediction(self, obs: Observation, predicted: np.ndarray) -> np.ndarray:
         s = obs.state
-        return controls_from_prediction(self.head, self.expert, predicted, s.steering,
-                                        s.yaw_rate, s.local_velocity, obs.waypoint,
-                                        (self._cos, self._sin, self.mount), self.metric,
-                                        self.rmp_form)
-
-    def use_escape(self, expert_agent: ExpertAgent) -> LearnedAgent:
-        """Give the network the expert's deadlock escape: after standing still
-        ``expert.escape_after`` s it is handed the escape waypoint (behind it, away from the
-        waypoint) for ``escape_time`` s, as the expert was while its labels were recorded. The
-        direction comes from the waypoint only (no laser)."""
-        self.escape = expert_agent
-        return self
+        return heads.solve(self.spec, self.expert, predicted, s.steering, s.yaw_rate,
+                           s.local_velocity, obs.waypoint, (self._cos, self._sin, self.mount),
+                           self.metric)
 
     def act(self, obs: Observation) -> np.ndarray:
-        escape = getattr(self, "escape", None)
-        if escape is not None:
-            obs = replace(obs, waypoint=escape.waypoints(obs, None))
+        if self.escape is not None:
+            obs = replace(obs, waypoint=self.escape.waypoints(obs, None))
         predicted = self.predict(obs)
         self.last_prediction = predicted  # label units, for pictures and films
         bad = untrusted_rows(predicted)

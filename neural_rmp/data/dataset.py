@@ -20,16 +20,15 @@ import torch
 from omegaconf import OmegaConf
 from torch.utils.data import Dataset, default_collate
 
+from neural_rmp import heads
 from neural_rmp.camera_views import camera_image_shape, camera_views
-from neural_rmp.config import ConfigError, depth_sector, group_file, rmp_form
+from neural_rmp.config import ConfigError, group_file
 from neural_rmp.data.augment import AugmentParams, augment_batch, sample_uniforms
 from neural_rmp.data.labels import Labeller
 from neural_rmp.data.shards import FRAME_DATASETS, ShardError, check_shard, read_manifest
 from neural_rmp.rmp.expert import Expert
 
 INPUTS = ("waypoint", "local_velocity", "yaw_rate", "steering", "speed")
-LABELS = ("rmp", "depth", "controls")
-OPTIONAL_LABELS = ("rmp_obstacle", "depth_all")  # labelled on request (Labeller)
 READ = tuple(name for name in FRAME_DATASETS if name not in ("episode", "step", "pose"))
 EXTRA = ("extra_obstacles", "extra_valid")  # the recording expert's points beyond the scan
 CHUNK_CACHE = 8 << 20  # bytes of HDF5 chunk cache per dataset
@@ -46,8 +45,8 @@ def check_rear_beams(path: Path, f: h5py.File, rear_beams: int) -> None:
                          f"({type(exc).__name__}: {exc})") from None
     if sensing != "map" or beams != rear_beams or f["extra_obstacles"].shape[1] < rear_beams:
         raise ShardError(f"{path}: recorded with expert.rear_sensing={sensing}, rear_beams="
-                         f"{beams}; the depth_all label needs rear_sensing=map with "
-                         f"rear_beams={rear_beams}")
+                         f"{beams}; a label with the rear beams needs rear_sensing=map "
+                         f"with rear_beams={rear_beams}")
 
 
 class SampleList(Sequence):
@@ -88,14 +87,14 @@ class ShardDataset(Dataset):
                  seed: int = 0, rounds: Sequence[int] | None = None,
                  files: Sequence[str] | None = None, verify: str = "size",
                  on_corrupt: str = "fail", cache_mb: float = 1024.0,
-                 run: str | None = None, obstacle_rmps: bool = False,
+                 run: str | None = None, labels: Sequence[str] = (),
                  rear_beams: int = 0) -> None:
         self.directory = Path(directory)
-        self.obstacle_rmps = bool(obstacle_rmps)  # also label the obstacle RMPs alone
-        self.rear_beams = int(rear_beams)  # also label depth_all with this many rear beams
+        self.extra_labels = tuple(labels)  # heads labelled beyond heads.ALWAYS_LABELLED
+        self.rear_beams = int(rear_beams)  # the rear beams a head with them is labelled with
         if self.rear_beams and expert.params.rear_sensing != "map":
-            raise ConfigError("config key model.net.depth_sector=all: the depth_all label needs "
-                              "expert.rear_sensing=map; got rear_sensing="
+            raise ConfigError(f"config key model.net.head: the {', '.join(self.extra_labels)} "
+                              "label needs expert.rear_sensing=map; got rear_sensing="
                               f"{expert.params.rear_sensing}")
         if on_corrupt not in ("fail", "skip") or verify not in ("size", "checksum"):
             raise ValueError(f"on_corrupt must be fail|skip and verify size|checksum, got "
@@ -169,7 +168,7 @@ class ShardDataset(Dataset):
                                  f"from {self.files[0]}")
         angles, mount, self.image_shape = reference
         self.extra_points = extra  # shards with fewer rear points are padded, marked invalid
-        self.labeller = Labeller(self.expert, angles, mount, self.obstacle_rmps,
+        self.labeller = Labeller(self.expert, angles, mount, self.extra_labels,
                                  self.rear_beams)
 
     def _pad_extra(self, name: str, values: np.ndarray) -> np.ndarray:
@@ -312,7 +311,7 @@ class ShardDataset(Dataset):
         stacked = {"image": torch.from_numpy(np.ascontiguousarray(
             b["images"].transpose(0, 3, 1, 2))), "index": torch.from_numpy(b["index"])}
         stacked.update({name: torch.from_numpy(b[name].astype(np.float32)) for name in
-                        (*INPUTS, *LABELS, *(name for name in OPTIONAL_LABELS if name in b))})
+                        (*INPUTS, *self.labeller.heads)})
         return SampleList(stacked, len(indices))
 
     def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
@@ -375,12 +374,13 @@ def dataset_from_config(cfg, augment: bool = True, rounds: Sequence[int] | None 
               if augment else AugmentParams(enabled=False))
     if rounds is None and data.rounds is not None:
         rounds = [int(r) for r in data.rounds]
-    structured = rmp_form(cfg) == "obstacle"
-    full_circle = depth_sector(cfg) == "all"
+    trained = (cfg.get("model") or {}).get("net") is not None  # a training config: its head too
+    spec = heads.from_config(cfg) if trained else None
     dataset = ShardDataset(str(data.dir), Expert.from_config(cfg), params, int(data.seed),
                            rounds, verify=str(data.verify), on_corrupt=str(data.on_corrupt),
-                           run=run, obstacle_rmps=structured,
-                           rear_beams=int(cfg.expert.rear_beams) if full_circle else 0)
+                           run=run, labels=(spec.name,) if spec else (),
+                           rear_beams=int(cfg.expert.rear_beams) if spec and spec.rear_beams
+                           else 0)
     expected = camera_image_shape(data.camera)
     if tuple(dataset.image_shape) != expected:
         raise ShardError(f"{data.dir}: images are {list(dataset.image_shape)} but data.camera "

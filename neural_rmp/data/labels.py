@@ -2,38 +2,37 @@
 training"), vectorised over a batch.
 
 From the stored scan, the expert's extra obstacle points, the (augmented) odometry and the
-(augmented) waypoint, the expert gives the three heads' targets:
-
-- ``rmp`` (B, P, 5): per control point the combined acceleration (ẍ, ÿ) m/s² and the metric's
-  upper triangle (m11, m12, m22), robot frame — the paper's RMP head;
-- ``depth`` (B, beams): the scan, m;
-- ``controls`` (B, 2): the expert's command [v̇ m/s², ψ̇ rad/s] (ψ̇ clipped to the limit);
-- ``rmp_obstacle`` (B, P, 5), on request: the obstacle RMPs alone in the same layout (their
-  resolved accelerations and metrics), the part of the expert's decision that needs vision;
-- ``depth_all`` (B, beams + K), on request: the scan followed by the ranges (m, from the laser
-  mount) of the K rear beams an expert with ``rear_sensing=map`` cast into the laser's blind
-  sector when the frame was recorded (stored as its first K extra obstacle points).
+(augmented) waypoint, the expert decides once per batch; each requested head
+(:mod:`neural_rmp.heads`) makes its label from that decision, keyed by the head's name. Every
+batch carries the labels of :data:`neural_rmp.heads.ALWAYS_LABELLED` (inspection and pictures
+read them) and those of the heads asked for (the one a network trains).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from neural_rmp import heads
 from neural_rmp.geometry2d import beam_end_points
 from neural_rmp.rmp.expert import Expert, ExpertOutput
-from neural_rmp.rmp.packed import pack_rmp
 
 
 class Labeller:
     """The expert applied to stored frames. ``angles`` (beams,) rad and ``mount`` (x, y) m are
-    the laser geometry the scans were taken with; ``rear_beams``: K of ``depth_all`` (0: not
-    labelled)."""
+    the laser geometry the scans were taken with; ``extra``: heads labelled beyond
+    :data:`~neural_rmp.heads.ALWAYS_LABELLED`; ``rear_beams``: how many of the stored extra
+    obstacle points are the expert's rear beams (a head with rear beams needs them)."""
 
     def __init__(self, expert: Expert, angles: np.ndarray, mount: np.ndarray,
-                 obstacle_rmps: bool = False, rear_beams: int = 0) -> None:
+                 extra: tuple[str, ...] = (), rear_beams: int = 0) -> None:
         self.expert = expert
-        self.obstacle_rmps = obstacle_rmps
+        self.heads = tuple(dict.fromkeys((*heads.ALWAYS_LABELLED, *extra)))
+        self.specs = [heads.get(name) for name in self.heads]
         self.rear_beams = int(rear_beams)
+        needing = [s.name for s in self.specs if s.rear_beams]
+        if needing and not self.rear_beams:
+            raise ValueError(f"the {needing[0]} label needs the expert's rear beams "
+                             "(rear_beams > 0)")
         self.angles = np.asarray(angles, dtype=float)
         self.mount = np.asarray(mount, dtype=float)
         self._cos, self._sin = np.cos(self.angles), np.sin(self.angles)
@@ -60,15 +59,9 @@ class Labeller:
                                  obstacles, batch["waypoint"], mask)
 
     def __call__(self, batch: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        out = self.decide(batch)
-        labels = {"rmp": pack_rmp(out.accel, out.metric), "depth": batch["scan"].copy(),
-                  "controls": out.controls}
-        if self.obstacle_rmps:
-            obstacles, mask = self.obstacles(batch)
-            labels["rmp_obstacle"] = pack_rmp(*self.expert.obstacle_rmps(
-                batch["yaw_rate"], batch["local_velocity"], obstacles, mask))
-        if self.rear_beams:
-            rear = batch["extra_obstacles"][:, :self.rear_beams] - self.mount
-            labels["depth_all"] = np.concatenate((batch["scan"], np.hypot(rear[..., 0],
-                                                                          rear[..., 1])), 1)
-        return labels
+        obstacles, mask = self.obstacles(batch)
+        decision = self.expert.solve(batch["steering"], batch["yaw_rate"],
+                                     batch["local_velocity"], obstacles, batch["waypoint"], mask)
+        inputs = heads.LabelInputs(batch, decision, self.expert, obstacles, mask, self.mount,
+                                   self.rear_beams)
+        return {spec.name: spec.make_label(inputs) for spec in self.specs}

@@ -5,7 +5,7 @@ trained with (float32: ``waypoint`` (B, 2) m, ``local_velocity`` (B, 2) m/s, ``y
 rad/s, optionally ``steering`` (B,) rad; robot frame) and returns ``prediction`` in label
 units (input and label normalisation are inside the graph). The batch is dynamic. The
 pull-back solve stays outside the graph
-(:func:`neural_rmp.agents.heads.controls_from_prediction`).
+(:func:`neural_rmp.heads.solve`).
 The legacy TorchScript exporter is used so that older TensorRT versions (Jetson) parse it.
 """
 
@@ -140,7 +140,7 @@ def parity(path: str | Path, loaded: LoadedNetwork, batch: dict[str, np.ndarray]
            tolerance_abs: float, tolerance_rel: float, controls_tolerance: float) -> Parity:
     """Run the ONNX file and the torch network on ``batch`` (dataset frames) and compare the
     predictions (label units) and the controls after the solve (m/s², rad/s)."""
-    from neural_rmp.agents.heads import controls_from_prediction
+    from neural_rmp import heads
     from neural_rmp.rmp.expert import Expert
 
     session = onnx_session(path)
@@ -158,10 +158,9 @@ def parity(path: str | Path, loaded: LoadedNetwork, batch: dict[str, np.ndarray]
     laser = (np.cos(angles), np.sin(angles), np.asarray(expert.vehicle.laser_mount, float))
     odometry = {k: np.asarray(batch[k], float) for k in ("steering", "yaw_rate",
                                                          "local_velocity", "waypoint")}
-    controls = [controls_from_prediction(loaded.net.head, expert, p, odometry["steering"],
-                                         odometry["yaw_rate"], odometry["local_velocity"],
-                                         odometry["waypoint"], laser,
-                                         rmp_form=loaded.net.rmp_form)
+    controls = [heads.solve(loaded.net.spec, expert, p, odometry["steering"],
+                            odometry["yaw_rate"], odometry["local_velocity"],
+                            odometry["waypoint"], laser)
                 for p in (from_onnx, from_torch)]
     return Parity(len(from_torch), float(diff.max()), float(rel.max()), within,
                   float(np.abs(controls[0] - controls[1]).max()), tolerance_abs, tolerance_rel,

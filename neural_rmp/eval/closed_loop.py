@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -12,29 +11,35 @@ from joblib import Parallel, delayed
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from neural_rmp.agents.heads import METRIC_MODES
+from neural_rmp import heads
 from neural_rmp.agents.learned import LearnedAgent
-from neural_rmp.config import ConfigError, rmp_form
+from neural_rmp.config import ConfigError
 from neural_rmp.eval.metrics import aggregate_runs, mean_over_spaces, summarise, table1_markdown
 from neural_rmp.eval.tensorboard import log_evaluation, run_tensorboard_dir
 from neural_rmp.eval.trajectories import save_results
 from neural_rmp.io import save_figure, write_json, write_text
-from neural_rmp.models.build import depth_angles
-from neural_rmp.models.checkpoint import CheckpointError, LoadedNetwork, load_network
-from neural_rmp.models.predictor import TorchPredictor
+from neural_rmp.models.checkpoint import CheckpointError
+from neural_rmp.models.driver import DriverNetwork, learned_driver, open_network
 from neural_rmp.ranges import check_ranges
 from neural_rmp.rmp import Expert
 from neural_rmp.rollout import EpisodeResult
-from neural_rmp.runtime.model_file import ExportError, read_metadata
-from neural_rmp.runtime.predictors import OnnxPredictor
+from neural_rmp.runtime.model_file import ExportError
 from neural_rmp.scene import OpenWorld, Scene
 from neural_rmp.sim.episodes import HEADINGS, EpisodeSpec
 from neural_rmp.sim.sensors import CameraParams, LaserParams
 from neural_rmp.sim.spaces import Space, map_conditioning, resolve_spaces
 from neural_rmp.threads import job_count
 
-AGENTS = ("expert", "rmp", "depth", "controls")
-LEARNED = ("rmp", "depth", "controls")
+ANY_HEAD = "learned"  # agent=learned: whichever head the checkpoint or file holds
+
+
+def agent_names() -> list[str]:
+    """What ``agent=`` may name: the expert, the agents of the registered heads, ``learned``."""
+    return ["expert", *heads.agents(), ANY_HEAD]
+
+
+def is_learned(agent: str) -> bool:
+    return str(agent) != "expert"
 
 
 def checkpoint_list(cfg: DictConfig) -> list[str]:
@@ -47,62 +52,35 @@ def checkpoint_list(cfg: DictConfig) -> list[str]:
     return [str(v) for v in value]
 
 
-@dataclass
-class LoadedOnnx:
-    """An exported network for closed-loop evaluation (onnxruntime on the CPU)."""
-
-    head: str
-    cfg: DictConfig          # the training config from the file's metadata
-    predictor: OnnxPredictor
-    path: Path
-
-
-def load_learned(cfg: DictConfig, source: str) -> LoadedNetwork | LoadedOnnx:
+def load_learned(cfg: DictConfig, source: str) -> DriverNetwork:
     """The network of a checkpoint or an exported ``.onnx`` file, checked against ``agent``
     (its head) and the laser."""
     try:
-        if source.endswith(".onnx"):
-            meta = read_metadata(source)
-            loaded = LoadedOnnx(meta["head"], OmegaConf.create(meta["config"]),
-                                OnnxPredictor(Path(source), int(cfg.torch_threads)),
-                                Path(source))
-            head = loaded.head
-        else:
-            loaded = load_network(source, str(cfg.device))
-            head = loaded.net.head
+        network = open_network(source, device=str(cfg.device), threads=int(cfg.torch_threads))
     except (CheckpointError, ExportError) as exc:
         raise ConfigError(f"config key ckpt: {exc}") from None
-    if head != cfg.agent:
-        raise ConfigError(f"config key agent={cfg.agent}, but {source} holds the {head} head")
-    trained = LaserParams(**loaded.cfg.laser)
-    if head == "depth" and not np.allclose(trained.angles, LaserParams(**cfg.laser).angles):
+    spec = network.spec
+    if str(cfg.agent) not in (ANY_HEAD, spec.agent, spec.name):
+        raise ConfigError(f"config key agent={cfg.agent}, but {source} holds the {spec.name} "
+                          f"head (agent={spec.agent} or agent={ANY_HEAD} drives it)")
+    trained = LaserParams(**network.cfg.laser)
+    if spec.uses_laser and not np.allclose(trained.angles, LaserParams(**cfg.laser).angles):
         raise ConfigError(f"config group laser: its beams differ from those {source} was "
                           "trained on")
-    return loaded
+    return network
 
 
-def learned_agent(cfg: DictConfig, world: OpenWorld,
-                  loaded: LoadedNetwork | LoadedOnnx) -> LearnedAgent:
-    """The learned agent of ``loaded`` driving in ``world`` (with the expert's escape when
-    ``learned_escape``)."""
-    expert = world.expert
-    angles = depth_angles(loaded.cfg)
-    if isinstance(loaded, LoadedOnnx):
-        predictor, head = loaded.predictor, loaded.head
-    else:
-        predictor, head = TorchPredictor(loaded.net, str(cfg.device)), loaded.net.head
-    agent = LearnedAgent(predictor, head, expert, angles, expert.vehicle.laser_mount,
-                         metric=str(cfg.rmp_metric), dt=world.rollout.params.dt,
-                         rmp_form=rmp_form(loaded.cfg))
-    if bool(cfg.learned_escape):
-        agent.use_escape(world.expert_agent())
-    return agent
+def learned_agent(cfg: DictConfig, world: OpenWorld, network: DriverNetwork) -> LearnedAgent:
+    """``network`` driving in ``world`` (with the expert's escape when ``learned_escape``)."""
+    return learned_driver(network, world.expert, world.rollout.params.dt,
+                          metric=str(cfg.rmp_metric),
+                          escape=world.expert_agent() if bool(cfg.learned_escape) else None)
 
 
 def check_agent(cfg: DictConfig) -> None:
-    """``agent`` names one of AGENTS."""
-    if cfg.agent not in AGENTS:
-        raise ConfigError(f"config key agent must be one of {', '.join(AGENTS)}; "
+    """``agent`` names the expert, a registered head's agent or ``learned``."""
+    if cfg.agent not in agent_names():
+        raise ConfigError(f"config key agent must be one of {', '.join(agent_names())}; "
                           f"got {cfg.agent!r}")
 
 
@@ -112,7 +90,7 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
     its summary and writes its trajectory figure into ``out_dir``."""
     scene = Scene.from_config(cfg, space)
     expert = scene.expert
-    loaded = load_learned(cfg, ckpt) if cfg.agent in LEARNED else None
+    loaded = load_learned(cfg, ckpt) if is_learned(cfg.agent) else None
     if loaded is not None:
         torch.set_num_threads(int(cfg.torch_threads))  # also onnxruntime's (load_learned)
     if cfg.start_heading not in HEADINGS:
@@ -229,7 +207,7 @@ def evaluate_one(cfg: DictConfig, spaces: list[Space], out_dir: Path,
                "jacobian": cfg.expert.jacobian, "vehicle": cfg.vehicle.name,
                "recovery": str(cfg.rollout.recovery), "seed": int(cfg.seed),
                "spaces": per_space, "mean": mean_over_spaces(per_space)}
-    if cfg.agent == "rmp":
+    if is_learned(cfg.agent):
         metrics["rmp_metric"] = str(cfg.rmp_metric)
     if ckpt is not None:
         metrics["ckpt"] = str(Path(ckpt).resolve())
@@ -258,14 +236,14 @@ def evaluate(cfg: DictConfig) -> dict:
     spaces = resolve_spaces(OmegaConf.to_object(cfg.spaces) if not isinstance(cfg.spaces, str)
                             else cfg.spaces, map_conditioning(cfg.get("map_conditioning")))
     Expert.from_config(cfg)  # fail on a bad config before any work
-    if str(cfg.rmp_metric) not in METRIC_MODES:
+    if str(cfg.rmp_metric) not in heads.METRIC_MODES:
         raise ConfigError(f"config key rmp_metric must be raw or psd; got {cfg.rmp_metric!r}")
     check_agent(cfg)
     ckpts = checkpoint_list(cfg)
     if cfg.agent == "expert":
         if ckpts:
-            raise ConfigError("config key ckpt is for the learned agents (agent=rmp|depth|"
-                              "controls), not agent=expert")
+            raise ConfigError("config key ckpt is for the learned agents (agent="
+                              f"{'|'.join(agent_names()[1:])}), not agent=expert")
         return evaluate_one(cfg, spaces, out_dir)
     if not ckpts:
         raise ConfigError(f"config key agent={cfg.agent} needs ckpt=PATH (a checkpoint of "

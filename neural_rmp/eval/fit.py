@@ -3,9 +3,9 @@
 On the validation frames of the checkpoint's own training data (the expert's round 0, the
 episodes the DataModule holds out: ``data.loader.val_fraction``, ``data.seed``), without
 augmentation, the coefficient of determination R² = 1 − Σ(y − ŷ)² / Σ(y − ȳ)² in label units,
-per output component (rmp head: the accelerations ẍ, ÿ m/s² and the metric numbers m11, m12,
-m22 of every control point — of the obstacle RMPs alone for a structured head,
-``rmp_form=obstacle``; depth: every beam; controls: v̇, ψ̇), then the mean over points or beams.
+per output component, summarised as the head says (:meth:`neural_rmp.heads.HeadSpec.fit_summary`:
+the RMP heads' accelerations ẍ, ÿ m/s² and metric numbers m11, m12, m22 over every control
+point; a range head's mean over its beams; controls: v̇, ψ̇).
 Metric forms (raw, cholesky, log) are compared on the same footing: label units.
 """
 
@@ -25,9 +25,6 @@ from neural_rmp.models.checkpoint import CheckpointError, load_network
 from neural_rmp.models.predictor import TorchPredictor
 from neural_rmp.rmp import Expert
 
-COMPONENTS = {"rmp": ("accel_x", "accel_y", "m11", "m12", "m22"), "controls": ("accel",
-                                                                              "steering_rate")}
-
 
 def r_squared(labels: np.ndarray, predicted: np.ndarray) -> np.ndarray:
     """R² per output (the trailing axes), over the frames (axis 0); NaN where a label is
@@ -42,10 +39,10 @@ def fit_report(ckpt: str | Path, frames: int = 4096, seed: int = 0, batch: int =
     """R² of the checkpoint's head on (at most ``frames``) validation frames."""
     loaded = load_network(ckpt)
     cfg, net = loaded.cfg, loaded.net
+    spec = net.spec
     dataset = ShardDataset(str(cfg.data.dir), Expert.from_config(cfg), rounds=[0],
-                           obstacle_rmps=net.rmp_form == "obstacle",
-                           rear_beams=int(cfg.expert.rear_beams)
-                           if net.label_key == "depth_all" else 0)
+                           labels=(spec.name,),
+                           rear_beams=int(cfg.expert.rear_beams) if spec.rear_beams else 0)
     held = np.flatnonzero(validation_mask(dataset, float(cfg.data.loader.val_fraction),
                                           int(cfg.data.seed)))
     if held.size == 0:
@@ -60,18 +57,9 @@ def fit_report(ckpt: str | Path, frames: int = 4096, seed: int = 0, batch: int =
         predictions.append(predictor(b))
         labels.append(b[net.label_key])
     r2 = r_squared(np.concatenate(labels), np.concatenate(predictions))
-    report = {"checkpoint": str(Path(ckpt).resolve()), "head": net.head,
-              "metric": net.metric, "rmp_form": net.rmp_form, "frames": int(picked.size)}
-    if net.head == "depth":
-        report["r2"] = {"depth": float(np.nanmean(r2))}
-        if net.label_key == "depth_all":  # the laser's beams and the rear beams apart
-            beams = int(cfg.laser.beams)
-            report["r2"].update(laser=float(np.nanmean(r2[:beams])),
-                                rear=float(np.nanmean(r2[beams:])))
-    else:
-        names = COMPONENTS[net.head]
-        per = r2.reshape(-1, len(names))
-        report["r2"] = {n: float(np.nanmean(per[:, k])) for k, n in enumerate(names)}
+    report = {"checkpoint": str(Path(ckpt).resolve()), "head": spec.name,
+              "metric": net.metric, "frames": int(picked.size),
+              "r2": spec.fit_summary(r2, int(cfg.laser.beams))}
     return report
 
 
@@ -88,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     for r in reports:
         cells = "  ".join(f"{k} {v:.3f}" for k, v in r["r2"].items())
-        print(f"{r['checkpoint']}  ({r['head']}, metric {r['metric']}, form {r['rmp_form']}, "
+        print(f"{r['checkpoint']}  ({r['head']}, metric {r['metric']}, "
               f"{r['frames']} frames)  R²: {cells}")
     if args.json:
         from neural_rmp.io import write_json

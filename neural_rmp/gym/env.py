@@ -11,9 +11,11 @@ uint8 RGB; ``scan`` the laser ranges (beams,) m; ``odometry`` [speed m/s, steeri
 rate rad/s]; ``waypoint`` the planner's waypoint (2,) m in the robot frame (x forward, y left).
 
 Action: ``action="controls"`` [forward acceleration v̇ m/s², steering rate ψ̇ rad/s] (clipped to
-the box), or ``action="rmp"`` the expert's RMP action space: per control point (P, 5) a desired
-acceleration (ẍ, ÿ) m/s² and its metric's upper triangle (m11, m12, m22), pulled back and
-solved for [v̇, ψ̇] by the expert's solve (as the rmp head's prediction is).
+the box), or the name of a registered head (:mod:`neural_rmp.heads`), whose prediction is the
+action and whose own solve turns it into [v̇, ψ̇]: ``action="rmp"`` is the expert's RMP action
+space, per control point (P, 5) a desired acceleration (ẍ, ÿ) m/s² and its metric's upper
+triangle (m11, m12, m22), with the expert config's extra RMPs combined in, pulled back and
+solved exactly as the rmp head's prediction is; ``action="depth"`` a scan.
 
 Reward: ``progress`` × the decrease of the distance to the goal along the planned path (m),
 ``step`` each step, ``collision`` on a collision, ``reached`` on reaching the goal. Terminated
@@ -32,10 +34,10 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces as gspaces
 
+from neural_rmp import heads
 from neural_rmp.config import LABELLING_EXPERT, ConfigError, compose
 from neural_rmp.gym.render import TopDown
 from neural_rmp.gym.slots import CarSlots
-from neural_rmp.rmp.packed import unpack_rmp
 from neural_rmp.rollout import Observation
 from neural_rmp.scene import Scene
 from neural_rmp.sim.episodes import EpisodeSpec
@@ -43,7 +45,7 @@ from neural_rmp.sim.sensors import CameraParams
 from neural_rmp.sim.spaces import map_conditioning, resolve_spaces
 
 OBSERVATIONS = ("image", "scan", "odometry", "waypoint")
-ACTIONS = ("controls", "rmp")
+COMMAND = "controls"  # the action that is the command itself; any other names a head
 MAX_SPEED, MAX_YAW_RATE, MAX_WAYPOINT = 10.0, 50.0, 100.0  # m/s, rad/s, m: observation bounds
 DEFAULT_REWARD = {"progress": 1.0, "step": 0.0, "collision": -10.0, "reached": 10.0}
 
@@ -69,8 +71,9 @@ class Navigation:
         if unknown or not observations:
             raise ConfigError(f"observations must be some of {', '.join(OBSERVATIONS)}; "
                               f"got {list(observations)}")
-        if action not in ACTIONS:
-            raise ConfigError(f"action must be one of {', '.join(ACTIONS)}; got {action!r}")
+        if action != COMMAND and action not in heads.names():
+            raise ConfigError(f"action must be one of {', '.join([COMMAND, *heads.names()])}; "
+                              f"got {action!r}")
         cfg = compose("evaluate", [*LABELLING_EXPERT, *overrides])
         [where] = resolve_spaces([space], map_conditioning(cfg.get("map_conditioning")))
         self.scene = Scene.from_config(cfg, where, record=False)
@@ -97,12 +100,19 @@ class Navigation:
                  "waypoint": gspaces.Box(-far, far)}
         self.observation_space = gspaces.Dict({k: boxes[k] for k in self.observations})
         rate = vehicle.steering_rate_limit
-        if action == "controls":
+        self.head = None if action == COMMAND else heads.get(action)
+        if self.head is None:
             self.action_space = gspaces.Box(np.array([-max_accel, -rate], np.float32),
                                             np.array([max_accel, rate], np.float32))
         else:
-            high = np.tile(np.array([1e3, 1e3, 1e6, 1e6, 1e6], np.float32),
-                           (vehicle.num_points, 1))
+            angles = (laser.angles_with_blind_sector(self.expert.params.rear_beams)
+                      if self.head.rear_beams else laser.angles)
+            self.head_laser = (np.cos(angles), np.sin(angles),
+                               np.asarray(vehicle.laser_mount, float))
+            shape = self.head.label_shape(vehicle.num_points, len(angles))
+            high = (np.tile(np.array([1e3, 1e3, 1e6, 1e6, 1e6], np.float32),
+                            (vehicle.num_points, 1)) if self.head.point_rmps
+                    else np.full(shape, 1e6, np.float32))
             self.action_space = gspaces.Box(-high, high)
         self.topdown = TopDown(where.floorplan, vehicle)
 
@@ -130,13 +140,12 @@ class Navigation:
         """[v̇, ψ̇] (B, 2) for all cars from their actions (B, ...) in this action space."""
         actions = np.clip(np.asarray(actions, dtype=float), self.action_space.low,
                           self.action_space.high)
-        if self.action == "controls":
+        if self.head is None:
             return actions
         state = obs.state
-        accel, metric = unpack_rmp(actions)
         velocity = np.stack((state.speed, np.zeros_like(state.speed)), -1)
-        return self.expert.controls_from_rmps(accel, metric, state.steering, state.yaw_rate,
-                                              velocity)[0]
+        return heads.solve(self.head, self.expert, actions, state.steering, state.yaw_rate,
+                           velocity, obs.waypoint, self.head_laser)
 
     def rewards(self, weights: dict[str, float], before: np.ndarray, after: np.ndarray,
                 outcome: np.ndarray) -> np.ndarray:
@@ -232,7 +241,7 @@ class ExpertPolicy:
     """The expert driving the environment's cars (all slots at once for the vector env)."""
 
     def __init__(self, nav: Navigation) -> None:
-        if nav.action != "controls":
+        if nav.action != COMMAND:
             raise ConfigError("the expert policy gives controls: make the environment with "
                               "action='controls'")
         self.nav = nav

@@ -6,8 +6,9 @@ import numpy as np
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
+from neural_rmp import heads
 from neural_rmp.camera_views import camera_views
-from neural_rmp.config import ConfigError, depth_sector
+from neural_rmp.config import ConfigError
 from neural_rmp.models.network import NavigationNet
 from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.sim.sensors import LaserParams
@@ -19,11 +20,12 @@ def view_count(cfg: DictConfig) -> int:
 
 
 def depth_angles(cfg: DictConfig) -> np.ndarray:
-    """Bearings (rad, robot frame) of the depth head's outputs under ``cfg``: the laser's beams,
-    then with ``model.net.depth_sector=all`` the ``expert.rear_beams`` that continue them
-    through the laser's blind sector (where an expert with ``rear_sensing=map`` casts them)."""
+    """Bearings (rad, robot frame) of a range head's outputs under ``cfg``: the laser's beams,
+    then for a head with rear beams (``depth_all``) the ``expert.rear_beams`` that continue
+    them through the laser's blind sector (where an expert with ``rear_sensing=map`` casts
+    them)."""
     laser = LaserParams(**cfg.laser)
-    if depth_sector(cfg) != "all":
+    if not heads.from_config(cfg).rear_beams:
         return laser.angles
     return laser.angles_with_blind_sector(int(cfg.expert.rear_beams))
 

@@ -2,7 +2,8 @@
 docs/reference.md, "Data, labels, networks and training"), per-component losses and pictures in
 TensorBoard.
 
-The loss is the squared error summed over a sample's outputs and averaged over the batch, on
+The loss is the squared error summed over a sample's outputs (each weighted by its head's loss
+component, 1 for the built-in heads: the paper's plain sum) and averaged over the batch, on
 labels normalised by the training statistics stored in the network's buffers. With
 ``channels_last`` the network's weights and the training images are held in the channels-last
 memory layout while fitting (the same numbers, a faster convolution on this CPU:
@@ -19,7 +20,6 @@ from __future__ import annotations
 import lightning as L
 import torch
 
-from neural_rmp.models.heads import component_names
 from neural_rmp.models.network import NavigationNet
 
 
@@ -71,8 +71,11 @@ class NavigationModule(L.LightningModule):
         error = (fitting_net(batch) - self.net.normalise(batch[self.net.label_key].float())) ** 2
         error = error.reshape(len(error), -1, error.shape[-1]) if error.ndim > 2 else \
             error.reshape(len(error), 1, -1)
-        parts = {name: error[..., s].sum(dim=(1, 2)).mean()
-                 for name, s in component_names(self.head).items()}
+        spec = self.net.spec
+        parts = {c.name: error[..., c.slice].sum(dim=(1, 2)).mean() for c in spec.components}
+        weights = spec.component_weights(error.shape[-1])
+        if (weights != 1.0).any():  # the paper's plain sum when every weight is 1
+            error = error * torch.as_tensor(weights, dtype=error.dtype, device=error.device)
         parts["loss"] = error.sum(dim=(1, 2)).mean()
         return parts
 
@@ -104,8 +107,7 @@ class NavigationModule(L.LightningModule):
         k = min(self.hparams.image_samples, len(batch["image"]))
         with torch.no_grad():
             predicted = self.net.physical(self.net({n: v[:k] for n, v in batch.items()}))
-        shown = {**batch, self.head: batch[self.net.label_key]}  # what the head regresses
-        figure = prediction_figure(self.head, shown, predicted.cpu().numpy(), k)
+        figure = prediction_figure(self.net.spec, batch, predicted.cpu().numpy(), k)
         logger.experiment.add_figure(f"val/{self.head}_predictions", figure,
                                      global_step=self.global_step)
 

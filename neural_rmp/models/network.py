@@ -17,17 +17,9 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from neural_rmp import heads
 from neural_rmp.models.backbones import build_backbone
-from neural_rmp.models.heads import (
-    DEPTH_SECTORS,
-    METRICS,
-    RMP_FORMS,
-    cholesky_metric,
-    exp_metric,
-    head_sizes,
-    label_shape,
-    log_metric,
-)
+from neural_rmp.models.metric_forms import METRICS, cholesky_metric, exp_metric, log_metric
 
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
@@ -44,41 +36,36 @@ def mlp(sizes: list[int], last_activation: bool = True) -> nn.Sequential:
 
 
 class NavigationNet(nn.Module):
-    """One network of the paper's comparison. head: rmp | depth | controls; points: control
-    points P; beams of the scan; metric: raw | cholesky | log (rmp head, see
-    :mod:`neural_rmp.models.heads`); rmp_form: full (the paper: every point's combined RMP) |
-    obstacle (only the obstacle RMPs; the goal and heading RMPs are added in closed form at
-    run time, :meth:`neural_rmp.rmp.expert.Expert.controls_from_obstacle_rmps`); views: camera
-    views side by side in the image's width, one backbone shared over them; depth_sector
-    (depth head): laser (the paper: the laser's beams) | all (``beams`` = the laser's followed
-    by the labelling expert's rear beams, the full circle)."""
+    """One network of the paper's comparison. head: a registered head's name
+    (:mod:`neural_rmp.heads`: rmp, rmp_obstacle, depth, depth_all, controls, or your own);
+    points: control points P; beams: the head's ranges (the laser's, and a head with rear
+    beams continues them through the blind sector); metric: raw | cholesky | log (heads with
+    per-point RMPs, see :mod:`neural_rmp.models.metric_forms`); views: camera views side by
+    side in the image's width, one backbone shared over them. rmp_form and depth_sector: the
+    older spellings of two heads (``head=rmp rmp_form=obstacle`` is ``rmp_obstacle``,
+    ``head=depth depth_sector=all`` is ``depth_all``)."""
 
     def __init__(self, head: str = "rmp", backbone: str = "small_cnn", points: int = 12,
                  beams: int = 50, metric: str = "raw", inputs: tuple[str, ...] = (
                      "waypoint", "local_velocity", "yaw_rate"), image_features: int = 512,
                  encoder: int = 256, hidden: int = 640, weights: str | None = None,
                  widths: tuple[int, ...] = (32, 64, 128, 256, 512),
-                 rmp_form: str = "full", views: int = 1, depth_sector: str = "laser") -> None:
+                 rmp_form: str | None = None, views: int = 1,
+                 depth_sector: str | None = None) -> None:
         super().__init__()
         if metric not in METRICS:
             raise ValueError(f"metric must be one of {', '.join(METRICS)}; got {metric!r}")
-        if rmp_form not in RMP_FORMS:
-            raise ValueError(f"rmp_form must be one of {', '.join(RMP_FORMS)}; got {rmp_form!r}")
+        self.spec = heads.resolve(head, rmp_form, depth_sector)
         unknown = set(inputs) - set(ODOMETRY)
         if unknown:
             raise ValueError(f"unknown network inputs {sorted(unknown)}; choose from "
                              f"{', '.join(ODOMETRY)}")
-        self.head, self.metric, self.inputs = head, metric, tuple(inputs)
-        self.rmp_form = rmp_form if head == "rmp" else "full"
-        if depth_sector not in DEPTH_SECTORS:
-            raise ValueError(f"depth_sector must be one of {', '.join(DEPTH_SECTORS)}; got "
-                             f"{depth_sector!r}")
-        self.depth_sector = depth_sector if head == "depth" else "laser"
+        self.head, self.metric, self.inputs = self.spec.name, metric, tuple(inputs)
         self.points, self.beams = points, beams
         if int(views) < 1:
             raise ValueError(f"views must be at least 1; got {views!r}")
         self.views = int(views)
-        self.label_shape = label_shape(head, points, beams)
+        self.label_shape = tuple(self.spec.label_shape(points, beams))
         self.backbone, features = build_backbone(backbone, weights, tuple(widths))
         features *= self.views
         self.project = (nn.Identity() if features == image_features
@@ -86,7 +73,7 @@ class NavigationNet(nn.Module):
         self.encoders = nn.ModuleDict({name: mlp([ODOMETRY[name], encoder, encoder])
                                        for name in self.inputs})
         joint = image_features + encoder * len(self.inputs)
-        sizes = head_sizes(head, points, beams)
+        sizes = self.spec.branch_sizes(points, beams)
         self.branches = nn.ModuleList(
             [nn.Sequential(mlp([joint, hidden, hidden]), nn.Linear(hidden, n)) for n in sizes])
         self.register_buffer("image_mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1))
@@ -138,7 +125,7 @@ class NavigationNet(nn.Module):
         joint = self.features(batch)
         a, b = (branch(joint) for branch in self.branches)
         n = joint.shape[0]
-        if self.head != "rmp":
+        if not self.spec.point_rmps:
             return torch.cat((a, b), -1).reshape(n, *self.label_shape)
         accel = a.reshape(n, self.points, 2)
         metric = b.reshape(n, self.points, 3)
@@ -149,23 +136,19 @@ class NavigationNet(nn.Module):
 
     @property
     def label_key(self) -> str:
-        """The dataset's label this network regresses: its head's, ``rmp_obstacle`` for the
-        structured rmp head (``rmp_form=obstacle``: the obstacle RMPs only) or ``depth_all``
-        for the full-circle depth head (``depth_sector=all``)."""
-        if self.rmp_form == "obstacle":
-            return "rmp_obstacle"
-        return "depth_all" if self.depth_sector == "all" else self.head
+        """The batch's label this network regresses: its head's name."""
+        return self.spec.name
 
     def encode(self, labels: torch.Tensor) -> torch.Tensor:
         """Labels in the units the network regresses: as they are, except the rmp head's
         metrics in log-form under ``metric=log``."""
-        if self.head != "rmp" or self.metric != "log":
+        if not self.spec.point_rmps or self.metric != "log":
             return labels
         return torch.cat((labels[..., :2], log_metric(labels[..., 2:])), -1)
 
     def decode(self, targets: torch.Tensor) -> torch.Tensor:
         """Inverse of :meth:`encode`: label units."""
-        if self.head != "rmp" or self.metric != "log":
+        if not self.spec.point_rmps or self.metric != "log":
             return targets
         return torch.cat((targets[..., :2], exp_metric(targets[..., 2:])), -1)
 
@@ -174,5 +157,5 @@ class NavigationNet(nn.Module):
         return (self.encode(labels) - self.label_mean) / self.label_std
 
     def physical(self, normalised: torch.Tensor) -> torch.Tensor:
-        """Predictions in label units (the rmp head: accelerations m/s², metric numbers)."""
+        """Predictions in label units (per-point RMPs: accelerations m/s², metric numbers)."""
         return self.decode(normalised * self.label_std + self.label_mean)

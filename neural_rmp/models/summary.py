@@ -12,6 +12,7 @@ import sys
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
+from neural_rmp import heads as head_registry
 from neural_rmp.models.network import NavigationNet
 
 CONFIGURATIONS = (("small_cnn", 64), ("small_cnn", 128), ("resnet18", 64), ("resnet18", 224),
@@ -31,7 +32,8 @@ def count(net: NavigationNet, size: int) -> tuple[int, int, int]:
     return params, head, int(counter.get_total_flops())
 
 
-def table(heads=("rmp", "depth", "controls"), configurations=CONFIGURATIONS) -> list[dict]:
+def table(heads=head_registry.ALWAYS_LABELLED, configurations=CONFIGURATIONS) -> list[dict]:
+    """One row per configuration and head (by default the paper's three)."""
     rows = []
     for backbone, size in configurations:
         for head in heads:

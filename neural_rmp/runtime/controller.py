@@ -34,11 +34,11 @@ from pathlib import Path
 
 import numpy as np
 
+from neural_rmp import heads
 from neural_rmp.agents.failsafe import BRAKE_DECEL, brake_controls
-from neural_rmp.agents.heads import controls_from_prediction
 from neural_rmp.camera_views import camera_image_shape
 from neural_rmp.compiled import HAVE_NUMBA
-from neural_rmp.config import human, rmp_form
+from neural_rmp.config import human
 from neural_rmp.limits import load_yaml
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.runtime.model_file import ExportError, read_metadata
@@ -125,7 +125,6 @@ class Controller:
         """``clock``: the time base of ``step``'s ``image_time`` (s); ``origin``: what config
         errors name."""
         self.predict = predictor
-        self.head = meta["head"]
         self.inputs = json.loads(meta["inputs"])
         cfg = load_yaml(meta["config"], origin)
         self.expert = Expert.from_config(cfg, origin=origin)
@@ -133,7 +132,8 @@ class Controller:
             # without numba the expert's array form is the fast one
             self.expert = Expert(self.expert.vehicle,
                                  dataclasses.replace(self.expert.params, backend="numpy"))
-        self.rmp_form = rmp_form(cfg)
+        self.spec = heads.from_file(meta["head"], cfg)
+        self.head = self.spec.name
         self.vehicle = self.expert.vehicle
         angles = np.asarray(json.loads(meta["laser_angles"]))
         self.laser = (np.cos(angles), np.sin(angles),
@@ -186,11 +186,10 @@ class Controller:
         """[v̇ m/s², ψ̇ rad/s] (B, 2) from predictions (B, ...)."""
         speed = np.atleast_1d(np.asarray(speed, float))
         velocity = np.stack((speed, np.zeros_like(speed)), -1)
-        return controls_from_prediction(self.head, self.expert, predicted,
-                                        np.atleast_1d(np.asarray(steering, float)),
-                                        np.atleast_1d(np.asarray(yaw_rate, float)), velocity,
-                                        np.asarray(waypoint, float).reshape(-1, 2), self.laser,
-                                        rmp_form=self.rmp_form)
+        return heads.solve(self.spec, self.expert, predicted,
+                           np.atleast_1d(np.asarray(steering, float)),
+                           np.atleast_1d(np.asarray(yaw_rate, float)), velocity,
+                           np.asarray(waypoint, float).reshape(-1, 2), self.laser)
 
     def check_inputs(self, image, speed, steering, yaw_rate, waypoint,
                      image_time: float | None, now: float) -> str | None:

@@ -23,12 +23,11 @@ import numpy as np
 from lightning.pytorch.profilers import PassThroughProfiler
 from omegaconf import DictConfig, OmegaConf
 
-from neural_rmp.agents.learned import LearnedAgent, MixedAgent
+from neural_rmp.agents.learned import MixedAgent
 from neural_rmp.config import Checker, ConfigError, group_file
 from neural_rmp.data.generate import generate_shard
 from neural_rmp.data.shards import ShardRecord, read_manifest
-from neural_rmp.models.build import depth_angles
-from neural_rmp.models.predictor import TorchPredictor
+from neural_rmp.models.driver import learned_driver, open_network
 from neural_rmp.scene import OpenWorld
 from neural_rmp.sim.episodes import HEADINGS
 from neural_rmp.sim.spaces import Space, map_conditioning, resolve_spaces
@@ -171,10 +170,8 @@ def collect_space(task: RoundTask, net) -> ShardRecord | None:
 
     def driver(world: OpenWorld) -> MixedAgent:
         rng = np.random.default_rng([params.seed, round_, 17])
-        expert = world.expert
-        learner = LearnedAgent(TorchPredictor(net, device), net.head, expert,
-                               depth_angles(task.cfg), expert.vehicle.laser_mount,
-                               dt=world.rollout.params.dt, rmp_form=net.rmp_form)
+        learner = learned_driver(open_network(net, task.cfg, device), world.expert,
+                                 world.rollout.params.dt)
         return MixedAgent(learner, world.expert_agent(), beta, rng, params.takeover_distance)
 
     return generate_shard(task.space, task.cfg, task.show_progress, driver)

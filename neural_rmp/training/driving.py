@@ -25,11 +25,9 @@ import lightning as L
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from neural_rmp.agents.learned import LearnedAgent
 from neural_rmp.config import ConfigError
 from neural_rmp.data.shards import read_manifest
-from neural_rmp.models.build import depth_angles
-from neural_rmp.models.predictor import TorchPredictor
+from neural_rmp.models.driver import learned_driver, open_network
 from neural_rmp.rollout import OUTCOMES
 from neural_rmp.scene import Scene
 from neural_rmp.sim.sensors import CameraParams
@@ -127,10 +125,8 @@ def drive_space(task: DrivingTask, net) -> list[str]:
     camera = CameraParams(**task.cfg.data.camera)
     device = next(net.parameters()).device
     with scene.open(camera=camera) as world:
-        expert = world.expert
-        agent = LearnedAgent(TorchPredictor(net, device), net.head, expert, depth_angles(task.cfg),
-                             expert.vehicle.laser_mount, dt=world.rollout.params.dt,
-                             rmp_form=net.rmp_form)
+        agent = learned_driver(open_network(net, task.cfg, device), world.expert,
+                               world.rollout.params.dt)
         return [r.outcome for r in world.rollout.run(agent, episodes)]
 
 

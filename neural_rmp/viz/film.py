@@ -68,7 +68,8 @@ class EpisodeFilm:
         if rows.size == 0 or obs.images is None:
             return
         predicted = getattr(self.agent, "last_prediction", None)
-        rmp_head = getattr(self.agent, "head", None) == "rmp"
+        spec = getattr(self.agent, "spec", None)
+        rmp_head = bool(spec is not None and spec.point_rmps)
         expert = None
         if self.expert_agent is not None:
             sub = _subset(obs, rows)

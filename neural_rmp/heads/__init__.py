@@ -1,0 +1,57 @@
+"""Heads: what a network predicts, how its label is made and how its prediction becomes a
+command, one :class:`HeadSpec` per head, in one registry.
+
+Built in: ``rmp`` (per control point the combined RMP, the paper's), ``rmp_obstacle`` (the
+obstacle RMPs alone), ``depth`` (the laser's scan), ``depth_all`` (the full circle) and
+``controls`` (the command). A head of your own is a :class:`HeadSpec` given to
+:func:`register`; :func:`solve` is the one place a prediction becomes a command.
+numpy only (the car's runtime imports this room).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from neural_rmp.heads.controls import CONTROLS
+from neural_rmp.heads.depth import DEPTH, DEPTH_ALL
+from neural_rmp.heads.registry import (
+    ALWAYS_LABELLED,
+    agents,
+    from_config,
+    from_file,
+    get,
+    names,
+    register,
+    resolve,
+    unregister,
+)
+from neural_rmp.heads.rmp import RMP, RMP_OBSTACLE
+from neural_rmp.heads.spec import (
+    FIGURES,
+    METRIC_MODES,
+    CommandInputs,
+    Component,
+    HeadSpec,
+    LabelInputs,
+)
+
+for _spec in (RMP, RMP_OBSTACLE, DEPTH, DEPTH_ALL, CONTROLS):
+    register(_spec)
+
+
+def solve(spec: HeadSpec, expert, predicted: np.ndarray, steering: np.ndarray,
+          yaw_rate: np.ndarray, local_velocity: np.ndarray, waypoint: np.ndarray,
+          laser, metric: str = "raw") -> np.ndarray:
+    """[v̇ m/s², ψ̇ rad/s] (B, 2) from a head's prediction in label units (B, ...); robot-frame
+    odometry; ``laser`` = (cos, sin of the head's bearings, mount (x, y) m); ``metric``: see
+    :class:`CommandInputs`. Shared by the learned agents, the export's parity check, the gym
+    environment and the car's controller."""
+    if metric not in METRIC_MODES:
+        raise ValueError(f"metric must be one of {', '.join(METRIC_MODES)}; got {metric!r}")
+    inputs = CommandInputs(expert, steering, yaw_rate, local_velocity, waypoint, laser, metric)
+    return spec.command(inputs, predicted)
+
+
+__all__ = ["ALWAYS_LABELLED", "FIGURES", "METRIC_MODES", "CommandInputs", "Component",
+           "HeadSpec", "LabelInputs", "agents", "from_config", "from_file", "get", "names",
+           "register", "resolve", "solve", "unregister"]
