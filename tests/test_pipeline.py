@@ -11,6 +11,8 @@ from pathlib import Path
 import onnx
 import pytest
 
+from neural_rmp.config import ConfigError, compose
+
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -85,15 +87,26 @@ def test_main_job_reuses_complete_data(pipeline_run, tmp_path):
 
 
 @pytest.mark.parametrize("override, message", [
-    ("stages=[scenarios,fly]", "config key stages names unknown stage(s) ['fly']"),
-    ("heads=[rmp,steer]", "config key heads names unknown head(s) ['steer']"),
-    ("stages=[evaluate,export]", "config key stages: export needs the train stage"),
+    ("stages=[scenarios,fly]", "config key stages names unknown stage(s) ['fly']; known: "
+                               "['scenarios', 'data', 'train', 'evaluate', 'export']"),
+    ("heads=[rmp,steer]", "config key heads names unknown head(s) ['steer']; known: rmp, "
+                          "rmp_obstacle, depth, depth_all, controls"),
+    ("stages=[evaluate,export]", "config key stages: export needs the train stage (it exports "
+                                 "the checkpoints this run trains)"),
 ])
-def test_main_job_bad_stages_are_one_clear_line(tmp_path, override, message):
-    result = main_job(f"hydra.run.dir={tmp_path}", override, timeout=120)
+def test_main_job_bad_stages_are_one_config_error(override, message):
+    from neural_rmp.pipeline import check_stages
+
+    with pytest.raises(ConfigError) as error:
+        check_stages(compose("main", [override]))
+    assert str(error.value) == message
+
+
+def test_main_job_bad_stages_are_one_clear_line(tmp_path):
+    """The command itself: exit status 2 and the error as its last line, no traceback."""
+    result = main_job(f"hydra.run.dir={tmp_path}", "heads=[rmp,steer]", timeout=120)
     assert result.returncode == 2
-    assert result.stderr.strip().splitlines()[-1] == "error: " + message + (
-        "; known: ['scenarios', 'data', 'train', 'evaluate', 'export']" if "fly" in override
-        else "; known: rmp, rmp_obstacle, depth, depth_all, controls" if "steer" in override
-        else " (it exports the checkpoints this run trains)")
+    assert result.stderr.strip().splitlines()[-1] == (
+        "error: config key heads names unknown head(s) ['steer']; known: rmp, rmp_obstacle, "
+        "depth, depth_all, controls")
     assert "Traceback" not in result.stderr
