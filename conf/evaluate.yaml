@@ -25,7 +25,11 @@ seed: 0
 n_jobs: auto             # spaces evaluated in parallel processes (auto: every usable core;
                          # the same results for any count)
 plot_episodes: 12        # trajectories drawn per space
-video_episodes: 0        # the first K episodes per space filmed: film_SPACE_K.mp4 + rmps_SPACE.png
+video_episodes: 0        # the first K episodes per space recorded as record says
+record: mp4              # mp4: film_SPACE_K.mp4 + rmps_SPACE.png | mcap: episode_SPACE_K/, a ROS 2
+                         # bag in MCAP storage for Foxglove (map, TF, odometry, scan, camera,
+                         # path, waypoint, commands, RMP markers; with video_episodes=0 the first
+                         # episode) | both
 min_path_length: 3.0     # m between start and goal along the planned path
 start_heading: uniform   # uniform in [0, 2 pi) (the paper) | path (along the planned path) | behind
 slam_episodes: building  # SLAM maps: start/goal pairs drawn in the building each was made of,

@@ -54,15 +54,9 @@ from neural_rmp.ros2.messages import (
     stamp_s,
     to_robot,
     twist_steering,
+    typestore,
 )
 
-ACKERMANN_MSGS = {
-    "ackermann_msgs/msg/AckermannDrive": (
-        "float32 steering_angle\nfloat32 steering_angle_velocity\nfloat32 speed\n"
-        "float32 acceleration\nfloat32 jerk\n"),
-    "ackermann_msgs/msg/AckermannDriveStamped": (
-        "std_msgs/Header header\nackermann_msgs/AckermannDrive drive\n"),
-}
 IMAGE_TYPES = ("sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage")
 STILL = 0.05  # m/s below which a Twist command's steering is held
 
@@ -79,18 +73,6 @@ class BagTopics:
     path: str | None = "/plan"
     goal: str | None = None
     tolerance: float = 0.05  # s between a frame's stamp and a message's
-
-
-def typestore():
-    """ROS 2 Humble's standard messages plus ackermann_msgs."""
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
-    store = get_typestore(Stores.ROS2_HUMBLE)
-    types = {}
-    for name, text in ACKERMANN_MSGS.items():
-        types.update(get_types_from_msg(text, name))
-    store.register(types)
-    return store
 
 
 class Series:

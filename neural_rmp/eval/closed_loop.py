@@ -99,7 +99,9 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
     pairs = evaluation_episodes(cfg, space, scene)
     episodes = [spec for spec, joined in pairs if joined]
     params = scene.rollout_params
-    filmed = min(int(cfg.video_episodes), len(episodes)) if out_dir is not None else 0
+    record = recording(cfg)
+    wanted = int(cfg.video_episodes) or (1 if "mcap" in record else 0)
+    filmed = min(wanted, len(episodes)) if out_dir is not None else 0
     camera_params = (CameraParams(**loaded.cfg.data.camera) if loaded is not None
                      else CameraParams())  # the camera the network was trained with
     needs_camera = loaded is not None or filmed
@@ -117,9 +119,12 @@ def evaluate_space(space: Space, cfg: DictConfig, out_dir: Path | None, show_pro
         for result, guarded in zip(driven, getattr(agent, "guarded", ()), strict=False):
             result.guarded_steps = int(guarded)
     results = with_unreachable(pairs, driven, scene.off_map)
-    if film is not None:  # the film numbers the driven episodes
+    if film is not None and "mp4" in record:  # the film numbers the driven episodes
         write_films(film, space, driven, expert, camera_params, params.dt, out_dir,
                     str(cfg.agent))
+    if film is not None and "mcap" in record:
+        write_bags(film, space, driven, expert, camera_params, scene.laser_params, params.dt,
+                   out_dir)
     summary = summarise(results, params.dt)
     if out_dir is not None and cfg.plot_episodes > 0:
         from neural_rmp.viz.trajectories import episodes_figure
@@ -188,6 +193,31 @@ def write_films(film, space: Space, results, expert: Expert, camera: CameraParam
                         out_dir / f"rmps_{space.name}.png")
 
 
+RECORD = {"mp4": ("mp4",), "mcap": ("mcap",), "both": ("mp4", "mcap")}
+
+
+def recording(cfg: DictConfig) -> tuple[str, ...]:
+    """The formats ``record`` asks for the recorded episodes."""
+    value = str(cfg.get("record", "mp4"))
+    if value not in RECORD:
+        raise ConfigError(f"config key record must be one of {', '.join(RECORD)}; got {value!r}")
+    return RECORD[value]
+
+
+def write_bags(film, space: Space, results, expert: Expert, camera: CameraParams,
+               laser: LaserParams, dt: float, out_dir: Path) -> None:
+    """episode_SPACE_K/: each recorded episode as a ROS 2 bag in MCAP storage
+    (:mod:`neural_rmp.viz.mcap_episode`)."""
+    from neural_rmp.viz.mcap_episode import write_episode_mcap
+
+    for k, frames in film.frames.items():
+        if frames:
+            write_episode_mcap(out_dir / f"episode_{space.name}_{k}", frames, space.floorplan,
+                               results[k].spec.path, dt, laser.angles, laser.max_range,
+                               expert.vehicle.laser_mount, (camera.mount_x, 0.0),
+                               expert.vehicle.points)
+
+
 def evaluate_one(cfg: DictConfig, spaces: list[Space], out_dir: Path,
                  ckpt: str | None = None) -> dict:
     """One agent (one checkpoint) on all spaces: metrics.json, table.md, figures in out_dir."""
@@ -236,6 +266,7 @@ def evaluate(cfg: DictConfig) -> dict:
     spaces = resolve_spaces(OmegaConf.to_object(cfg.spaces) if not isinstance(cfg.spaces, str)
                             else cfg.spaces, map_conditioning(cfg.get("map_conditioning")))
     Expert.from_config(cfg)  # fail on a bad config before any work
+    recording(cfg)
     if str(cfg.rmp_metric) not in heads.METRIC_MODES:
         raise ConfigError(f"config key rmp_metric must be raw or psd; got {cfg.rmp_metric!r}")
     check_agent(cfg)

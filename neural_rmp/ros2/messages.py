@@ -8,6 +8,27 @@ import math
 
 import numpy as np
 
+ACKERMANN_MSGS = {
+    "ackermann_msgs/msg/AckermannDrive": (
+        "float32 steering_angle\nfloat32 steering_angle_velocity\nfloat32 speed\n"
+        "float32 acceleration\nfloat32 jerk\n"),
+    "ackermann_msgs/msg/AckermannDriveStamped": (
+        "std_msgs/Header header\nackermann_msgs/AckermannDrive drive\n"),
+}
+
+
+def typestore():
+    """rosbags' message classes: ROS 2 Humble's standard messages plus ackermann_msgs (needs
+    the ``rosbags`` package)."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    types = {}
+    for name, text in ACKERMANN_MSGS.items():
+        types.update(get_types_from_msg(text, name))
+    store.register(types)
+    return store
+
 
 class MessageError(ValueError):
     """A message whose contents cannot be used; the text says which field."""

@@ -33,7 +33,8 @@ PREDICTED, EXPERT = "tab:blue", "tab:red"
 class FilmFrame:
     """One step of a filmed car: image (H, W, 3) uint8; pose (x, y, θ) world; waypoint (2,),
     obstacles (M, 2) robot frame; RMPs as (accel (P, 2), metric (P, 2, 2)) or None;
-    controls [v̇, ψ̇]; speed m/s."""
+    controls [v̇, ψ̇]; speed m/s; the laser's ranges (beams,) m; steering rad; yaw rate
+    rad/s."""
 
     image: np.ndarray
     pose: np.ndarray
@@ -43,6 +44,9 @@ class FilmFrame:
     expert: tuple[np.ndarray, np.ndarray] | None
     controls: np.ndarray
     speed: float
+    ranges: np.ndarray | None = None
+    steering: float = 0.0
+    yaw_rate: float = 0.0
 
 
 def _subset(obs: Observation, rows: np.ndarray) -> Observation:
@@ -85,7 +89,8 @@ class EpisodeFilm:
             self.frames[int(obs.car_index[row])].append(FilmFrame(
                 obs.images[row].copy(), np.array([s.x[row], s.y[row], s.theta[row]]),
                 obs.waypoint[row].copy(), obs.obstacles[row].copy(), mine, theirs,
-                np.asarray(controls[row], float).copy(), float(s.speed[row])))
+                np.asarray(controls[row], float).copy(), float(s.speed[row]),
+                obs.ranges[row].copy(), float(s.steering[row]), float(s.yaw_rate[row])))
 
     def finish(self, episodes: np.ndarray, outcomes: list[str]) -> None:
         for k, outcome in zip(episodes, outcomes, strict=True):
