@@ -47,13 +47,26 @@ def test_record_mcap_writes_the_episode_as_a_bag_foxglove_reads(checkpoints, tmp
     assert (grid.info.width, grid.info.height) == space.floorplan.grid.shape[::-1]
     np.testing.assert_array_equal(grid.data.reshape(space.floorplan.grid.shape),
                                   space.floorplan.grid)
+    origin = grid.info.origin.position
+    assert (origin.x, origin.y) == pytest.approx(space.floorplan.origin[:2], abs=1e-12)
+    assert grid.info.resolution == pytest.approx(space.floorplan.resolution)
     first = messages["/tf"][0][1].transforms[0].transform
     start = json.loads((out / "metrics.json").read_text())["spaces"]["home_h1"]["rows"][0]
     assert first.translation.x == pytest.approx(start["start"][0], abs=1e-3)
     assert first.translation.y == pytest.approx(start["start"][1], abs=1e-3)
-    # the scan, the camera and the RMPs: the laser's beams, the trained camera, 12 points
+    # the scan is the rollout's: the laser cast again at the recorded first pose
+    from neural_rmp.rmp import CarState
+    from neural_rmp.scene import Scene
+
     scan = messages["/scan"][0][1]
     assert len(scan.ranges) == 50 and scan.angle_min == pytest.approx(np.deg2rad(-120))
+    yaw = 2 * np.arctan2(first.rotation.z, first.rotation.w)
+    with Scene.from_config(cfg, space).open() as world:
+        cast = world.laser.ranges(CarState.at_rest(np.array([first.translation.x]),
+                                                   np.array([first.translation.y]),
+                                                   np.array([yaw])))
+    np.testing.assert_allclose(scan.ranges, cast[0], rtol=1e-6, atol=1e-5)
+    # the camera and the RMPs: the trained camera, 12 control points
     image = cv2.imdecode(messages["/camera/image/compressed"][0][1].data, cv2.IMREAD_COLOR)
     assert image.shape[2] == 3 and image.shape[0] == 64
     for topic in ("/rmp/predicted", "/rmp/expert"):
@@ -73,7 +86,9 @@ def test_record_mcap_writes_the_episode_as_a_bag_foxglove_reads(checkpoints, tmp
         summary = reader.get_summary()
         schemas = {s.name for s in summary.schemas.values()}
         channels = {c.topic for c in summary.channels.values()}
-    assert channels == set(TOPICS)
+        per_channel = {summary.channels[k].topic: n for k, n in
+                       summary.statistics.channel_message_counts.items()}
+    assert channels == set(TOPICS) and per_channel == counts
     assert {"visualization_msgs/msg/MarkerArray", "nav_msgs/msg/OccupancyGrid",
             "tf2_msgs/msg/TFMessage"} <= schemas
 
