@@ -55,8 +55,7 @@ def test_every_experiment_composes_and_builds(experiment, head):
     cfg = compose("train", [f"experiment={experiment}", f"model={head}"])
     assert cfg.model.net.head == head and cfg.name == f"{experiment}_{head}"
     net = build_net(cfg)
-    # the cpu experiments' depth head sees the full circle (model.net.depth_sector: all)
-    full_circle = head == "depth" and experiment in ("cpu", "cpu_e6")
+    full_circle = head == "depth" and experiment in ("cpu", "cpu_e6")  # depth_sector: all
     assert net.head == ("depth_all" if full_circle else head)
     height, width, _ = camera_image_shape(cfg.data.camera)
     batch = {"image": torch.zeros(2, 3, height, width, dtype=torch.uint8),
