@@ -14,7 +14,7 @@ import numpy as np
 
 from neural_rmp import heads
 from neural_rmp.geometry2d import beam_end_points
-from neural_rmp.rmp.expert import Expert, ExpertOutput
+from neural_rmp.rmp.expert import Expert
 
 
 class Labeller:
@@ -52,11 +52,6 @@ class Labeller:
         scan_valid = np.broadcast_to(True if self.scan_in_view is None else self.scan_in_view,
                                      batch["scan"].shape)
         return points, np.concatenate((scan_valid, valid), axis=1)
-
-    def decide(self, batch: dict[str, np.ndarray]) -> ExpertOutput:
-        obstacles, mask = self.obstacles(batch)
-        return self.expert.solve(batch["steering"], batch["yaw_rate"], batch["local_velocity"],
-                                 obstacles, batch["waypoint"], mask)
 
     def __call__(self, batch: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         obstacles, mask = self.obstacles(batch)

@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 METRIC_MODES = ("raw", "psd")  # per-point RMP heads' predicted metrics: as they are | PSD-projected
-FIGURES = ("point_rmps", "ranges", "bars")  # how viz draws a label: per-point RMPs (P, 5),
-# ranges over bearings (beams,), or one bar per component
+# how viz draws a label: per-point RMPs (P, 5), ranges over bearings (beams,), a bar per component
+FIGURES = ("point_rmps", "ranges", "bars")
 
 
 @dataclass(frozen=True)
