@@ -1,7 +1,8 @@
 """Planned manoeuvres (rollout.recovery=maneuver): the footprint grown by a margin, the target
 pose on the path, a plan that replays without touching anything and ends on the path headed
 along it, no plan for a car boxed in, and a bend too tight for one sweep that the default
-recoveries never pass and the planned manoeuvre takes from every start."""
+recoveries never pass and the planned manoeuvre takes from every start, for the expert and for
+a learned agent."""
 
 from __future__ import annotations
 
@@ -191,3 +192,48 @@ def test_a_planned_step_is_cut_short_only_by_the_hold_check_when_the_step_itself
     else:  # the plan's own step, and the plan goes on
         assert controls[0] == pytest.approx(plan[0]) and not state.due[0]
         assert state.plan_step[0] == 1 and state.backing[0] == len(plan)
+
+
+
+
+def perfect_rmp_agent(world):
+    """An rmp head's learned agent whose network predicts the expert's own RMPs for what it
+    sees (the labels it was trained on), solved by the head as any prediction is."""
+    from neural_rmp.agents.learned import LearnedAgent
+    from neural_rmp.rmp.packed import pack_rmp
+
+    teacher = world.expert_agent()
+
+    class Agent(LearnedAgent):
+        needs_images = False  # its "network" reads the laser, not the camera
+
+        def reset(self, cars: int) -> None:
+            super().reset(cars)
+            teacher.reset(cars)
+
+        def predict(self, obs):
+            inputs = teacher.inputs(obs)
+            decision = teacher.expert.solve_state(obs.state, inputs.obstacles, inputs.waypoint,
+                                                  inputs.mask)
+            return pack_rmp(decision.accel, decision.metric)
+
+    return Agent(None, "rmp", world.expert, world.laser_params.angles,
+                 world.expert.vehicle.laser_mount)
+
+
+@pytest.mark.parametrize("recovery, reached", [("none", 0), ("maneuver", 3)])
+def test_a_learned_agent_with_planned_maneuvers_escapes_the_tight_bend(tmp_path, recovery,
+                                                                        reached):
+    """The rollout plans the manoeuvre on the map whoever drives: a learned rmp agent (its
+    prediction the expert's RMP labels, solved by its head) is stuck at the bend without it and
+    takes the bend with it, as the expert does above."""
+    scene = _world(tmp_path, f"rollout.recovery={recovery}")
+    goal = np.array([4.0, sum(CHANNEL) / 2])
+    starts = [(0.8, 1.0, np.pi / 2 - 0.2), (0.9, 1.0, np.pi / 2), (1.0, 1.0, np.pi / 2 + 0.2)]
+    specs = [EpisodeSpec(s, tuple(goal), scene.planner.plan(np.array(s[:2]), goal))
+             for s in starts]
+    with scene.open() as world:
+        results = world.rollout.run(perfect_rmp_agent(world), specs)
+    outcomes = [r.outcome for r in results]
+    assert outcomes.count("reached") == reached, outcomes
+    assert "collision" not in outcomes
