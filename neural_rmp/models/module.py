@@ -71,13 +71,23 @@ class NavigationModule(L.LightningModule):
         error = (fitting_net(batch) - self.net.normalise(batch[self.net.label_key].float())) ** 2
         error = error.reshape(len(error), -1, error.shape[-1]) if error.ndim > 2 else \
             error.reshape(len(error), 1, -1)
-        spec = self.net.spec
-        parts = {c.name: error[..., c.slice].sum(dim=(1, 2)).mean() for c in spec.components}
-        weights = spec.component_weights(error.shape[-1])
-        if (weights != 1.0).any():  # the paper's plain sum when every weight is 1
-            error = error * torch.as_tensor(weights, dtype=error.dtype, device=error.device)
+        parts = {c.name: error[..., c.slice].sum(dim=(1, 2)).mean()
+                 for c in self.net.spec.components}
+        weights = self._loss_weights(error.shape[-1])
+        if weights is not None:
+            error = error * weights.to(dtype=error.dtype, device=error.device)
         parts["loss"] = error.sum(dim=(1, 2)).mean()
         return parts
+
+    def _loss_weights(self, width: int) -> torch.Tensor | None:
+        """The head's per-entry loss weights (width,), made once; None when every weight is 1
+        (the paper's plain sum)."""
+        cached = self.__dict__.get("_weights")
+        if cached is None or cached[0] != width:
+            weights = self.net.spec.component_weights(width)
+            cached = (width, None if (weights == 1.0).all() else torch.as_tensor(weights))
+            self.__dict__["_weights"] = cached
+        return cached[1]
 
     def training_step(self, batch, batch_idx: int) -> torch.Tensor:
         parts = self.losses(batch)
