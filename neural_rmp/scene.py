@@ -71,17 +71,22 @@ class Scene:
         """From a composed config; ``rollout_overrides`` replace ``rollout`` keys
         (e.g. ``max_steps``, ``record``)."""
         expert = Expert.from_config(cfg) if expert is None else expert
-        params = PlannerParams.from_config(cfg.planner)
-        if space.conditioning is not None and space.layout is None:  # a ROS or SLAM map
-            params = space.conditioning.planner_params(params)
-        planner = Planner(space.floorplan, params)
         try:
             laser = LaserParams(**cfg.laser)
         except (TypeError, ValueError) as exc:
             raise ConfigError(f"config group laser: {exc} (in {group_file('laser', 'default')}"
                               " or its overrides)") from None
-        return cls(space, expert, planner, laser,
-                   RolloutParams.from_config(cfg.rollout, **rollout_overrides))
+        return cls.build(space, expert, PlannerParams.from_config(cfg.planner), laser,
+                         RolloutParams.from_config(cfg.rollout, **rollout_overrides))
+
+    @classmethod
+    def build(cls, space: Space, expert: Expert, planner: PlannerParams, laser: LaserParams,
+              rollout: RolloutParams) -> Scene:
+        """From the parts themselves; a ROS or SLAM map's conditioning adjusts ``planner``
+        (its inflation follows the map's resolution and artefacts)."""
+        if space.conditioning is not None and space.layout is None:  # a ROS or SLAM map
+            planner = space.conditioning.planner_params(planner)
+        return cls(space, expert, Planner(space.floorplan, planner), laser, rollout)
 
     def episodes(self, count: int, seed: int, min_path_length: float = 3.0,
                  heading: str = "uniform", clearance: float | None = None) -> list[EpisodeSpec]:

@@ -2,11 +2,13 @@
 
     import gymnasium as gym
     import neural_rmp.gym
-    env = gym.make("neural_rmp/Navigate-v0", space="home_01")
+    env = gym.make("neural_rmp/Navigate-v0", map="home_01", vehicle="minirccar")
     envs = gym.make_vec("neural_rmp/Navigate-v0", num_envs=8,
                         vectorization_mode="vector_entry_point")   # one world, 8 cars
 
-See :mod:`neural_rmp.gym.env` (observation, action, reward, end rules) and
+See :mod:`neural_rmp.gym.env` (arguments, observation, action, end rules),
+:mod:`neural_rmp.gym.parts` (the simulator from plain arguments),
+:mod:`neural_rmp.gym.rewards` (the reward's named terms) and
 :mod:`neural_rmp.gym.vector` (the batched form).
 """
 

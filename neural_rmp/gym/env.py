@@ -2,9 +2,19 @@
 
     import gymnasium as gym
     import neural_rmp.gym  # registers the environment
-    env = gym.make("neural_rmp/Navigate-v0", space="home_01", render_mode="rgb_array")
+    env = gym.make("neural_rmp/Navigate-v0", map="home_01", vehicle="minirccar",
+                   camera={"width": 64, "height": 64}, episodes=200, render_mode="rgb_array")
     obs, info = env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+
+Construction (plain arguments, all with defaults; :class:`Navigation`): ``map`` a space name
+(conf/spaces.yaml) or a ROS map .yaml path; ``vehicle``, ``expert``, ``planner``, ``laser``,
+``rollout`` each an object, a mapping of keys over the default or a preset name
+(:mod:`neural_rmp.gym.parts`; ``parts_from_config(cfg)`` fills them from a Hydra config);
+``camera`` CameraParams or its keys; ``episodes`` None (each reset draws a start and goal from
+the environment's generator), a count (the evaluation protocol's pairs of the space for
+``episode_seed``, as ``evaluate.py`` draws them on a space of its own, walked in order and
+round again) or a list of :class:`EpisodeSpec`.
 
 Observation (a dict; ``observations`` selects the keys): ``image`` the car's camera (H, W, 3)
 uint8 RGB; ``scan`` the laser ranges (beams,) m; ``odometry`` [speed m/s, steering ψ rad, yaw
@@ -14,19 +24,20 @@ Action: ``action="controls"`` [forward acceleration v̇ m/s², steering rate ψ�
 the box), or the name of a registered head (:mod:`neural_rmp.heads`), whose prediction is the
 action and whose own solve turns it into [v̇, ψ̇]: ``action="rmp"`` is the expert's RMP action
 space, per control point (P, 5) a desired acceleration (ẍ, ÿ) m/s² and its metric's upper
-triangle (m11, m12, m22), with the expert config's extra RMPs combined in, pulled back and
-solved exactly as the rmp head's prediction is; ``action="depth"`` a scan.
+triangle (m11, m12, m22), with the expert's extra RMPs combined in, pulled back and solved
+exactly as the rmp head's prediction is; ``action="depth"`` a scan.
 
-Reward: ``progress`` × the decrease of the distance to the goal along the planned path (m),
-``step`` each step, ``collision`` on a collision, ``reached`` on reaching the goal. Terminated
-on reached or collision; truncated when stuck (no progress for ``rollout.stuck_time``) or at
+Reward: a weighted sum of named terms (:mod:`neural_rmp.gym.rewards`; by default ``progress``
+× the decrease of the distance to the goal along the planned path (m), ``collision`` and
+``reached`` on those ends), each step's terms in ``info["reward_terms"]``. Terminated on reached
+or collision; truncated when stuck (no progress for ``rollout.stuck_time``) or at
 ``rollout.max_steps``: the rollout's own end rules. ``render_mode="rgb_array"``: a top-down
 picture of the map, the path, the goal, the laser end points and the car.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from contextlib import ExitStack
 from typing import Any, ClassVar
 
@@ -35,38 +46,35 @@ import numpy as np
 from gymnasium import spaces as gspaces
 
 from neural_rmp import heads
-from neural_rmp.config import LABELLING_EXPERT, ConfigError, compose
+from neural_rmp.config import ConfigError
+from neural_rmp.gym.parts import build_parts, camera_params
 from neural_rmp.gym.render import TopDown
-from neural_rmp.gym.slots import CarSlots
+from neural_rmp.gym.rewards import Reward, StepRecord
+from neural_rmp.gym.slots import CarSlots, StepOutcome
 from neural_rmp.rollout import Observation
 from neural_rmp.scene import Scene
 from neural_rmp.sim.episodes import EpisodeSpec
 from neural_rmp.sim.sensors import CameraParams
-from neural_rmp.sim.spaces import map_conditioning, resolve_spaces
+from neural_rmp.sim.spaces import Space, resolve_spaces
 
 OBSERVATIONS = ("image", "scan", "odometry", "waypoint")
 COMMAND = "controls"  # the action that is the command itself; any other names a head
 MAX_SPEED, MAX_YAW_RATE, MAX_WAYPOINT = 10.0, 50.0, 100.0  # m/s, rad/s, m: observation bounds
-DEFAULT_REWARD = {"progress": 1.0, "step": 0.0, "collision": -10.0, "reached": 10.0}
-
-
-def reward_weights(reward: dict[str, float] | None) -> dict[str, float]:
-    """The reward's weights: the defaults with ``reward``'s entries replaced."""
-    weights = dict(DEFAULT_REWARD)
-    for key, value in (reward or {}).items():
-        if key not in weights:
-            raise ConfigError(f"reward key {key!r} is not one of {', '.join(weights)}")
-        weights[key] = float(value)
-    return weights
 
 
 class Navigation:
     """What the single and the vector environment share: the space's scene, an open world
-    with ``cars`` cars, the spaces of one car's observation and action, and the conversions."""
+    with ``cars`` cars, the spaces of one car's observation and action, the episodes and the
+    conversions. Every argument but ``cars`` is an environment's keyword (module docstring);
+    ``space`` is another name for ``map``."""
 
-    def __init__(self, space: str, cars: int, overrides: Sequence[str],
-                 observations: Sequence[str], action: str, camera: dict | None,
-                 max_accel: float, start_heading: str, min_path_length: float) -> None:
+    def __init__(self, cars: int = 1, map: str | Space = "home_01", vehicle: Any = None,
+                 expert: Any = None, planner: Any = None, laser: Any = None,
+                 rollout: Any = None, camera: CameraParams | Mapping | None = None,
+                 episodes: int | Sequence[EpisodeSpec] | None = None, episode_seed: int = 0,
+                 observations: Sequence[str] = OBSERVATIONS, action: str = COMMAND,
+                 max_accel: float = 10.0, start_heading: str = "uniform",
+                 min_path_length: float = 3.0, space: str | Space | None = None) -> None:
         unknown = [o for o in observations if o not in OBSERVATIONS]
         if unknown or not observations:
             raise ConfigError(f"observations must be some of {', '.join(OBSERVATIONS)}; "
@@ -74,15 +82,19 @@ class Navigation:
         if action != COMMAND and action not in heads.names():
             raise ConfigError(f"action must be one of {', '.join([COMMAND, *heads.names()])}; "
                               f"got {action!r}")
-        cfg = compose("evaluate", [*LABELLING_EXPERT, *overrides])
-        [where] = resolve_spaces([space], map_conditioning(cfg.get("map_conditioning")))
-        self.scene = Scene.from_config(cfg, where, record=False)
+        where = space if space is not None else map
+        if not isinstance(where, Space):
+            [where] = resolve_spaces([str(where)])
+        parts = build_parts(vehicle, expert, planner, laser, rollout)
+        self.scene = Scene.build(where, parts.expert, parts.planner, parts.laser, parts.rollout)
         self.expert = self.scene.expert
         self.observations = tuple(observations)
         self.action = action
-        self.camera_params = CameraParams(**(camera or {}))
+        self.camera_params = camera_params(camera)
         self.start_heading = start_heading
         self.min_path_length = float(min_path_length)
+        self.fixed_episodes = self._episodes(episodes, int(episode_seed))
+        self._next_episode = 0
         self._stack = ExitStack()
         camera_needed = "image" in self.observations
         self.world = self._stack.enter_context(
@@ -116,8 +128,28 @@ class Navigation:
             self.action_space = gspaces.Box(-high, high)
         self.topdown = TopDown(where.floorplan, vehicle)
 
-    def draw_episode(self, rng: np.random.Generator) -> EpisodeSpec:
-        """A start/goal pair of the space from ``rng`` (the protocol's rules)."""
+    def _episodes(self, episodes: int | Sequence[EpisodeSpec] | None, seed: int
+                  ) -> list[EpisodeSpec] | None:
+        if episodes is None:
+            return None
+        if isinstance(episodes, (int, np.integer)) and not isinstance(episodes, bool):
+            if episodes < 1:
+                raise ConfigError(f"episodes must be at least 1, got {episodes}")
+            return self.scene.episodes(int(episodes), seed, self.min_path_length,
+                                       self.start_heading)
+        listed = list(episodes)
+        if not listed or not all(isinstance(e, EpisodeSpec) for e in listed):
+            raise ConfigError("episodes must be None, a count or a non-empty list of "
+                              "EpisodeSpec")
+        return listed
+
+    def next_episode(self, rng: np.random.Generator) -> EpisodeSpec:
+        """The next of the fixed episodes (round again after the last), or a start/goal pair
+        of the space drawn from ``rng`` (the protocol's rules)."""
+        if self.fixed_episodes is not None:
+            episode = self.fixed_episodes[self._next_episode % len(self.fixed_episodes)]
+            self._next_episode += 1
+            return episode
         seed = int(rng.integers(2**31 - 1))
         return self.scene.episodes(1, seed, self.min_path_length, self.start_heading)[0]
 
@@ -147,11 +179,16 @@ class Navigation:
         return heads.solve(self.head, self.expert, actions, state.steering, state.yaw_rate,
                            velocity, obs.waypoint, self.head_laser)
 
-    def rewards(self, weights: dict[str, float], before: np.ndarray, after: np.ndarray,
-                outcome: np.ndarray) -> np.ndarray:
-        return (weights["progress"] * (before - after) + weights["step"]
-                + weights["collision"] * (outcome == "collision")
-                + weights["reached"] * (outcome == "reached"))
+    def step(self, actions: np.ndarray, reward: Reward, hold: np.ndarray | None = None
+             ) -> tuple[StepOutcome, Observation, np.ndarray, dict[str, np.ndarray]]:
+        """Step every running car by its action: the slots' outcome, what the cars sense
+        after, their rewards (B,) and each reward term's values."""
+        controls = self.controls(actions, self.slots.last)
+        result = self.slots.advance(controls, hold=hold)
+        obs = self.slots.observe("image" in self.observations)
+        rewards, terms = reward(StepRecord(result.distance_before, result.distance_after,
+                                           result.outcome, controls, obs))
+        return result, obs, rewards, terms
 
     def close(self) -> None:
         self._stack.close()
@@ -162,20 +199,17 @@ class NavigateEnv(gymnasium.Env):
 
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 10}
 
-    def __init__(self, space: str = "home_01", observations: Sequence[str] = OBSERVATIONS,
-                 action: str = "controls", reward: dict[str, float] | None = None,
-                 overrides: Sequence[str] = (), camera: dict | None = None,
-                 max_accel: float = 10.0, start_heading: str = "uniform",
-                 min_path_length: float = 3.0, render_mode: str | None = None) -> None:
-        """``space``: a space name (conf/spaces.yaml) or a ROS map .yaml; ``overrides``: Hydra
-        overrides of the evaluation config (vehicle, expert, planner, rollout, laser), on top of
-        the expert that labels the training data (expert=default);
-        ``camera``: CameraParams keys; ``max_accel`` m/s² bounds the controls action."""
+    def __init__(self, reward: Mapping[str, Any] | None = None,
+                 render_mode: str | None = None, **options: Any) -> None:
+        """``reward``: term weights (:mod:`neural_rmp.gym.rewards`); ``options``: the
+        keywords of :class:`Navigation` (``map``, ``vehicle``, ``expert``, ``planner``,
+        ``laser``, ``rollout``, ``camera``, ``episodes``, ``episode_seed``, ``observations``,
+        ``action``, ``max_accel`` m/s² bounding the controls action, ``start_heading``,
+        ``min_path_length`` m)."""
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(f"render_mode must be None or 'rgb_array'; got {render_mode!r}")
-        self.nav = Navigation(space, 1, overrides, observations, action, camera, max_accel,
-                              start_heading, min_path_length)
-        self.weights = reward_weights(reward)
+        self.reward = Reward(reward)
+        self.nav = Navigation(1, **options)
         self.observation_space = self.nav.observation_space
         self.action_space = self.nav.action_space
         self.render_mode = render_mode
@@ -188,32 +222,28 @@ class NavigateEnv(gymnasium.Env):
         return self.nav.slots
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """A new episode: ``options={"episode": EpisodeSpec}`` drives that one, else a start
-        and goal drawn from the environment's generator."""
+        """A new episode: ``options={"episode": EpisodeSpec}`` drives that one, else the next
+        of the environment's episodes (or one drawn from its generator)."""
         super().reset(seed=seed)
-        episode = (options or {}).get("episode") or self.nav.draw_episode(self.np_random)
+        episode = (options or {}).get("episode") or self.nav.next_episode(self.np_random)
         self.slots.start(0, episode)
         self._ended = False
         for policy in self._policies:
             policy.restart(0)
         obs = self.slots.observe("image" in self.nav.observations)
-        return self.nav.observation(obs, 0), self._info("", episode)
+        return self.nav.observation(obs, 0), {**self._info("", episode), "reward_terms": {}}
 
     def step(self, action):
         if self._ended:
             raise RuntimeError("the episode has ended: call reset()")
-        before = self.slots.last
-        controls = self.nav.controls(np.asarray(action)[None], before)
-        result = self.slots.advance(controls)
+        result, obs, rewards, terms = self.nav.step(np.asarray(action)[None], self.reward)
         outcome = str(result.outcome[0])
-        reward = float(self.nav.rewards(self.weights, result.distance_before,
-                                        result.distance_after, result.outcome)[0])
-        obs = self.slots.observe("image" in self.nav.observations)
         self._ended = bool(outcome)
         terminated = outcome in ("reached", "collision")
         truncated = outcome in ("stuck", "timeout")
-        return (self.nav.observation(obs, 0), reward, terminated, truncated,
-                self._info(outcome, self.slots.episodes[0]))
+        info = {**self._info(outcome, self.slots.episodes[0]),
+                "reward_terms": {k: float(v[0]) for k, v in terms.items()}}
+        return self.nav.observation(obs, 0), float(rewards[0]), terminated, truncated, info
 
     def _info(self, outcome: str, episode: EpisodeSpec) -> dict[str, Any]:
         return {"outcome": outcome, "episode_steps": int(self.slots.steps[0]),

@@ -20,13 +20,14 @@ from neural_rmp.gym import ENV_ID
 def drive_episodes(space: str, episodes: int, seed: int) -> dict[str, list[str]]:
     """Outcomes of the expert on ``episodes`` episodes of ``space`` (evaluate.py's draw for
     ``seed``): through the gymnasium environment, and by the rollout engine directly."""
-    env = gym.make(ENV_ID, space=space, observations=["scan", "odometry", "waypoint"])
+    env = gym.make(ENV_ID, map=space, observations=["scan", "odometry", "waypoint"],
+                   episodes=episodes, episode_seed=seed)
     nav = env.unwrapped.nav
-    specs = nav.scene.episodes(episodes, seed, nav.min_path_length, nav.start_heading)
+    specs = nav.fixed_episodes
     policy = env.unwrapped.expert_policy()
     through_env = []
-    for spec in tqdm(specs, desc=f"{space} (gymnasium)", unit="episode"):
-        obs, info = env.reset(options={"episode": spec})
+    for _ in tqdm(specs, desc=f"{space} (gymnasium)", unit="episode"):
+        obs, info = env.reset()
         while True:
             obs, _, terminated, truncated, info = env.step(policy(obs))
             if terminated or truncated:

@@ -5,14 +5,15 @@ starts a new episode on the next step (gymnasium's next-step autoreset)."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space, concatenate, create_empty_array
 
-from neural_rmp.gym.env import OBSERVATIONS, ExpertPolicy, Navigation, reward_weights
+from neural_rmp.gym.env import ExpertPolicy, Navigation
+from neural_rmp.gym.rewards import Reward
 
 
 class NavigateVectorEnv(VectorEnv):
@@ -21,16 +22,13 @@ class NavigateVectorEnv(VectorEnv):
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array"],
                                 "autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 8, space: str = "home_01",
-                 observations: Sequence[str] = OBSERVATIONS, action: str = "controls",
-                 reward: dict[str, float] | None = None, overrides: Sequence[str] = (),
-                 camera: dict | None = None, max_accel: float = 10.0,
-                 start_heading: str = "uniform", min_path_length: float = 3.0,
-                 render_mode: str | None = None) -> None:
+    def __init__(self, num_envs: int = 8, reward: Mapping[str, Any] | None = None,
+                 render_mode: str | None = None, **options: Any) -> None:
+        """``options``: the single environment's keywords (:class:`Navigation`); with fixed
+        ``episodes`` the cars take them in turn as they start."""
         self.num_envs = int(num_envs)
-        self.nav = Navigation(space, self.num_envs, overrides, observations, action, camera,
-                              max_accel, start_heading, min_path_length)
-        self.weights = reward_weights(reward)
+        self.nav = Navigation(self.num_envs, **options)
+        self.reward = Reward(reward)
         self.single_observation_space = self.nav.observation_space
         self.single_action_space = self.nav.action_space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -45,13 +43,12 @@ class NavigateVectorEnv(VectorEnv):
 
     def _start(self, cars: np.ndarray, episodes: list | None) -> None:
         for k, car in enumerate(cars):
-            episode = episodes[k] if episodes else self.nav.draw_episode(self.np_random)
+            episode = episodes[k] if episodes else self.nav.next_episode(self.np_random)
             self.slots.start(int(car), episode)
         for policy in self._policies:
             policy.restart(cars)
 
-    def _observations(self):
-        obs = self.slots.observe("image" in self.nav.observations)
+    def _observations(self, obs):
         items = [self.nav.observation(obs, i) for i in range(self.num_envs)]
         out = create_empty_array(self.single_observation_space, self.num_envs)
         return concatenate(self.single_observation_space, items, out)
@@ -62,23 +59,22 @@ class NavigateVectorEnv(VectorEnv):
         super().reset(seed=seed)
         self._start(np.arange(self.num_envs), (options or {}).get("episodes"))
         self._restart[:] = False
-        return self._observations(), self._infos(np.array([""] * self.num_envs, object))
+        obs = self.slots.observe("image" in self.nav.observations)
+        return self._observations(obs), self._infos(np.array([""] * self.num_envs, object))
 
     def step(self, actions):
         if self._restart.any():  # next-step autoreset: these cars start new episodes
             self._start(np.flatnonzero(self._restart), None)
         restarted = self._restart.copy()
-        controls = self.nav.controls(actions, self.slots.last)
-        result = self.slots.advance(controls, hold=restarted)  # a reset step does not move
-        rewards = self.nav.rewards(self.weights, result.distance_before,
-                                   result.distance_after, result.outcome)
-        rewards[restarted] = 0.0
+        result, obs, rewards, terms = self.nav.step(actions, self.reward, hold=restarted)
+        rewards[restarted] = 0.0  # a reset step does not move
         outcome = result.outcome
         terminated = np.isin(outcome, ("reached", "collision"))
         truncated = np.isin(outcome, ("stuck", "timeout"))
         self._restart = terminated | truncated
-        return (self._observations(), rewards.astype(np.float64), terminated, truncated,
-                self._infos(outcome))
+        info = self._infos(outcome)
+        info["reward_terms"] = {k: np.where(restarted, 0.0, v) for k, v in terms.items()}
+        return self._observations(obs), rewards.astype(np.float64), terminated, truncated, info
 
     def _infos(self, outcome: np.ndarray) -> dict[str, Any]:
         return {"outcome": outcome.astype(str), "episode_steps": self.slots.steps.copy(),
