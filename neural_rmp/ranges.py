@@ -160,6 +160,7 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     ("model.module.weight_decay", NONNEGATIVE),
     ("model.module.gamma", Range(low=0, high=1, low_open=True)),
     ("model.module.step_size", count(1)),
+    ("model.module.warmup", Range(low=0, high=1, low_open=True, high_open=True)),
     ("model.module.log_images_every", count(0)),
     ("model.net.encoder", count(1)),
     ("model.net.hidden", count(1)),

@@ -27,7 +27,7 @@ from neural_rmp.training.dagger import Schedule, check_dagger, rounds_within_cap
 from neural_rmp.training.run import train
 
 ROOT = Path(__file__).resolve().parents[1]
-EXPERIMENTS = ("smoke", "demo", "cpu", "cpu_e6", "cpu_faithful", "paper")
+EXPERIMENTS = ("smoke", "demo", "cpu", "cpu_e6", "cpu_onecycle", "cpu_faithful", "paper")
 HEADS = ("rmp", "depth", "controls")
 
 
@@ -55,7 +55,8 @@ def test_every_experiment_composes_and_builds(experiment, head):
     cfg = compose("train", [f"experiment={experiment}", f"model={head}"])
     assert cfg.model.net.head == head and cfg.name == f"{experiment}_{head}"
     net = build_net(cfg)
-    full_circle = head == "depth" and experiment in ("cpu", "cpu_e6")  # depth_sector: all
+    rear = experiment in ("cpu", "cpu_e6", "cpu_onecycle")
+    full_circle = head == "depth" and rear  # depth_sector: all
     assert net.head == ("depth_all" if full_circle else head)
     height, width, _ = camera_image_shape(cfg.data.camera)
     batch = {"image": torch.zeros(2, 3, height, width, dtype=torch.uint8),
@@ -63,7 +64,6 @@ def test_every_experiment_composes_and_builds(experiment, head):
              "yaw_rate": torch.zeros(2)}
     with torch.no_grad():
         assert net.eval()(batch).shape == (2, *net.label_shape)
-    rear = experiment in ("cpu", "cpu_e6")
     assert net.views == (2 if rear else 1)  # the rear view: cpu; faithful: front
     if head == "depth":  # cpu: the full circle, as the rear view sees; faithful: the scan
         assert net.label_shape == ((75,) if rear else (50,))
@@ -74,6 +74,11 @@ def test_every_experiment_composes_and_builds(experiment, head):
         assert cfg.model.module.gamma == short.model.module.gamma
         assert cfg.data.dir == short.data.dir
         assert cfg.model.module.channels_last and not short.model.module.channels_last
+    if experiment == "cpu_onecycle":  # experiment=cpu's data and network, half the epochs
+        long = compose("train", ["experiment=cpu", f"model={head}"])
+        assert cfg.data.dir == long.data.dir and cfg.model.net == long.model.net
+        assert cfg.trainer.max_epochs * 2 == long.trainer.max_epochs
+        assert cfg.model.module.schedule == "onecycle" and long.model.module.schedule == "step"
     if experiment == "cpu_faithful":  # its row was trained on the 6-epoch schedule
         assert cfg.trainer.max_epochs == compose("train", ["experiment=cpu_e6"]).trainer.max_epochs
     size = height
@@ -398,3 +403,36 @@ def test_full_circle_depth_head_trains_drives_and_exports(tmp_path, base_data):
     with pytest.raises(ConfigError, match=r"depth_all label needs expert.rear_sensing=map"):
         train(smoke_cfg(tmp_path, base_data, "model=depth_all", "expert.rear_sensing=none",
                         name="no_rear"))
+
+
+class StepRates(L.Callback):
+    """The optimiser's learning rate at every training step."""
+
+    def __init__(self) -> None:
+        self.rates: list[float] = []
+
+    def on_train_batch_start(self, trainer, pl_module, batch, batch_idx) -> None:
+        self.rates.append(trainer.optimizers[0].param_groups[0]["lr"])
+
+
+@pytest.mark.parametrize("schedule", ["step", "onecycle", "cosine"])
+def test_learning_rate_schedules_follow_their_shapes(tmp_path, base_data, schedule):
+    rates = StepRates()
+    train(smoke_cfg(tmp_path, base_data, f"model.module.schedule={schedule}",
+                    "model.module.lr=1e-3", "model.module.warmup=0.25",
+                    "trainer.limit_train_batches=8", "trainer.max_epochs=2",
+                    "dagger.enabled=false", name=schedule), extra_callbacks=[rates])
+    lr = np.array(rates.rates)
+    assert len(lr) == 16
+    if schedule == "step":  # constant within an epoch, times gamma at the next
+        np.testing.assert_allclose(lr, [1e-3] * 8 + [0.7e-3] * 8)
+    elif schedule == "onecycle":  # up from lr/25 to the peak at a quarter, then down
+        assert lr[0] == pytest.approx(1e-3 / 25)
+        assert int(np.argmax(lr)) in (3, 4) and lr.max() == pytest.approx(1e-3, rel=0.05)
+        assert (np.diff(lr[:4]) > 0).all() and (np.diff(lr[4:]) < 0).all()
+        assert lr[-1] < 0.05e-3
+    else:  # from lr falling every step, toward lr/1000 at the end
+        assert lr[0] == pytest.approx(1e-3) and (np.diff(lr) < 0).all()
+        assert lr[-1] < 0.02e-3
+    with pytest.raises(Exception, match="schedule must be one of step, onecycle, cosine"):
+        train(smoke_cfg(tmp_path, base_data, "model.module.schedule=linear", name="bad"))

@@ -21,6 +21,10 @@ module:
   _target_: neural_rmp.models.module.NavigationModule
   lr: 3.0e-4                # Adam (the authors' conventions)
   weight_decay: 0.0
+  schedule: step            # step (StepLR below, the authors') | onecycle (per step: up to the
+                            # peak lr over the warmup share, then down) | cosine (per step, lr
+                            # down to lr/1000 by the last step)
+  warmup: 0.3               # onecycle: share of all steps rising to the peak lr
   step_size: 1              # StepLR: every epoch ...
   gamma: 0.7                # ... times 0.7
   log_images_every: 1       # epochs between TensorBoard prediction pictures

@@ -22,6 +22,8 @@ import torch
 
 from neural_rmp.models.network import NavigationNet
 
+SCHEDULES = ("step", "onecycle", "cosine")
+
 
 class NonFiniteLossError(FloatingPointError):
     """The loss became NaN or infinite."""
@@ -31,7 +33,17 @@ class NavigationModule(L.LightningModule):
     def __init__(self, net: NavigationNet, lr: float = 3e-4, weight_decay: float = 0.0,
                  step_size: int = 1, gamma: float = 0.7, log_images_every: int = 1,
                  image_samples: int = 6, channels_last: bool = False,
-                 compile: bool = False, precision: str = "fp32") -> None:
+                 compile: bool = False, precision: str = "fp32", schedule: str = "step",
+                 warmup: float = 0.3) -> None:
+        """``schedule``: ``step`` (StepLR: ``lr`` times ``gamma`` every ``step_size`` epochs),
+        ``onecycle`` (per step, up from lr/25 to the peak ``lr`` over the first ``warmup``
+        share of all steps, then cosine down to lr/10⁴) or ``cosine`` (per step, from ``lr``
+        down to lr/10³ by the last step)."""
+        if schedule not in SCHEDULES:
+            raise ValueError(f"model.module.schedule must be one of {', '.join(SCHEDULES)}, "
+                             f"got {schedule!r}")
+        if not 0.0 < warmup < 1.0:
+            raise ValueError(f"model.module.warmup must lie in (0, 1), got {warmup!r}")
         super().__init__()
         self.net = net
         self.save_hyperparameters(ignore=["net"], logger=False)  # train() logs the whole config
@@ -124,7 +136,21 @@ class NavigationModule(L.LightningModule):
     def configure_optimizers(self):
         optimizer = torch.optim.Adam(self.parameters(), lr=self.hparams.lr,
                                      weight_decay=self.hparams.weight_decay)
-        scheduler = torch.optim.lr_scheduler.StepLR(optimizer, self.hparams.step_size,
-                                                    self.hparams.gamma)
+        kind = self.hparams.get("schedule", "step")
+        if kind == "step":
+            scheduler = torch.optim.lr_scheduler.StepLR(optimizer, self.hparams.step_size,
+                                                        self.hparams.gamma)
+            return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler,
+                                                             "interval": "epoch"}}
+        total = max(int(self.trainer.estimated_stepping_batches), 1)
+        lr = float(self.hparams.lr)
+        if kind == "onecycle":
+            scheduler = torch.optim.lr_scheduler.OneCycleLR(
+                optimizer, max_lr=lr, total_steps=total,
+                pct_start=float(self.hparams.get("warmup", 0.3)), div_factor=25.0,
+                final_div_factor=1e4)
+        else:
+            scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=total,
+                                                                   eta_min=lr * 1e-3)
         return {"optimizer": optimizer, "lr_scheduler": {"scheduler": scheduler,
-                                                         "interval": "epoch"}}
+                                                         "interval": "step"}}
