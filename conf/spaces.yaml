@@ -39,6 +39,14 @@ novel_tuning:       # the novel building types drawn anew: for tuning the expert
   openplan_t3: openplan
   openplan_t4: openplan
   openplan_t5: openplan
+train_wide:         # spaces=train_wide_N: the 15 train spaces, then STYLE_wKK spaces of all six styles
+                    # in turn (new names: never a holdout, novel, novel_tuning or slam one), a
+                    # 1/slam_every share of them (every style in turn) as its SLAM-style map,
+                    # slam_STYLE_wKK_CM, at the resolutions in turn; the first N (up to 105)
+  styles: [home, office, hall, corridor, openplan, lab]
+  per_style: 15
+  slam_every: 3
+  slam_resolutions: [0.05, 0.10]
 slam:               # the SLAM-style corpora (neural_rmp/sim/slam.py): each space mapped by a
                     # simulated robot at each resolution (m), as slam_SPACE_CM; rotation, origin
                     # and artefacts drawn from the map's name

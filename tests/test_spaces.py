@@ -8,7 +8,7 @@ import pytest
 from neural_rmp.sim.floorplan import FREE, Floorplan, FloorplanError
 from neural_rmp.sim.generator import STYLES, generate
 from neural_rmp.sim.rosmap import write_ros_map
-from neural_rmp.sim.spaces import registry, resolve_spaces, space_stats
+from neural_rmp.sim.spaces import SLAM_SPLITS, registry, resolve_spaces, space_stats
 
 
 def test_same_name_same_space_and_different_names_differ():
@@ -30,7 +30,13 @@ def test_registry_has_15_train_5_holdout_3_novel_and_7_novel_tuning_spaces():
     assert len(resolve_spaces("holdout")) == 5 and len(resolve_spaces(["train"])) == 15
 
 
-@pytest.mark.parametrize("name", sorted(registry()))
+# train_wide's new spaces: the first of each style here, all of them in the slow suite
+WIDE_NEW = [n for n, s in registry().items() if s.split == "train_wide"]
+WIDE_FIRST = [n for n in WIDE_NEW if n.endswith("_w01")]
+
+
+@pytest.mark.parametrize("name", sorted(n for n, s in registry().items()
+                                        if s.split != "train_wide") + WIDE_FIRST)
 def test_every_space_is_a_realistic_connected_building(name):
     space = registry()[name]
     stats = space_stats(space)
@@ -117,3 +123,41 @@ def test_novel_tuning_spaces_are_new_layouts_of_the_novel_types_for_tuning_only(
     for space in tuning:  # the same type, another building
         other = novel[space.style].floorplan.grid
         assert space.floorplan.grid.shape != other.shape or (space.floorplan.grid != other).any()
+
+
+@pytest.mark.slow  # about a minute: every train_wide space's statistics
+@pytest.mark.parametrize("name", [n for n in WIDE_NEW if n not in WIDE_FIRST])
+def test_every_wide_training_space_is_a_realistic_connected_building(name):
+    test_every_space_is_a_realistic_connected_building(name)
+
+
+def test_the_wide_training_set_never_names_a_reporting_or_tuning_space():
+    """train_wide (and each of its SLAM maps' buildings) shares no name with the holdout,
+    novel, novel_tuning or SLAM corpora (nor their buildings): its layouts are new."""
+    wide = resolve_spaces("train_wide")
+    training = {s.name for s in wide} | {s.slam_of.name for s in wide if s.slam_of is not None}
+    kept_apart = [*resolve_spaces(["holdout", "novel", "novel_tuning"]),
+                  *resolve_spaces(list(SLAM_SPLITS))]
+    apart = {s.name for s in kept_apart} | {s.slam_of.name for s in kept_apart
+                                            if s.slam_of is not None}
+    train = {s.name for s in resolve_spaces("train")}
+    assert apart.isdisjoint(training - train), sorted(apart & training)
+    assert not any(s.reporting_only for s in wide)
+    assert train <= training and len(wide) == 105
+
+
+def test_train_wide_n_is_the_train_spaces_then_every_style_in_turn():
+    assert [s.name for s in resolve_spaces("train_wide_15")] == \
+        [s.name for s in resolve_spaces("train")]
+    ninety = resolve_spaces("train_wide_90")
+    assert len(ninety) == 90 and len({s.name for s in ninety}) == 90
+    new = ninety[15:]
+    styles = [s.style for s in new]
+    assert all(styles.count(style) in (12, 13) for style in STYLES)
+    slam = [s for s in new if s.slam_of is not None]
+    assert len(slam) == 25 and {s.style for s in slam} == set(STYLES)
+    assert {s.resolution for s in slam} == {0.05, 0.10}
+    assert all(s.slam_of.split == "train_wide" for s in slam)
+    assert [s.name for s in resolve_spaces("train_wide_45")] == [s.name for s in ninety[:45]]
+    with pytest.raises(FloorplanError, match="holds 105 spaces"):
+        resolve_spaces("train_wide_106")

@@ -27,7 +27,8 @@ from neural_rmp.training.dagger import Schedule, check_dagger, rounds_within_cap
 from neural_rmp.training.run import train
 
 ROOT = Path(__file__).resolve().parents[1]
-EXPERIMENTS = ("smoke", "demo", "cpu", "cpu_e6", "cpu_onecycle", "cpu_faithful", "paper")
+EXPERIMENTS = ("smoke", "demo", "cpu", "cpu_e6", "cpu_onecycle", "cpu_wide90", "cpu_faithful",
+               "paper")
 HEADS = ("rmp", "depth", "controls")
 
 
@@ -55,7 +56,7 @@ def test_every_experiment_composes_and_builds(experiment, head):
     cfg = compose("train", [f"experiment={experiment}", f"model={head}"])
     assert cfg.model.net.head == head and cfg.name == f"{experiment}_{head}"
     net = build_net(cfg)
-    rear = experiment in ("cpu", "cpu_e6", "cpu_onecycle")
+    rear = experiment in ("cpu", "cpu_e6", "cpu_onecycle", "cpu_wide90")
     full_circle = head == "depth" and rear  # depth_sector: all
     assert net.head == ("depth_all" if full_circle else head)
     height, width, _ = camera_image_shape(cfg.data.camera)

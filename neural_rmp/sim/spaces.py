@@ -133,7 +133,8 @@ def cached_slam_map(source: Space, style: SlamStyle, name: str) -> Floorplan:
 
 
 def registry() -> dict[str, Space]:
-    """The procedural spaces (train, holdout, then novel), in config order."""
+    """The procedural spaces (train, holdout, novel, novel_tuning, then train_wide's new ones),
+    in config order."""
     cfg = OmegaConf.load(config_dir() / "spaces.yaml")
     check_ranges(cfg, "spaces")
     spaces = {}
@@ -141,7 +142,48 @@ def registry() -> dict[str, Space]:
         for name, style in (cfg.get(split) or {}).items():
             spaces[str(name)] = Space(str(name), split, str(style), float(cfg.resolution),
                                       float(cfg.min_passage))
+    for name, style, _ in wide_entries(cfg):
+        spaces[name] = Space(name, WIDE, style, float(cfg.resolution), float(cfg.min_passage))
     return spaces
+
+
+WIDE = "train_wide"
+WIDE_SELECTION = re.compile(r"train_wide(?:_(?P<count>\d+))?")  # train_wide or train_wide_N
+
+
+def wide_entries(cfg) -> list[tuple[str, str, float | None]]:
+    """train_wide's new spaces in order, (name STYLE_wKK, style, SLAM resolution or None): the
+    six styles in turn, round k's style i given as its SLAM-style map when (k + i) is a
+    multiple of ``slam_every`` (a share 1/slam_every, every style in turn), at the
+    ``slam_resolutions`` in turn."""
+    node = cfg.get(WIDE) or {}
+    styles = [str(s) for s in node.get("styles", [])]
+    every = int(node.get("slam_every", 0))
+    resolutions = [float(r) for r in node.get("slam_resolutions", [])]
+    out = []
+    for k in range(int(node.get("per_style", 0))):
+        for i, style in enumerate(styles):
+            turn = k + i
+            slam = (resolutions[(turn // every) % len(resolutions)]
+                    if every and resolutions and turn % every == 0 else None)
+            out.append((f"{style}_w{k + 1:02d}", style, slam))
+    return out
+
+
+def wide_selection(count: int | None, conditioning: MapConditioning) -> list[Space]:
+    """``train_wide_N``: the train spaces, then train_wide's new spaces (procedural or their
+    SLAM-style maps), the first ``count`` of them (None: all)."""
+    cfg = OmegaConf.load(config_dir() / "spaces.yaml")
+    procedural = registry()
+    chosen = [s for s in procedural.values() if s.split == "train"]
+    for name, _, slam in wide_entries(cfg):
+        origin = procedural[name]
+        chosen.append(origin if slam is None else slam_space(origin, slam, "slam_train",
+                                                               conditioning))
+    if count is not None and not 1 <= count <= len(chosen):
+        raise FloorplanError(f"train_wide_{count}: conf/spaces.yaml's train_wide holds "
+                             f"{len(chosen)} spaces (train_wide_1 ... train_wide_{len(chosen)})")
+    return chosen[:count]
 
 
 SLAM_SPLITS = {"slam": "spaces", "slam_train": "tuning"}  # split: its list in spaces.yaml
@@ -204,8 +246,9 @@ def named_spaces(conditioning: MapConditioning | None = None) -> dict[str, Space
 def resolve_spaces(selection: str | list[str] | tuple[str, ...],
                    conditioning: MapConditioning | None = None) -> list[Space]:
     """``train``, ``holdout``, ``novel``, ``all`` (train and holdout), ``slam`` /
-    ``slam_train`` (the SLAM-style corpora), space names (``slam_SPACE_CM`` too, for any
-    procedural SPACE: :func:`slam_map_named`) or paths to ROS map YAML files →
+    ``slam_train`` (the SLAM-style corpora), ``train_wide`` / ``train_wide_N`` (the train
+    spaces and more of every style, :func:`wide_selection`), space names (``slam_SPACE_CM``
+    too, for any procedural SPACE: :func:`slam_map_named`) or paths to ROS map YAML files →
     spaces; maps conditioned by ``conditioning`` (None: conf/map_conditioning/default.yaml)."""
     conditioning = map_conditioning() if conditioning is None else conditioning
     known = named_spaces(conditioning)
@@ -215,6 +258,9 @@ def resolve_spaces(selection: str | list[str] | tuple[str, ...],
         item = str(item)
         if item in (*SPLITS, *SLAM_SPLITS):
             out += [s for s in known.values() if s.split == item]
+        elif (wide := WIDE_SELECTION.fullmatch(item)) is not None:
+            count = wide["count"]
+            out += wide_selection(None if count is None else int(count), conditioning)
         elif item == "all":
             out += [s for s in known.values() if s.split in ("train", "holdout")]
         elif item in known:
@@ -230,8 +276,8 @@ def resolve_spaces(selection: str | list[str] | tuple[str, ...],
         else:
             names = ", ".join(n for n, s in known.items() if s.split in SPLITS)
             raise FloorplanError(f"unknown space {item!r}: expected train, holdout, novel, "
-                                 f"novel_tuning, all, slam, slam_train, a name from "
-                                 f"conf/spaces.yaml ({names}), slam_SPACE_CM (the SLAM-style "
+                                 f"novel_tuning, all, slam, slam_train, train_wide[_N], a name "
+                                 f"from conf/spaces.yaml ({names}), slam_SPACE_CM (the SLAM-style "
                                  f"map of SPACE at CM cm per cell) or a map .yaml")
     return out
 
