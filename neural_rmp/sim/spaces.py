@@ -25,6 +25,7 @@ from neural_rmp.config import config_dir
 from neural_rmp.ranges import check_ranges
 from neural_rmp.sim import slam as slam_module
 from neural_rmp.sim.conditioning import MapConditioning, condition
+from neural_rmp.sim.drawn import read_drawing
 from neural_rmp.sim.floorplan import Floorplan, FloorplanError
 from neural_rmp.sim.generator import clearance_map, connected_at, generate, stable_seed
 from neural_rmp.sim.layout import Layout
@@ -40,22 +41,25 @@ SLAM_CODE = hashlib.sha1(inspect.getsource(slam_module).encode()).hexdigest()
 
 @dataclass(frozen=True)
 class Space:
-    """A named space: procedural (with its layout), read from a ROS map (grid only), or a
-    SLAM-style map of another space (grid only; ``slam_of`` that space)."""
+    """A named space: procedural (with its layout), read from a ROS map (grid only), a
+    SLAM-style map of another space (grid only; ``slam_of`` that space) or a drawn building
+    (grid only; ``drawing`` its file, :mod:`neural_rmp.sim.drawn`)."""
 
     name: str
-    split: str  # train | holdout | novel | novel_tuning | slam | slam_train | map
+    split: str  # train | holdout | novel | novel_tuning | slam | slam_train | train_wide |
+                # drawn | map
     style: str  # home | office | hall | map (a SLAM map keeps its source's style)
     resolution: float = 0.05
     min_passage: float = 0.55
     map_path: str | None = None
     slam_of: Space | None = None
-    conditioning: MapConditioning | None = None  # maps (ROS and SLAM) on load
+    conditioning: MapConditioning | None = None  # maps (ROS, SLAM, drawn) on load
+    drawing: str | None = None
 
 
     @cached_property
     def layout(self) -> Layout | None:
-        if self.map_path is not None or self.slam_of is not None:
+        if self.map_path is not None or self.slam_of is not None or self.drawing is not None:
             return None
         return generate(self.name, self.style, self.min_passage)
 
@@ -65,6 +69,8 @@ class Space:
         layout."""
         if self.map_path is not None:
             return read_ros_map(self.map_path, name=self.name)
+        if self.drawing is not None:
+            return replace(read_drawing(self.drawing), name=self.name)
         if self.slam_of is not None:
             return cached_slam_map(self.slam_of, slam_style(self.name, self.resolution),
                                    self.name)
@@ -91,8 +97,9 @@ class Space:
 
     @property
     def reporting_only(self) -> bool:
-        """A holdout or novel space, or a map drawn from one: never driven during training."""
-        return self.split in ("holdout", "novel") or (self.slam_of is not None
+        """A holdout, novel or drawn space, or a map drawn from one: never driven during
+        training."""
+        return self.split in ("holdout", "novel", DRAWN) or (self.slam_of is not None
                                            and self.slam_of.reporting_only)
 
 
@@ -238,16 +245,32 @@ def slam_map_named(name: str, conditioning: MapConditioning) -> Space | None:
     return replace(slam_space(origin, resolution, split, conditioning), name=name)
 
 
+DRAWN = "drawn"
+
+
+def drawn_spaces(conditioning: MapConditioning | None = None) -> dict[str, Space]:
+    """``drawn_NAME``: the buildings drawn by hand in conf/drawn/NAME.yaml (split ``drawn``,
+    for reporting only), conditioned as maps by ``conditioning``."""
+    conditioning = map_conditioning() if conditioning is None else conditioning
+    out = {}
+    for path in sorted((config_dir() / DRAWN).glob("*.yaml")):
+        name = f"drawn_{path.stem}"
+        out[name] = Space(name, DRAWN, DRAWN, conditioning=conditioning, drawing=str(path))
+    return out
+
+
 def named_spaces(conditioning: MapConditioning | None = None) -> dict[str, Space]:
-    """Every space a name selects: :func:`registry` then :func:`slam_corpus`."""
-    return {**registry(), **slam_corpus(conditioning)}
+    """Every space a name selects: :func:`registry`, :func:`slam_corpus`, then
+    :func:`drawn_spaces`."""
+    return {**registry(), **slam_corpus(conditioning), **drawn_spaces(conditioning)}
 
 
 def resolve_spaces(selection: str | list[str] | tuple[str, ...],
                    conditioning: MapConditioning | None = None) -> list[Space]:
     """``train``, ``holdout``, ``novel``, ``all`` (train and holdout), ``slam`` /
     ``slam_train`` (the SLAM-style corpora), ``train_wide`` / ``train_wide_N`` (the train
-    spaces and more of every style, :func:`wide_selection`), space names (``slam_SPACE_CM``
+    spaces and more of every style, :func:`wide_selection`), ``drawn`` (the hand-drawn
+    buildings), space names (``slam_SPACE_CM``
     too, for any procedural SPACE: :func:`slam_map_named`) or paths to ROS map YAML files →
     spaces; maps conditioned by ``conditioning`` (None: conf/map_conditioning/default.yaml)."""
     conditioning = map_conditioning() if conditioning is None else conditioning
@@ -256,7 +279,7 @@ def resolve_spaces(selection: str | list[str] | tuple[str, ...],
     out: list[Space] = []
     for item in items:
         item = str(item)
-        if item in (*SPLITS, *SLAM_SPLITS):
+        if item in (*SPLITS, *SLAM_SPLITS, DRAWN):
             out += [s for s in known.values() if s.split == item]
         elif (wide := WIDE_SELECTION.fullmatch(item)) is not None:
             count = wide["count"]
@@ -276,9 +299,10 @@ def resolve_spaces(selection: str | list[str] | tuple[str, ...],
         else:
             names = ", ".join(n for n, s in known.items() if s.split in SPLITS)
             raise FloorplanError(f"unknown space {item!r}: expected train, holdout, novel, "
-                                 f"novel_tuning, all, slam, slam_train, train_wide[_N], a name "
-                                 f"from conf/spaces.yaml ({names}), slam_SPACE_CM (the SLAM-style "
-                                 f"map of SPACE at CM cm per cell) or a map .yaml")
+                                 f"novel_tuning, all, slam, slam_train, train_wide[_N], drawn, "
+                                 f"a name from conf/spaces.yaml ({names}), slam_SPACE_CM (the "
+                                 f"SLAM-style map of SPACE at CM cm per cell), drawn_NAME "
+                                 f"(conf/drawn/NAME.yaml) or a map .yaml")
     return out
 
 
