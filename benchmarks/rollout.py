@@ -25,6 +25,7 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from neural_rmp.agents.behaviour import ExpertBehaviour  # noqa: E402
 from neural_rmp.agents.expert_agent import ExpertAgent  # noqa: E402
 from neural_rmp.config import LABELLING_EXPERT, compose  # noqa: E402
 from neural_rmp.rmp import CarState, Expert  # noqa: E402
@@ -60,7 +61,7 @@ def closed_loop_rate(world, overrides: list[str], cars: int, steps: int,
                                     recovery=cfg.rollout.recovery,
                                     stuck_time=(cfg.rollout.stuck_time
                                                 if cfg.rollout.recovery != "none" else 1e9)))
-    agent = ExpertAgent(expert, world)
+    agent = ExpertAgent(expert, world, behaviour=ExpertBehaviour.from_config(cfg.expert))
     pinned = os.sched_getaffinity(0)
     if threads > 1:
         os.sched_setaffinity(0, set(sorted(ALL_CORES)[:threads]))

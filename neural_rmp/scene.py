@@ -15,12 +15,13 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from omegaconf import DictConfig
 from scipy.spatial import cKDTree
 
+from neural_rmp.agents.behaviour import ExpertBehaviour
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.config import ConfigError, group_file
 from neural_rmp.rmp.expert import Expert
@@ -46,24 +47,26 @@ class OpenWorld:
     rollout: Rollout
     expert: Expert
     laser_params: LaserParams
+    behaviour: ExpertBehaviour = field(default_factory=ExpertBehaviour)
 
     def expert_agent(self) -> ExpertAgent:
         """The expert driving in this world (its map serves ``expert.rear_sensing=map``)."""
         p = self.laser_params
         return ExpertAgent(self.expert, self.world, self.rollout.params.dt, p.fov_min,
-                           p.fov_step, p.beams)
+                           p.fov_step, p.beams, self.behaviour)
 
 
 @dataclass
 class Scene:
-    """One space ready to drive: the expert of the config, the planner on the space's
-    floorplan, the laser and rollout parameters."""
+    """One space ready to drive: the expert of the config and its agent's behaviour, the
+    planner on the space's floorplan, the laser and rollout parameters."""
 
     space: Space
     expert: Expert
     planner: Planner
     laser_params: LaserParams
     rollout_params: RolloutParams
+    behaviour: ExpertBehaviour = field(default_factory=ExpertBehaviour)
 
     @classmethod
     def from_config(cls, cfg: DictConfig, space: Space, expert: Expert | None = None,
@@ -77,16 +80,18 @@ class Scene:
             raise ConfigError(f"config group laser: {exc} (in {group_file('laser', 'default')}"
                               " or its overrides)") from None
         return cls.build(space, expert, PlannerParams.from_config(cfg.planner), laser,
-                         RolloutParams.from_config(cfg.rollout, **rollout_overrides))
+                         RolloutParams.from_config(cfg.rollout, **rollout_overrides),
+                         ExpertBehaviour.from_config(cfg.expert))
 
     @classmethod
     def build(cls, space: Space, expert: Expert, planner: PlannerParams, laser: LaserParams,
-              rollout: RolloutParams) -> Scene:
+              rollout: RolloutParams, behaviour: ExpertBehaviour | None = None) -> Scene:
         """From the parts themselves; a ROS or SLAM map's conditioning adjusts ``planner``
         (its inflation follows the map's resolution and artefacts)."""
         if space.conditioning is not None and space.layout is None:  # a ROS or SLAM map
             planner = space.conditioning.planner_params(planner)
-        return cls(space, expert, Planner(space.floorplan, planner), laser, rollout)
+        return cls(space, expert, Planner(space.floorplan, planner), laser, rollout,
+                   ExpertBehaviour() if behaviour is None else behaviour)
 
     def episodes(self, count: int, seed: int, min_path_length: float = 3.0,
                  heading: str = "uniform", clearance: float | None = None) -> list[EpisodeSpec]:
@@ -158,4 +163,5 @@ class Scene:
             cam = None if camera is None else Camera(world, camera)
             rollout = Rollout(world, self.planner, self.expert.vehicle, laser,
                               self.rollout_params, cam)
-            yield OpenWorld(world, laser, cam, rollout, self.expert, self.laser_params)
+            yield OpenWorld(world, laser, cam, rollout, self.expert, self.laser_params,
+                            self.behaviour)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from neural_rmp.agents.behaviour import ExpertBehaviour
 from neural_rmp.config import compose
 from neural_rmp.rmp import Expert
 
@@ -14,6 +15,11 @@ HEADS = ("rmp", "depth", "controls")
 def make_expert(*overrides: str) -> Expert:
     """An expert from the project's own config with Hydra overrides."""
     return Expert.from_config(compose("main", list(overrides)))
+
+
+def make_behaviour(*overrides: str) -> ExpertBehaviour:
+    """The expert agent's behaviour from the project's own config with Hydra overrides."""
+    return ExpertBehaviour.from_config(compose("main", list(overrides)).expert)
 
 
 @pytest.fixture(scope="session")

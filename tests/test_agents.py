@@ -14,6 +14,7 @@ import torch
 from omegaconf import open_dict
 
 from neural_rmp import heads
+from neural_rmp.agents.behaviour import ExpertBehaviour
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.agents.learned import LearnedAgent
 from neural_rmp.config import ConfigError, compose
@@ -251,7 +252,9 @@ def test_learned_agent_escape_hands_the_network_the_escape_waypoint():
     from neural_rmp.rmp import CarState
     from neural_rmp.rollout import Observation
 
-    expert = Expert.from_config(compose("evaluate", ["expert.rear_sensing=none"]))
+    cfg = compose("evaluate", ["expert.rear_sensing=none"])
+    expert = Expert.from_config(cfg)
+    behaviour = ExpertBehaviour.from_config(cfg.expert)
     seen = []
 
     def predictor(batch):
@@ -262,11 +265,11 @@ def test_learned_agent_escape_hands_the_network_the_escape_waypoint():
     agent = LearnedAgent(predictor, "controls", expert, params.angles,
                          expert.vehicle.laser_mount,
                          escape=ExpertAgent(expert, None, 0.1, params.fov_min, params.fov_step,
-                                            params.beams))
+                                            params.beams, behaviour))
     agent.reset(1)
     state = CarState.at_rest(np.zeros(1), np.zeros(1), np.zeros(1))
     ahead = np.array([[3.0, 0.5]])
-    for _ in range(int(expert.params.escape_after / 0.1) + 5):
+    for _ in range(int(behaviour.escape_after / 0.1) + 5):
         agent.act(Observation(state, np.full((1, 50), 5.0), np.zeros((1, 50, 2)), ahead,
                               np.zeros((1, 64, 64, 3), np.uint8), np.array([0])))
     assert np.allclose(seen[0], ahead)  # first the path's waypoint

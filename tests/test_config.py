@@ -98,12 +98,14 @@ def test_an_expert_config_saved_before_the_closing_metric_still_builds():
     missing key is still one clear error."""
     from omegaconf import OmegaConf
 
+    from neural_rmp.agents.behaviour import ExpertBehaviour
     from neural_rmp.rmp.expert_params import ExpertParams
 
     node = OmegaConf.to_container(compose("main", ["expert=building"]).expert)
     old = {k: v for k, v in node.items() if not k.startswith("obstacle_closing_")}
     params = ExpertParams.from_config(old)
-    assert params.obstacle_closing_floor == 1.0 and params.brake_guard == 1.0
+    assert params.obstacle_closing_floor == 1.0
+    assert ExpertBehaviour.from_config(old).brake_guard == 1.0
     assert ExpertParams.from_config(node).obstacle_closing_floor == 0.2
     del old["goal_damping"]
     with pytest.raises(ConfigError, match=r"expert\.goal_damping is missing"):

@@ -12,7 +12,7 @@ from neural_rmp.sim.floorplan import Floorplan
 from neural_rmp.sim.layout import Box
 from neural_rmp.sim.sensors import Laser
 from neural_rmp.sim.world import World
-from tests.conftest import make_expert
+from tests.conftest import make_behaviour, make_expert
 
 
 def wall_behind() -> World:
@@ -31,9 +31,10 @@ def observe(world, expert, state, waypoint) -> Observation:
 def test_default_config_turns_the_improvements_on():
     p = make_expert("expert=default").params
     assert p.rear_sensing == "map" and p.all_points_avoid and p.rear_obstacle_gain == 3.0
-    assert p.escape_after > 0
+    assert make_behaviour("expert=default").escape_after > 0
     r = make_expert("expert=reference").params
-    assert r.rear_sensing == "none" and not r.all_points_avoid and r.escape_after == 0
+    assert r.rear_sensing == "none" and not r.all_points_avoid
+    assert make_behaviour("expert=reference").escape_after == 0
 
 
 def test_map_rear_sensing_sees_the_wall_behind_and_the_reference_does_not():
@@ -59,10 +60,11 @@ def test_map_rear_sensing_sees_the_wall_behind_and_the_reference_does_not():
 
 @pytest.mark.parametrize("wall_x,expect_forward", [(-0.55, True), (0.6, False)])
 def test_escape_after_standing_still_goes_the_freer_way(wall_x, expect_forward):
-    expert = make_expert("expert=default", "expert.escape_after=1.0", "expert.escape_time=2.0")
+    settings = ("expert=default", "expert.escape_after=1.0", "expert.escape_time=2.0")
+    expert = make_expert(*settings)
     plan = Floorplan(np.zeros((80, 80)), 0.05, (-2.0, -2.0, 0.0), name="wall")
     with World(plan, [Box(wall_x, 0.0, 0.1, 3.0)], []) as world:
-        agent = ExpertAgent(expert, world)
+        agent = ExpertAgent(expert, world, behaviour=make_behaviour(*settings))
         agent.reset(1)
         state = CarState.at_rest(np.zeros(1), np.zeros(1), np.zeros(1))
         waypoint = np.array([[0.5, 1.5]])  # to the left; the car does not move
@@ -82,11 +84,12 @@ def test_escape_after_standing_still_goes_the_freer_way(wall_x, expect_forward):
 def test_creeping_back_and_forth_counts_as_standstill_below_escape_speed(escape_speed, escapes):
     """A car oscillating at ±3 cm/s (the slow K-turn deadlock) escapes only when that is
     below ``escape_speed`` (default 0.05 m/s; the first version's 0.02 never fired)."""
-    expert = make_expert("expert=default", "expert.escape_after=1.0",
-                         f"expert.escape_speed={escape_speed}")
+    settings = ("expert=default", "expert.escape_after=1.0",
+                f"expert.escape_speed={escape_speed}")
+    expert = make_expert(*settings)
     plan = Floorplan(np.zeros((80, 80)), 0.05, (-2.0, -2.0, 0.0), name="open")
     with World(plan, [Box(1.5, 0.0, 0.1, 3.0)], []) as world:
-        agent = ExpertAgent(expert, world)
+        agent = ExpertAgent(expert, world, behaviour=make_behaviour(*settings))
         agent.reset(1)
         waypoint = np.array([[-0.8, -0.6]])  # behind, to the right
         used = []
@@ -147,7 +150,7 @@ def test_the_brake_guard_stops_the_expert_before_a_closed_door_the_map_shows_ope
                               Laser(world, scene.expert.vehicle.laser_mount, lp),
                               scene.rollout_params)
             agent = ExpertAgent(scene.expert, world, rollout.params.dt, lp.fov_min,
-                                lp.fov_step, lp.beams)
+                                lp.fov_step, lp.beams, scene.behaviour)
             [result] = rollout.run(agent, [EpisodeSpec((1.0, 2.0, 0.0), (9.0, 2.0), plan)])
         outcomes[guard] = result.outcome
     assert outcomes == {"null": "collision", "1.0": "stuck"}

@@ -196,8 +196,9 @@ def test_mappings_lie_over_the_preset_and_a_vehicle_file_is_read(tmp_path):
                    camera={"width": 32, "height": 24})
     nav = env.unwrapped.nav
     default = build_parts()
-    assert nav.expert.params.brake_guard == 1.0
-    assert replace(nav.expert.params, brake_guard=None) == default.expert.params
+    assert nav.scene.behaviour.brake_guard == 1.0
+    assert replace(nav.scene.behaviour, brake_guard=None) == default.behaviour
+    assert nav.expert.params == default.expert.params
     assert nav.camera_params.width == 32 and nav.camera_params.height == 24
     env.reset(seed=0)
     ends = [env.step(np.zeros(2, np.float32))[2:5] for _ in range(5)]

@@ -6,6 +6,7 @@ import h5py
 import numpy as np
 import pytest
 
+from neural_rmp.agents.behaviour import ExpertBehaviour
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.config import LABELLING_EXPERT, compose
 from neural_rmp.data.dataset import ShardDataset
@@ -17,7 +18,7 @@ from neural_rmp.scene import Scene
 from neural_rmp.sim.floorplan import Floorplan
 from neural_rmp.sim.spaces import registry
 from neural_rmp.sim.world import World
-from tests.conftest import make_expert
+from tests.conftest import make_behaviour, make_expert
 from tests.test_expert_agent import observe
 
 SEEN = ("expert.rear_sensing=seen", "expert.forward_turn=100")
@@ -49,6 +50,7 @@ def test_the_seen_expert_never_uses_a_point_the_camera_has_not_shown():
     scene = Scene.from_config(cfg, registry()["home_01"], max_steps=120)
     expert = scene.expert
     p = expert.params
+    behaviour = scene.behaviour
     specs = scene.episodes(2, seed=3)
     with scene.open() as world:
         agent = world.expert_agent()
@@ -95,11 +97,12 @@ def test_the_seen_expert_never_uses_a_point_the_camera_has_not_shown():
                 free, 1e-6), 0, 1)[None, :, None]
             world_way = one.to_world_frame(way.reshape(-1, 2)[None])[0]
             local0 = start.to_robot_frame(world_way[None])[0]
-            lo, hi = pts.min(axis=0) - p.seen_margin, pts.max(axis=0) + p.seen_margin
+            margin = behaviour.seen_margin
+            lo, hi = pts.min(axis=0) - margin, pts.max(axis=0) + margin
             seen = np.all((local0 >= lo - TOLERANCE) & (local0 <= hi + TOLERANCE), axis=1)
             for f_origin, f_theta, f_ranges in fans:
                 seen |= fan_covers(world_way, f_origin, f_theta, angles[view], f_ranges,
-                                   p.seen_range)
+                                   behaviour.seen_range)
             assert seen.all(), f"car {car} step {len(fans)}: {np.sum(~seen)} unseen points used"
             checked += seen.size
     assert checked > 1000
@@ -109,9 +112,10 @@ def open_floor() -> World:
     return World(Floorplan(np.zeros((200, 200)), 0.05, (-5.0, -5.0, 0.0), name="open"), [], [])
 
 
-def drive(expert: Expert, world: World, goal: np.ndarray, steps: int) -> np.ndarray:
+def drive(expert: Expert, world: World, goal: np.ndarray, steps: int,
+          behaviour: ExpertBehaviour | None = None) -> np.ndarray:
     """Poses (steps, 3) of a car started at the origin facing +x, steering to world ``goal``."""
-    agent = ExpertAgent(expert, world)
+    agent = ExpertAgent(expert, world, behaviour=behaviour)
     agent.reset(1)
     state = CarState.at_rest(np.zeros(1), np.zeros(1), np.zeros(1))
     poses = []
@@ -126,11 +130,13 @@ def drive(expert: Expert, world: World, goal: np.ndarray, steps: int) -> np.ndar
 def test_with_its_goal_behind_the_seen_expert_turns_round_forwards_and_the_default_reverses():
     goal = np.array([-3.0, 0.4])
     with open_floor() as world:
-        default = drive(make_expert("expert=default"), world, goal, 60)
+        default = drive(make_expert("expert=default"), world, goal, 60,
+                        make_behaviour("expert=default"))
         seen_expert = make_expert("expert=default", *SEEN)
-        seen = drive(seen_expert, world, goal, 60)
+        seen_behaviour = make_behaviour("expert=default", *SEEN)
+        seen = drive(seen_expert, world, goal, 60, seen_behaviour)
     assert default[:, 0].min() < -0.3  # backs toward the goal
-    margin = seen_expert.params.seen_margin
+    margin = seen_behaviour.seen_margin
     assert seen[:, 0].min() > -margin  # never further back than the footprint known free
     heading = np.unwrap(seen[:, 2])
     assert abs(heading[-1]) > np.pi / 2  # turned round forwards, toward the goal's side (left)

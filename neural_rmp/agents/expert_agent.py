@@ -18,7 +18,9 @@ config (``conf/expert/*.yaml``):
   obstacle is behind rather than ahead, 1 m ahead on the waypoint's side.
 
 All of it prepares the expert's inputs (obstacle points, waypoint); the RMP solve is unchanged.
-(``reverse_speed_limit`` acts on the solve's controls, inside the Expert: ``rmp.expert``.)
+``brake_guard`` caps the solve's forward speed at what the car can shed within the free
+distance ahead. (``reverse_speed_limit`` and ``forward_turn`` act inside the decision, on every
+head's command too: ``rmp.expert``.)
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from neural_rmp.agents.behaviour import ExpertBehaviour
 from neural_rmp.agents.seen_space import SeenSpace
 from neural_rmp.geometry2d import beam_end_points, fan_angles
 from neural_rmp.rmp.ackermann import yaw_rate
@@ -56,8 +59,12 @@ class ExpertAgent:
     needs_images = False
 
     def __init__(self, expert: Expert, world=None, dt: float = 0.1, fov_min: float = -120.0,
-                 fov_step: float = 4.8, beams: int = 50) -> None:
+                 fov_step: float = 4.8, beams: int = 50,
+                 behaviour: ExpertBehaviour | None = None) -> None:
+        """``behaviour``: the memory, seen space, escape and brake guard settings (None: the
+        defaults, all off)."""
         self.expert = expert
+        self.behaviour = ExpertBehaviour() if behaviour is None else behaviour
         self.world = world
         self.dt = dt
         p = expert.params
@@ -88,14 +95,15 @@ class ExpertAgent:
         half = np.deg2rad(p.seen_fov) / 2
         self.out_of_view = np.arange(half + step / 2, 2 * np.pi - half, step)
         pts = self.expert.vehicle.points
-        (x0, y0), (x1, y1) = pts.min(axis=0) - p.seen_margin, pts.max(axis=0) + p.seen_margin
+        margin = self.behaviour.seen_margin
+        (x0, y0), (x1, y1) = pts.min(axis=0) - margin, pts.max(axis=0) + margin
         spacing = 0.02
         gx, gy = np.meshgrid(np.arange(x0, x1 + spacing, spacing),
                              np.arange(y0, y1 + spacing, spacing))
         self.footprint = np.stack((gx.ravel(), gy.ravel()), -1)
 
     def reset(self, cars: int) -> None:
-        p = self.expert.params
+        p = self.behaviour
         self.still = np.zeros(cars)
         self.escape_left = np.zeros(cars)
         self.escape_goal = np.zeros((cars, 2))
@@ -186,7 +194,7 @@ class ExpertAgent:
 
         ``obstacles`` (B, M, 2), robot frame, choose the escape's direction (None: backwards).
         """
-        p = self.expert.params
+        p = self.behaviour
         waypoint = obs.waypoint
         if p.escape_after <= 0:
             return waypoint
@@ -231,7 +239,7 @@ class ExpertAgent:
         if p.rear_sensing == "map":
             return p.rear_beams
         if p.rear_sensing == "memory":
-            return max(round(p.memory_time / self.dt), 1) * beams
+            return max(round(self.behaviour.memory_time / self.dt), 1) * beams
         if p.rear_sensing == "seen":
             return len(self.out_of_view)
         return 0
@@ -245,11 +253,11 @@ class ExpertAgent:
         self.last = inputs = self.inputs(obs)
         controls = self.expert.solve_state(obs.state, inputs.obstacles, inputs.waypoint,
                                            inputs.mask).controls
-        decel = self.expert.params.brake_guard
+        decel = self.behaviour.brake_guard
         if decel is not None:
             vehicle = self.expert.vehicle
             curvature = (yaw_rate(1.0, obs.state.steering, vehicle.wheelbase)
-                         if self.expert.params.brake_guard_path == "arc" else None)
+                         if self.behaviour.brake_guard_path == "arc" else None)
             controls = brake_guard_controls(
                 controls, obs.state.speed, inputs.obstacles, inputs.mask, vehicle.front,
                 vehicle.half_width, decel, self.dt, curvature=curvature)

@@ -31,6 +31,7 @@ import h5py
 import numpy as np
 from omegaconf import DictConfig, OmegaConf, open_dict
 
+from neural_rmp.agents.behaviour import ExpertBehaviour
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.config import one_line
 from neural_rmp.data.recorder import EpisodeRecorder
@@ -151,7 +152,8 @@ def import_log(log: str | Path, cfg: DictConfig, out_dir: str | Path) -> ShardRe
     angles = data["angles"]
     step = float(np.median(np.diff(angles)))
     agent = ExpertAgent(expert, None, data["dt"], float(np.degrees(angles[0])),
-                        float(np.degrees(step)), len(angles))
+                        float(np.degrees(step)), len(angles),
+                        ExpertBehaviour.from_config(cfg.expert))
     poses = data.get("pose")
     if poses is None:
         poses = dead_reckon(data["speed"], data["yaw_rate"], data["dt"])

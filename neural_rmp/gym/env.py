@@ -9,7 +9,8 @@
 
 Construction (plain arguments, all with defaults; :class:`Navigation`): ``map`` a space name
 (conf/spaces.yaml) or a ROS map .yaml path; ``vehicle``, ``expert``, ``planner``, ``laser``,
-``rollout`` each an object, a mapping of keys over the default or a preset name
+``rollout`` each an object, a mapping of keys over the default or a preset name (``behaviour``:
+the expert agent's :class:`ExpertBehaviour`, else read with the expert's preset or mapping)
 (:mod:`neural_rmp.gym.parts`; ``parts_from_config(cfg)`` fills them from a Hydra config);
 ``camera`` CameraParams or its keys; ``episodes`` None (each reset draws a start and goal from
 the environment's generator), a count (the evaluation protocol's pairs of the space for
@@ -46,6 +47,7 @@ import numpy as np
 from gymnasium import spaces as gspaces
 
 from neural_rmp import heads
+from neural_rmp.agents.behaviour import ExpertBehaviour
 from neural_rmp.config import ConfigError
 from neural_rmp.gym.parts import build_parts, camera_params
 from neural_rmp.gym.render import TopDown
@@ -70,7 +72,8 @@ class Navigation:
 
     def __init__(self, cars: int = 1, map: str | Space = "home_01", vehicle: Any = None,
                  expert: Any = None, planner: Any = None, laser: Any = None,
-                 rollout: Any = None, camera: CameraParams | Mapping | None = None,
+                 rollout: Any = None, behaviour: ExpertBehaviour | None = None,
+                 camera: CameraParams | Mapping | None = None,
                  episodes: int | Sequence[EpisodeSpec] | None = None, episode_seed: int = 0,
                  observations: Sequence[str] = OBSERVATIONS, action: str = COMMAND,
                  max_accel: float = 10.0, start_heading: str = "uniform",
@@ -85,8 +88,9 @@ class Navigation:
         where = space if space is not None else map
         if not isinstance(where, Space):
             [where] = resolve_spaces([str(where)])
-        parts = build_parts(vehicle, expert, planner, laser, rollout)
-        self.scene = Scene.build(where, parts.expert, parts.planner, parts.laser, parts.rollout)
+        parts = build_parts(vehicle, expert, planner, laser, rollout, behaviour)
+        self.scene = Scene.build(where, parts.expert, parts.planner, parts.laser, parts.rollout,
+                                 parts.behaviour)
         self.expert = self.scene.expert
         self.observations = tuple(observations)
         self.action = action

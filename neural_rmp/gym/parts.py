@@ -3,7 +3,8 @@
 Each part is given as the object itself (:class:`Vehicle`, :class:`ExpertParams` or
 :class:`Expert`, :class:`PlannerParams`, :class:`LaserParams`, :class:`RolloutParams`), as a
 mapping of fields laid over the default preset, as the name of a preset (conf/GROUP/NAME.yaml),
-or — for the vehicle — as the path of a vehicle YAML of your own. Presets are read only for
+or — for the vehicle — as the path of a vehicle YAML of your own; the expert's mapping or
+preset also fills the expert agent's :class:`ExpertBehaviour`. Presets are read only for
 the parts given by name or mapping (one Hydra compose of the ``generate`` config, which holds
 the groups and nothing else); parts given as objects need no config files at all. Defaults are
 the expert that labels the training data: vehicle ``minirccar``, expert ``default``, planner
@@ -23,6 +24,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from neural_rmp.agents.behaviour import ExpertBehaviour
 from neural_rmp.config import ConfigError, compose
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.rmp.expert_params import ExpertParams
@@ -41,12 +43,13 @@ PART_TYPES: dict[str, tuple[type, ...]] = {
 @dataclass(frozen=True)
 class Parts:
     """What a scene is built from: the expert (with its vehicle), the planner's, laser's and
-    rollout's parameters."""
+    rollout's parameters, and the expert agent's behaviour."""
 
     expert: Expert
     planner: PlannerParams
     laser: LaserParams
     rollout: RolloutParams
+    behaviour: ExpertBehaviour
 
 
 def _is_vehicle_file(value: Any) -> bool:
@@ -102,8 +105,11 @@ def _params(cls: type, group: str, value: Any, node: Any) -> Any:
 
 
 def build_parts(vehicle: Any = None, expert: Any = None, planner: Any = None,
-                laser: Any = None, rollout: Any = None) -> Parts:
-    """The scene's parts from plain arguments (module docstring); None takes the default."""
+                laser: Any = None, rollout: Any = None,
+                behaviour: ExpertBehaviour | None = None) -> Parts:
+    """The scene's parts from plain arguments (module docstring); None takes the default.
+    ``behaviour`` (the expert agent's escape, brake guard, memory): None reads it from the
+    expert's preset or mapping, or takes the defaults (all off) beside an expert object."""
     choices = {"vehicle": vehicle, "expert": expert, "planner": planner, "laser": laser,
                "rollout": rollout}
     for group, value in choices.items():
@@ -124,17 +130,21 @@ def build_parts(vehicle: Any = None, expert: Any = None, planner: Any = None,
         params = (expert if isinstance(expert, ExpertParams)
                   else ExpertParams.from_config(nodes["expert"], car.num_points))
         full = Expert(car, params)
+    if behaviour is None:
+        behaviour = (ExpertBehaviour.from_config(nodes["expert"]) if "expert" in nodes
+                     else ExpertBehaviour())
     return Parts(full, _params(PlannerParams, "planner", planner, nodes.get("planner")),
                  _params(LaserParams, "laser", laser, nodes.get("laser")),
-                 _params(RolloutParams, "rollout", rollout, nodes.get("rollout")))
+                 _params(RolloutParams, "rollout", rollout, nodes.get("rollout")), behaviour)
 
 
 def parts_from_config(cfg: Mapping[str, Any]) -> dict[str, Any]:
-    """The environment's keyword arguments ``vehicle``, ``expert``, ``planner``, ``laser`` and
-    ``rollout`` from a composed config (Hydra's way to fill them)."""
+    """The environment's keyword arguments ``vehicle``, ``expert``, ``behaviour``, ``planner``,
+    ``laser`` and ``rollout`` from a composed config (Hydra's way to fill them)."""
     car = Vehicle.from_config(cfg["vehicle"])
     return {"vehicle": car,
             "expert": ExpertParams.from_config(cfg["expert"], car.num_points),
+            "behaviour": ExpertBehaviour.from_config(cfg["expert"]),
             "planner": PlannerParams.from_config(cfg["planner"]),
             "laser": _params(LaserParams, "laser", None, cfg["laser"]),
             "rollout": RolloutParams.from_config(cfg["rollout"])}

@@ -16,7 +16,6 @@ from neural_rmp.rmp.ackermann import JACOBIAN_MODES, JacobianMode
 from neural_rmp.rmp.leaves import ExtraRMP
 
 BACKENDS = ("numba", "numpy", "fused")
-GUARD_PATHS = ("strip", "arc")
 REAR_SENSING = ("none", "map", "memory", "seen")
 OBSTACLE_SURFACES = ("points", "scan")
 # keys newer than some saved configs (checkpoints, exported models): the value before them
@@ -47,17 +46,14 @@ class ExpertParams:
     car, ``rmp.decision``; with extra_rmps, Python leaves, it falls back to ``numba``), ``numba``
     (array form, compiled obstacle sums) or ``numpy`` (all arrays): equal to rounding;
     extra_rmps: leaves added from
-    config. Improvements over the authors' expert (off in ``reference``), used by the
-    ExpertAgent: rear_sensing ``none`` | ``map`` (rear_beams more beams cast on the known map
-    fill the laser's blind sector) | ``memory`` (scan points of the last memory_time s, carried
-    in the world frame) | ``seen`` (the realizable-label expert: the scan's beams inside the
-    camera's seen_fov degrees, and along every other bearing the first place no such beam has
-    swept free this episode, at most seen_range m out; the car's footprint grown by seen_margin
-    m counts as seen at the start: ``agents.seen_space``); all_points_avoid gives every
-    control point obstacle RMPs (those the vehicle table leaves without get rear_obstacle_gain
-    as their obstacle acceleration gain);
-    escape_after (s of standstill: |speed| < escape_speed m/s; 0: off) starts escape_time s of
-    backing out of a deadlock;
+    config. Improvements over the authors' expert (off in ``reference``): rear_sensing
+    ``none`` | ``map`` (rear_beams more beams cast on the known map fill the laser's blind
+    sector) | ``memory`` (scan points of the last few seconds, carried in the world frame) |
+    ``seen`` (the realizable-label expert: the scan's beams inside the camera's seen_fov
+    degrees, and along every other bearing the first place no such beam has swept free this
+    episode: ``agents.seen_space``); all_points_avoid gives every control point obstacle RMPs
+    (those the vehicle table leaves without get rear_obstacle_gain as their obstacle
+    acceleration gain);
     head_damping (s m/rad) replaces the vehicle's heading-RMP damping D when not None;
     reverse_speed_limit (m/s or None): the commanded v̇ is raised where needed so that the speed
     ``reverse_limit_time`` s later (the control period, rollout.dt) is no faster backwards
@@ -65,12 +61,11 @@ class ExpertParams:
     forward_turn (deg or None): a waypoint further round than this from straight ahead, with
     less than forward_turn_clearance m free straight behind the car, is replaced by a point
     ahead on its side — the car turns round forwards instead of reversing into what it has
-    not seen (the realizable-label expert's start manoeuvre);
-    brake_guard (m/s² or None): the ExpertAgent caps the forward speed at what it can shed at
-    this deceleration within the free distance straight ahead (``rmp.brake_guard``) —
-    a wall the map does not show (a closed door) stops the car instead of meeting it;
-    brake_guard_path: ``strip`` (straight ahead) or ``arc`` (the band the car sweeps along the
-    circle its steering drives).
+    not seen (the realizable-label expert's start manoeuvre).
+
+    What the expert agent does around the decision — the memory's and seen space's extent,
+    the deadlock escape, the brake guard — is :class:`neural_rmp.agents.behaviour.
+    ExpertBehaviour`, read from the same config node.
     """
 
     name: str = "reference"
@@ -94,22 +89,14 @@ class ExpertParams:
     backend: str = "fused"
     rear_sensing: str = "none"
     rear_beams: int = 25
-    memory_time: float = 3.0
     seen_fov: float = 118.6
-    seen_range: float = 4.0
-    seen_margin: float = 0.2
     all_points_avoid: bool = False
     rear_obstacle_gain: float = 1.0
     head_damping: float | None = None
-    escape_after: float = 0.0
-    escape_time: float = 2.0
-    escape_speed: float = 0.02
     reverse_speed_limit: float | None = None
     reverse_limit_time: float = 0.1
     forward_turn: float | None = None
     forward_turn_clearance: float = 1.0
-    brake_guard: float | None = None
-    brake_guard_path: str = "strip"
     extra_rmps: tuple[tuple[str, ExtraRMP], ...] = ()
 
     def scan_in_view(self, angles: np.ndarray) -> np.ndarray | None:
@@ -164,22 +151,14 @@ class ExpertParams:
             backend=check.choice("backend", BACKENDS),
             rear_sensing=check.choice("rear_sensing", REAR_SENSING),
             rear_beams=int(check.number("rear_beams", positive=True)),
-            memory_time=check.number("memory_time", positive=True),
             seen_fov=check.number("seen_fov", positive=True),
-            seen_range=check.number("seen_range", positive=True),
-            seen_margin=check.number("seen_margin", nonnegative=True),
             all_points_avoid=bool(check.get("all_points_avoid")),
             rear_obstacle_gain=check.number("rear_obstacle_gain", nonnegative=True),
             head_damping=check.optional_number("head_damping", positive=True),
-            escape_after=check.number("escape_after", nonnegative=True),
-            escape_time=check.number("escape_time", positive=True),
-            escape_speed=check.number("escape_speed", positive=True),
             reverse_speed_limit=check.optional_number("reverse_speed_limit", positive=True),
             reverse_limit_time=check.number("reverse_limit_time", positive=True),
             forward_turn=check.optional_number("forward_turn", positive=True),
             forward_turn_clearance=check.number("forward_turn_clearance", nonnegative=True),
-            brake_guard=check.optional_number("brake_guard", positive=True),
-            brake_guard_path=check.choice("brake_guard_path", GUARD_PATHS),
             extra_rmps=_extra_rmps(check, num_points),
         )
 
