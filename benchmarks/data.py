@@ -29,9 +29,9 @@ from omegaconf import open_dict  # noqa: E402
 
 from neural_rmp.config import compose  # noqa: E402
 from neural_rmp.data.generate import generate_shard  # noqa: E402
-from neural_rmp.sim.sensors import Camera, CameraParams  # noqa: E402
 from neural_rmp.sim.spaces import registry  # noqa: E402
-from neural_rmp.sim.world import World  # noqa: E402
+from neural_rmp.sim.world.sensors import Camera, CameraParams  # noqa: E402
+from neural_rmp.sim.world.world import World  # noqa: E402
 
 SPACE = "home_01"
 ROOT = Path(__file__).resolve().parents[1]

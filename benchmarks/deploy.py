@@ -86,9 +86,9 @@ def latencies(loaded: LoadedNetwork, size: int, path: Path, quick: bool) -> dict
 
 
 def control_loop_rate(loaded: LoadedNetwork, path: Path, quick: bool) -> dict[str, float]:
-    from neural_rmp.sim.sensors import Camera, CameraParams
     from neural_rmp.sim.spaces import registry
-    from neural_rmp.sim.world import World
+    from neural_rmp.sim.world.sensors import Camera, CameraParams
+    from neural_rmp.sim.world.world import World
 
     export_onnx(loaded, path)
     controller = Controller.from_file(path, rate_hz=25.0, threads=2)

@@ -30,13 +30,13 @@ from neural_rmp.agents.expert_agent import ExpertAgent  # noqa: E402
 from neural_rmp.config import LABELLING_EXPERT, compose  # noqa: E402
 from neural_rmp.rmp import CarState, Expert  # noqa: E402
 from neural_rmp.rollout import Rollout, RolloutParams  # noqa: E402
-from neural_rmp.sim.episodes import sample_episodes  # noqa: E402
-from neural_rmp.sim.floorplan import OCCUPIED  # noqa: E402
-from neural_rmp.sim.maneuver import ManeuverParams  # noqa: E402
-from neural_rmp.sim.planner import Planner, PlannerParams  # noqa: E402
-from neural_rmp.sim.sensors import Camera, CameraParams, Laser, LaserParams  # noqa: E402
+from neural_rmp.sim.maps.floorplan import OCCUPIED  # noqa: E402
+from neural_rmp.sim.planning.episodes import sample_episodes  # noqa: E402
+from neural_rmp.sim.planning.maneuver import ManeuverParams  # noqa: E402
+from neural_rmp.sim.planning.planner import Planner, PlannerParams  # noqa: E402
 from neural_rmp.sim.spaces import registry  # noqa: E402
-from neural_rmp.sim.world import World  # noqa: E402
+from neural_rmp.sim.world.sensors import Camera, CameraParams, Laser, LaserParams  # noqa: E402
+from neural_rmp.sim.world.world import World  # noqa: E402
 
 SPACE = "office_h1"
 

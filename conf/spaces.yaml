@@ -1,5 +1,5 @@
 # The named indoor spaces, NAME: style (home | office | hall | corridor | openplan | lab). Each is generated procedurally
-# and deterministically from its name (neural_rmp/sim/generator.py): the same name always gives
+# and deterministically from its name (neural_rmp/sim/maps/generator.py): the same name always gives
 # the same space. Train and holdout spaces never share a name, hence never a layout.
 resolution: 0.05    # occupancy grid cell size, m
 min_passage: 0.55   # narrowest passage furniture may leave between rooms, m

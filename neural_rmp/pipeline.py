@@ -176,8 +176,8 @@ def pipeline_errors() -> tuple[type[Exception], ...]:
     from neural_rmp.models.checkpoint import CheckpointError
     from neural_rmp.models.module import NonFiniteLossError
     from neural_rmp.runtime.model_file import ExportError
-    from neural_rmp.sim.floorplan import FloorplanError
-    from neural_rmp.sim.planner import NoPathError
+    from neural_rmp.sim.maps.floorplan import FloorplanError
+    from neural_rmp.sim.planning.planner import NoPathError
 
     return (ConfigError, ShardError, ExportError, ReportError, CheckpointError,
             NonFiniteLossError, FloorplanError, NoPathError)

@@ -19,23 +19,23 @@ from omegaconf import DictConfig, OmegaConf
 from neural_rmp.config import ConfigError
 from neural_rmp.rmp.ackermann import CarState, integrate
 from neural_rmp.rmp.vehicle import Vehicle
-from neural_rmp.sim.collision import FootprintChecker
-from neural_rmp.sim.episodes import EpisodeSpec
-from neural_rmp.sim.maneuver import (
+from neural_rmp.sim.planning.episodes import EpisodeSpec
+from neural_rmp.sim.planning.maneuver import (
     KnownFreeTest,
     ManeuverParams,
     ManeuverPlanner,
     grown_outline,
 )
-from neural_rmp.sim.planner import Planner
-from neural_rmp.sim.recovery import (
+from neural_rmp.sim.planning.planner import Planner
+from neural_rmp.sim.planning.recovery import (
     PATH_SEARCH_SPAN,
     RECOVERY_DIRECTIONS,
     RECOVERY_KINDS,
     RecoveryState,
     replan_avoiding,
 )
-from neural_rmp.sim.sensors import Camera, Laser
+from neural_rmp.sim.world.collision import FootprintChecker
+from neural_rmp.sim.world.sensors import Camera, Laser
 from neural_rmp.threads import compiled_threads
 
 # unreachable and unmapped: never ended so by the rollout; an evaluation marks a start/goal pair

@@ -26,12 +26,12 @@ from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.config import ConfigError, group_file
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.rollout import Rollout, RolloutParams
-from neural_rmp.sim.episodes import EpisodeSpec, sample_episodes
-from neural_rmp.sim.floorplan import UNKNOWN
-from neural_rmp.sim.planner import NoPathError, Planner, PlannerParams
-from neural_rmp.sim.sensors import Camera, CameraParams, Laser, LaserParams
+from neural_rmp.sim.maps.floorplan import UNKNOWN
+from neural_rmp.sim.planning.episodes import EpisodeSpec, sample_episodes
+from neural_rmp.sim.planning.planner import NoPathError, Planner, PlannerParams
 from neural_rmp.sim.spaces import Space
-from neural_rmp.sim.world import World
+from neural_rmp.sim.world.sensors import Camera, CameraParams, Laser, LaserParams
+from neural_rmp.sim.world.world import World
 
 START_MARGIN = 0.05  # m beyond the car's radius that starts and goals keep from obstacles
 SNAP_DISTANCE = 0.5  # m a building's start or goal may move to find room on its SLAM map

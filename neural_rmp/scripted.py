@@ -17,7 +17,7 @@ import numpy as np
 from neural_rmp.geometry2d import Shapes2D, cast_rays, polygon_contacts
 from neural_rmp.rmp.ackermann import CarState, integrate
 from neural_rmp.rmp.expert import Expert
-from neural_rmp.sim.sensors import LaserParams
+from neural_rmp.sim.world.sensors import LaserParams
 
 
 @dataclass(frozen=True)

@@ -24,11 +24,11 @@ from neural_rmp.models.predictor import TorchPredictor
 from neural_rmp.rmp import Expert
 from neural_rmp.rmp.packed import pack_rmp
 from neural_rmp.rollout import Rollout, RolloutParams
-from neural_rmp.sim.episodes import sample_episodes
-from neural_rmp.sim.planner import Planner
-from neural_rmp.sim.sensors import Camera, CameraParams, Laser, LaserParams
+from neural_rmp.sim.planning.episodes import sample_episodes
+from neural_rmp.sim.planning.planner import Planner
 from neural_rmp.sim.spaces import registry
-from neural_rmp.sim.world import World
+from neural_rmp.sim.world.sensors import Camera, CameraParams, Laser, LaserParams
+from neural_rmp.sim.world.world import World
 
 ROOT = Path(__file__).resolve().parents[1]
 HEADS = ("rmp", "depth", "controls")

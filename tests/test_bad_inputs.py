@@ -44,7 +44,7 @@ def made(checkpoints, tmp_path_factory) -> dict[str, Path]:
     from neural_rmp.data.generate import generate
     from neural_rmp.data.logs import write_log
     from neural_rmp.deploy.export import export
-    from neural_rmp.sim.sensors import LaserParams
+    from neural_rmp.sim.world.sensors import LaserParams
 
     root = tmp_path_factory.mktemp("bad_inputs")
     out: dict[str, Path] = {}

@@ -18,7 +18,7 @@ from neural_rmp.config import compose
 from neural_rmp.data.bags import BagTopics, import_bag, typestore
 from neural_rmp.data.logs import LogError, read_log
 from neural_rmp.data.shards import check_shard, read_manifest
-from neural_rmp.sim.sensors import LaserParams
+from neural_rmp.sim.world.sensors import LaserParams
 from neural_rmp.training.run import train
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -14,9 +14,9 @@ from neural_rmp.data.dataset import dataset_from_config
 from neural_rmp.data.generate import generate
 from neural_rmp.data.shards import ShardError
 from neural_rmp.models.network import NavigationNet
-from neural_rmp.sim.sensors import Camera, CameraParams
 from neural_rmp.sim.spaces import registry
-from neural_rmp.sim.world import World
+from neural_rmp.sim.world.sensors import Camera, CameraParams
+from neural_rmp.sim.world.world import World
 
 TWO_VIEWS = "data.camera.views=[front,rear]"
 

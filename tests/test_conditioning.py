@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from neural_rmp.sim.conditioning import MapConditioning, condition
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan
-from neural_rmp.sim.planner import NoPathError, Planner
+from neural_rmp.sim.maps.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan
+from neural_rmp.sim.planning.planner import NoPathError, Planner
 
 ON = MapConditioning()
 KEEP_OCCUPIED = MapConditioning(occupied_speck_area=0.0)
@@ -111,7 +111,7 @@ def test_conditioning_off_leaves_the_map_as_written():
 
 @pytest.mark.parametrize("res", [0.03, 0.05, 0.10])
 def test_min_passage_keeps_the_planner_out_of_gaps_no_controller_drives(res):
-    from neural_rmp.sim.planner import PlannerParams
+    from neural_rmp.sim.planning.planner import PlannerParams
 
     narrow, wide = two_rooms(res, door=0.4), two_rooms(res, door=0.8)
     params = MapConditioning(min_passage=0.5).planner_params(PlannerParams())

@@ -1,4 +1,4 @@
-"""Hand-drawn buildings (neural_rmp.sim.drawn, conf/drawn/): the shapes land where and as thick
+"""Hand-drawn buildings (neural_rmp.sim.maps.drawn, conf/drawn/): the shapes land where and as thick
 as drawn, bad drawings are one clear error naming the file, the maps read back through
 map_server's format, and the drawn split is for reporting only."""
 
@@ -11,9 +11,9 @@ from neural_rmp.config import ConfigError, compose
 from neural_rmp.data.generate import training_spaces
 from neural_rmp.limits import MAX_MAP_CELLS
 from neural_rmp.scene import Scene
-from neural_rmp.sim.drawn import main, read_drawing, render_drawing
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, FloorplanError
-from neural_rmp.sim.rosmap import read_ros_map
+from neural_rmp.sim.maps.drawn import main, read_drawing, render_drawing
+from neural_rmp.sim.maps.floorplan import FREE, OCCUPIED, UNKNOWN, FloorplanError
+from neural_rmp.sim.maps.rosmap import read_ros_map
 from neural_rmp.sim.spaces import resolve_spaces
 
 BOX = {"name": "box", "resolution": 0.05, "size": [10.0, 8.0],

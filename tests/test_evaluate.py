@@ -14,13 +14,13 @@ from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.config import compose
 from neural_rmp.eval.metrics import wilson_interval
 from neural_rmp.rollout import Rollout, RolloutParams
-from neural_rmp.sim.episodes import EpisodeSpec
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, Floorplan
-from neural_rmp.sim.layout import Box, Layout
-from neural_rmp.sim.planner import Planner, PlannerParams
-from neural_rmp.sim.rosmap import write_ros_map
-from neural_rmp.sim.sensors import Laser
-from neural_rmp.sim.world import World
+from neural_rmp.sim.maps.floorplan import FREE, OCCUPIED, Floorplan
+from neural_rmp.sim.maps.layout import Box, Layout
+from neural_rmp.sim.maps.rosmap import write_ros_map
+from neural_rmp.sim.planning.episodes import EpisodeSpec
+from neural_rmp.sim.planning.planner import Planner, PlannerParams
+from neural_rmp.sim.world.sensors import Laser
+from neural_rmp.sim.world.world import World
 from tests.conftest import make_expert
 
 REPO = Path(__file__).resolve().parents[1]
@@ -157,7 +157,7 @@ def test_spaces_in_parallel_match_sequential(tmp_path):
 
 
 def test_refilling_cars_gives_the_same_episodes_as_all_at_once():
-    from neural_rmp.sim.episodes import sample_episodes
+    from neural_rmp.sim.planning.episodes import sample_episodes
     from neural_rmp.sim.spaces import registry
 
     space = registry()["home_01"]
@@ -176,7 +176,7 @@ def test_refilling_cars_gives_the_same_episodes_as_all_at_once():
 
 
 def test_threads_split_the_cars_without_changing_a_bit():
-    from neural_rmp.sim.episodes import sample_episodes
+    from neural_rmp.sim.planning.episodes import sample_episodes
     from neural_rmp.sim.spaces import registry
 
     space = registry()["office_h1"]
@@ -200,7 +200,7 @@ def test_threads_split_the_cars_without_changing_a_bit():
 def test_start_headings_share_starts_and_goals_and_face_as_named():
     """uniform, path and behind draw the same starts and goals; path faces along the first
     0.5 m of the planned path, behind within 45° of the reverse of it."""
-    from neural_rmp.sim.episodes import sample_episodes
+    from neural_rmp.sim.planning.episodes import sample_episodes
     from neural_rmp.sim.spaces import registry
 
     expert = make_expert()

@@ -268,7 +268,7 @@ def test_structured_solve_fed_the_experts_obstacle_rmps_is_the_expert(rng, overr
 def test_labeller_obstacle_rmps_reproduce_the_labelled_controls(rng):
     from neural_rmp.data.labels import Labeller
     from neural_rmp.rmp.packed import unpack_rmp
-    from neural_rmp.sim.sensors import LaserParams
+    from neural_rmp.sim.world.sensors import LaserParams
 
     expert = make_expert("expert=default")
     n, angles = 32, LaserParams().angles
@@ -294,7 +294,7 @@ def test_full_circle_depth_fed_the_labels_drives_as_the_labelling_expert(rng):
     from neural_rmp.config import compose
     from neural_rmp.data.labels import Labeller
     from neural_rmp.models.build import depth_angles
-    from neural_rmp.sim.sensors import LaserParams
+    from neural_rmp.sim.world.sensors import LaserParams
 
     cfg = compose("train", ["model=depth", "model.net.depth_sector=all"])
     expert = Expert.from_config(cfg)

@@ -8,10 +8,10 @@ import pytest
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.rmp import CarState
 from neural_rmp.rollout import Observation
-from neural_rmp.sim.floorplan import Floorplan
-from neural_rmp.sim.layout import Box
-from neural_rmp.sim.sensors import Laser
-from neural_rmp.sim.world import World
+from neural_rmp.sim.maps.floorplan import Floorplan
+from neural_rmp.sim.maps.layout import Box
+from neural_rmp.sim.world.sensors import Laser
+from neural_rmp.sim.world.world import World
 from tests.conftest import make_behaviour, make_expert
 
 
@@ -121,9 +121,9 @@ def test_the_brake_guard_stops_the_expert_before_a_closed_door_the_map_shows_ope
     from neural_rmp.config import compose
     from neural_rmp.rollout import Rollout
     from neural_rmp.scene import Scene
-    from neural_rmp.sim.episodes import EpisodeSpec
-    from neural_rmp.sim.floorplan import FREE, OCCUPIED
-    from neural_rmp.sim.rosmap import write_ros_map
+    from neural_rmp.sim.maps.floorplan import FREE, OCCUPIED
+    from neural_rmp.sim.maps.rosmap import write_ros_map
+    from neural_rmp.sim.planning.episodes import EpisodeSpec
     from neural_rmp.sim.spaces import resolve_spaces
 
     res = 0.05

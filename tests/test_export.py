@@ -120,9 +120,9 @@ def drive_toward_goal(onnx: Path, steps: int = 30, ahead: float = 2.0):
     ``ahead`` m in front of the start; (distances to the goal after each step, controller)."""
     from neural_rmp.rmp.ackermann import yaw_rate
     from neural_rmp.runtime.controller import Controller
-    from neural_rmp.sim.sensors import Camera, CameraParams
     from neural_rmp.sim.spaces import registry
-    from neural_rmp.sim.world import World
+    from neural_rmp.sim.world.sensors import Camera, CameraParams
+    from neural_rmp.sim.world.world import World
 
     dt = 0.1
     ctl = Controller.from_file(onnx, rate_hz=1 / dt)

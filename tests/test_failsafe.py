@@ -152,11 +152,11 @@ def test_learned_agent_guards_nan_cars_in_closed_loop(tmp_path):
     """A controls predictor that returns NaN for every second car: those cars brake and never
     move (every step counts as guarded), the others drive away from their starts."""
     from neural_rmp.rollout import Rollout, RolloutParams
-    from neural_rmp.sim.episodes import sample_episodes
-    from neural_rmp.sim.planner import Planner
-    from neural_rmp.sim.sensors import Camera, CameraParams, Laser, LaserParams
+    from neural_rmp.sim.planning.episodes import sample_episodes
+    from neural_rmp.sim.planning.planner import Planner
     from neural_rmp.sim.spaces import registry
-    from neural_rmp.sim.world import World
+    from neural_rmp.sim.world.sensors import Camera, CameraParams, Laser, LaserParams
+    from neural_rmp.sim.world.world import World
 
     expert = Expert.from_config(compose("evaluate", []))
 

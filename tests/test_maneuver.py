@@ -12,10 +12,15 @@ import pytest
 from neural_rmp.config import compose
 from neural_rmp.rmp.ackermann import CarState, integrate
 from neural_rmp.scene import Scene
-from neural_rmp.sim.episodes import EpisodeSpec
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan
-from neural_rmp.sim.maneuver import KnownFreeTest, grown_outline, path_pose_ahead, wrap_angle
-from neural_rmp.sim.rosmap import write_ros_map
+from neural_rmp.sim.maps.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan
+from neural_rmp.sim.maps.rosmap import write_ros_map
+from neural_rmp.sim.planning.episodes import EpisodeSpec
+from neural_rmp.sim.planning.maneuver import (
+    KnownFreeTest,
+    grown_outline,
+    path_pose_ahead,
+    wrap_angle,
+)
 from neural_rmp.sim.spaces import resolve_spaces
 
 RES = 0.05
@@ -140,7 +145,7 @@ def test_a_bend_too_tight_for_one_sweep_is_taken_with_a_planned_maneuver(tmp_pat
 
 def test_where_no_maneuver_is_found_the_car_backs_up_as_backup_replan_does(tmp_path,
                                                                             monkeypatch):
-    from neural_rmp.sim.maneuver import ManeuverPlanner
+    from neural_rmp.sim.planning.maneuver import ManeuverPlanner
 
     monkeypatch.setattr(ManeuverPlanner, "plan", lambda self, car, target: None)
     scene = _world(tmp_path, "rollout.stuck_time=2.0", "rollout.recovery_attempts=2",
@@ -171,7 +176,7 @@ def test_a_planned_step_is_cut_short_only_by_the_hold_check_when_the_step_itself
     step (coasting, 0.025 m) is clear, the same controls held for 4 steps (0.1 m) are not."""
     import dataclasses
 
-    from neural_rmp.sim.recovery import RecoveryState
+    from neural_rmp.sim.planning.recovery import RecoveryState
 
     scene = _world(tmp_path)
     front = float(scene.expert.vehicle.points[:, 0].max())

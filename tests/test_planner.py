@@ -7,8 +7,8 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, Floorplan
-from neural_rmp.sim.planner import NoPathError, Planner, PlannerParams
+from neural_rmp.sim.maps.floorplan import FREE, OCCUPIED, Floorplan
+from neural_rmp.sim.planning.planner import NoPathError, Planner, PlannerParams
 
 
 def room(h=40, w=60) -> np.ndarray:

@@ -14,10 +14,10 @@ from neural_rmp.rmp.ackermann import CarState, integrate
 from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.rollout import Observation, RolloutParams
 from neural_rmp.scene import Scene
-from neural_rmp.sim.episodes import EpisodeSpec
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, Floorplan
-from neural_rmp.sim.recovery import backup_controls, turning_backup_steering
-from neural_rmp.sim.rosmap import write_ros_map
+from neural_rmp.sim.maps.floorplan import FREE, OCCUPIED, Floorplan
+from neural_rmp.sim.maps.rosmap import write_ros_map
+from neural_rmp.sim.planning.episodes import EpisodeSpec
+from neural_rmp.sim.planning.recovery import backup_controls, turning_backup_steering
 from neural_rmp.sim.spaces import resolve_spaces
 
 RES = 0.05

@@ -14,7 +14,7 @@ from neural_rmp.eval.metrics import mean_interval, wilson_interval
 from neural_rmp.eval.report import ReportError, build_report, main
 from neural_rmp.eval.trajectories import load_results, save_results
 from neural_rmp.rollout import EpisodeResult
-from neural_rmp.sim.episodes import EpisodeSpec
+from neural_rmp.sim.planning.episodes import EpisodeSpec
 
 
 def run(tmp_path, name: str, *overrides: str):

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import yaml
 
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan, FloorplanError
-from neural_rmp.sim.rosmap import read_ros_map, write_ros_map
+from neural_rmp.sim.maps.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan, FloorplanError
+from neural_rmp.sim.maps.rosmap import read_ros_map, write_ros_map
 
 
 def sample_plan(rng) -> Floorplan:

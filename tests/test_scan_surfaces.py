@@ -10,7 +10,7 @@ from neural_rmp.geometry2d import Shapes2D
 from neural_rmp.rmp import CarState
 from neural_rmp.rmp.scan_surfaces import scan_surfaces
 from neural_rmp.scripted import Scenario, run_scenario, scan_obstacles
-from neural_rmp.sim.sensors import LaserParams
+from neural_rmp.sim.world.sensors import LaserParams
 from tests.conftest import make_expert
 
 SURFACES = ("expert.obstacle_surface=scan",)

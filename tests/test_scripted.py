@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from neural_rmp.scripted import builtin_scenarios, run_scenario, scan_obstacles
-from neural_rmp.sim.sensors import LaserParams
+from neural_rmp.sim.world.sensors import LaserParams
 from tests.conftest import make_expert
 
 REPO = Path(__file__).resolve().parents[1]

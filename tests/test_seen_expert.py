@@ -15,9 +15,9 @@ from neural_rmp.rmp import CarState
 from neural_rmp.rmp.ackermann import integrate
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.scene import Scene
-from neural_rmp.sim.floorplan import Floorplan
+from neural_rmp.sim.maps.floorplan import Floorplan
 from neural_rmp.sim.spaces import registry
-from neural_rmp.sim.world import World
+from neural_rmp.sim.world.world import World
 from tests.conftest import make_behaviour, make_expert
 from tests.test_expert_agent import observe
 

@@ -11,7 +11,7 @@ import pytest
 
 from neural_rmp.config import ConfigError, compose
 from neural_rmp.scene import Scene
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, FloorplanError
+from neural_rmp.sim.maps.floorplan import FREE, OCCUPIED, UNKNOWN, FloorplanError
 from neural_rmp.sim.slam import SlamStyle, draw_slam_map, map_frame
 from neural_rmp.sim.spaces import map_conditioning, named_spaces, resolve_spaces, slam_map_named
 from neural_rmp.training.driving import ClosedLoopCallback
@@ -182,7 +182,7 @@ def test_a_pair_with_an_end_the_map_never_saw_counts_as_unmapped_not_unreachable
     outcome still aggregate."""
     from neural_rmp.eval.closed_loop import with_unreachable
     from neural_rmp.eval.metrics import aggregate_runs, summarise
-    from neural_rmp.sim.episodes import EpisodeSpec
+    from neural_rmp.sim.planning.episodes import EpisodeSpec
 
     cfg = compose("evaluate", [])
     space = resolve_spaces(["slam_home_01_10"])[0]

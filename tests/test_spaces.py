@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from neural_rmp.sim.floorplan import FREE, Floorplan, FloorplanError
-from neural_rmp.sim.generator import STYLES, generate
-from neural_rmp.sim.rosmap import write_ros_map
+from neural_rmp.sim.maps.floorplan import FREE, Floorplan, FloorplanError
+from neural_rmp.sim.maps.generator import STYLES, generate
+from neural_rmp.sim.maps.rosmap import write_ros_map
 from neural_rmp.sim.spaces import SLAM_SPLITS, registry, resolve_spaces, space_stats
 
 

@@ -24,8 +24,8 @@ from neural_rmp.data.shards import FRAME_DATASETS, ShardError, check_shard
 from neural_rmp.limits import UnsafeYAML, load_yaml
 from neural_rmp.models.checkpoint import CheckpointError, load_network, read_checkpoint
 from neural_rmp.runtime.model_file import ExportError, read_metadata
-from neural_rmp.sim.floorplan import FloorplanError
-from neural_rmp.sim.rosmap import read_ros_map
+from neural_rmp.sim.maps.floorplan import FloorplanError
+from neural_rmp.sim.maps.rosmap import read_ros_map
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -9,13 +9,13 @@ import pytest
 
 from neural_rmp.geometry2d import Shapes2D, cast_rays
 from neural_rmp.rmp import CarState
-from neural_rmp.sim.collision import FootprintChecker
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, Floorplan
-from neural_rmp.sim.layout import Box, Cylinder
-from neural_rmp.sim.planner import Planner
-from neural_rmp.sim.sensors import Camera, CameraParams, Laser, LaserParams
+from neural_rmp.sim.maps.floorplan import FREE, OCCUPIED, Floorplan
+from neural_rmp.sim.maps.layout import Box, Cylinder
+from neural_rmp.sim.planning.planner import Planner
 from neural_rmp.sim.spaces import registry
-from neural_rmp.sim.world import World, rectangles_from_grid
+from neural_rmp.sim.world.collision import FootprintChecker
+from neural_rmp.sim.world.sensors import Camera, CameraParams, Laser, LaserParams
+from neural_rmp.sim.world.world import World, rectangles_from_grid
 
 MINI_OUTLINE = np.array([[0.18, 0], [0.13, 0.08], [0.065, 0.08], [0, 0.08], [-0.065, 0.08],
                          [-0.13, 0.08], [-0.13, 0], [-0.13, -0.08], [-0.065, -0.08], [0, -0.08],
@@ -147,7 +147,7 @@ def test_grid_maps_become_boxes_that_cover_the_occupied_cells(rng):
 
 
 def test_spaces_differ_in_look_and_textures_are_deterministic():
-    from neural_rmp.sim.world import FLOOR_TEXTURES, Look, texture_image
+    from neural_rmp.sim.world.world import FLOOR_TEXTURES, Look, texture_image
 
     looks = [Look.for_space(name) for name in registry()]
     assert len({(lk.floor, lk.wall) for lk in looks}) == len(looks)
@@ -158,7 +158,7 @@ def test_spaces_differ_in_look_and_textures_are_deterministic():
 
 
 def test_grid_ray_caster_equals_the_brute_force_cast(rng):
-    from neural_rmp.sim.raycast import GridRayCaster, cast_rays_fast
+    from neural_rmp.sim.world.raycast import GridRayCaster, cast_rays_fast
 
     space = registry()["office_01"]
     with World.from_space(space) as world:
@@ -201,7 +201,7 @@ def test_compiled_footprint_test_equals_the_array_form(name, rng):
 
 def test_camera_projection_matches_the_rendered_image():
     """A red pillar rendered ahead-left lands in the column the pinhole projection gives."""
-    from neural_rmp.sim.sensors import Camera, CameraParams
+    from neural_rmp.sim.world.sensors import Camera, CameraParams
 
     grid = np.full((80, 80), FREE, dtype=np.int8)
     grid[0, :] = grid[-1, :] = grid[:, 0] = grid[:, -1] = OCCUPIED

@@ -1,5 +1,5 @@
 # An open-plan loft drawn by hand: thick brick outer walls, a grid of round pillars, furniture at
-# odd angles, one diagonal partition and a kitchen island (neural_rmp/sim/drawn.py).
+# odd angles, one diagonal partition and a kitchen island (neural_rmp/sim/maps/drawn.py).
 name: loft
 resolution: 0.05
 size: [16.4, 12.4]

@@ -1,4 +1,4 @@
-# The 240-degree laser (docs/reference.md, "Laser"; neural_rmp.sim.sensors.LaserParams).
+# The 240-degree laser (docs/reference.md, "Laser"; neural_rmp.sim.world.sensors.LaserParams).
 beams: 50
 fov_min: -120.0        # deg
 fov_step: 4.8          # deg

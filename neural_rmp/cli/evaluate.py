@@ -17,8 +17,8 @@ import hydra
 from omegaconf import DictConfig
 
 from neural_rmp.config import ConfigError, config_dir, one_line
-from neural_rmp.sim.floorplan import FloorplanError
-from neural_rmp.sim.planner import NoPathError
+from neural_rmp.sim.maps.floorplan import FloorplanError
+from neural_rmp.sim.planning.planner import NoPathError
 
 
 @hydra.main(config_path=str(config_dir()), config_name="evaluate", version_base="1.3")

@@ -108,7 +108,7 @@ def read_bag(bag: Path, topics: BagTopics, cfg
     from rosbags.highlevel import AnyReader
 
     from neural_rmp.camera_views import camera_image_shape, camera_views
-    from neural_rmp.sim.sensors import LaserParams
+    from neural_rmp.sim.world.sensors import LaserParams
 
     laser = LaserParams(**cfg.laser)
     angles = laser.angles
@@ -235,7 +235,7 @@ def import_bag(bag: str | Path, cfg, out_dir: str | Path, topics: BagTopics = Ba
     """A bag's drive written as a log ``out_dir/logs/BAG.h5`` and imported as a shard of
     ``out_dir`` (with the configured expert's labels); (the log, frames dropped per topic).
     Nothing is written when the bag cannot be read."""
-    from neural_rmp.sim.sensors import LaserParams
+    from neural_rmp.sim.world.sensors import LaserParams
 
     bag = Path(bag)
     if not bag.exists():

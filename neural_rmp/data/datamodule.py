@@ -23,7 +23,7 @@ from torch.utils.data import DataLoader, Dataset, Sampler
 
 from neural_rmp.data.dataset import SampleList, ShardDataset, collate, dataset_from_config
 from neural_rmp.data.shards import read_manifest
-from neural_rmp.sim.generator import stable_seed
+from neural_rmp.sim.maps.generator import stable_seed
 
 
 class EpochSampler(Sampler[int]):

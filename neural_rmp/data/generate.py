@@ -51,12 +51,12 @@ from neural_rmp.io import atomic_path
 from neural_rmp.ranges import check_ranges
 from neural_rmp.rmp import Expert
 from neural_rmp.scene import OpenWorld, Scene
-from neural_rmp.sim.episodes import HEADINGS
-from neural_rmp.sim.floorplan import FloorplanError
-from neural_rmp.sim.generator import stable_seed
-from neural_rmp.sim.planner import NoPathError
-from neural_rmp.sim.sensors import CameraParams, Lighting
+from neural_rmp.sim.maps.floorplan import FloorplanError
+from neural_rmp.sim.maps.generator import stable_seed
+from neural_rmp.sim.planning.episodes import HEADINGS
+from neural_rmp.sim.planning.planner import NoPathError
 from neural_rmp.sim.spaces import Space, map_conditioning, resolve_spaces
+from neural_rmp.sim.world.sensors import CameraParams, Lighting
 from neural_rmp.threads import job_count
 
 COMPRESSIONS = (None, "lzf", "gzip")

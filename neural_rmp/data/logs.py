@@ -47,7 +47,7 @@ from neural_rmp.io import atomic_path
 from neural_rmp.limits import InputTooLarge, check_declared
 from neural_rmp.rmp import CarState, Expert
 from neural_rmp.rollout import Observation
-from neural_rmp.sim.episodes import EpisodeSpec
+from neural_rmp.sim.planning.episodes import EpisodeSpec
 
 REQUIRED = {"images": 4, "scan": 2, "speed": 1, "steering": 1, "yaw_rate": 1, "waypoint": 2}
 
@@ -216,8 +216,8 @@ def record_log(space_name: str, cfg: DictConfig, path: str | Path, episodes: int
     """Drive the configured expert in a simulated space (``style``: another visual style of it)
     and write what a car would record as a log file."""
     from neural_rmp.scene import Scene
-    from neural_rmp.sim.sensors import CameraParams
     from neural_rmp.sim.spaces import map_conditioning, resolve_spaces
+    from neural_rmp.sim.world.sensors import CameraParams
 
     space = resolve_spaces([space_name], map_conditioning(cfg.get("map_conditioning")))[0]
     scene = Scene.from_config(cfg, space, max_steps=max_steps)

@@ -9,7 +9,7 @@ import numpy as np
 
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.rollout import Observation
-from neural_rmp.sim.episodes import EpisodeSpec
+from neural_rmp.sim.planning.episodes import EpisodeSpec
 
 FIELDS = ("images", "scan", "extra_obstacles", "extra_valid", "waypoint", "path_waypoint",
           "speed", "steering", "yaw_rate", "local_velocity", "pose", "controls")

@@ -25,9 +25,9 @@ from neural_rmp.rmp import Expert
 from neural_rmp.rollout import EpisodeResult
 from neural_rmp.runtime.model_file import ExportError
 from neural_rmp.scene import OpenWorld, Scene
-from neural_rmp.sim.episodes import HEADINGS, EpisodeSpec
-from neural_rmp.sim.sensors import CameraParams, LaserParams
+from neural_rmp.sim.planning.episodes import HEADINGS, EpisodeSpec
 from neural_rmp.sim.spaces import Space, map_conditioning, resolve_spaces
+from neural_rmp.sim.world.sensors import CameraParams, LaserParams
 from neural_rmp.threads import job_count
 
 ANY_HEAD = "learned"  # agent=learned: whichever head the checkpoint or file holds

@@ -10,7 +10,7 @@ import numpy as np
 
 from neural_rmp.io import atomic_path
 from neural_rmp.rollout import EpisodeResult
-from neural_rmp.sim.episodes import EpisodeSpec
+from neural_rmp.sim.planning.episodes import EpisodeSpec
 
 
 def save_results(path: str | Path, results: Sequence[EpisodeResult]) -> Path:

@@ -55,9 +55,9 @@ from neural_rmp.gym.rewards import Reward, StepRecord
 from neural_rmp.gym.slots import CarSlots, StepOutcome
 from neural_rmp.rollout import Observation
 from neural_rmp.scene import Scene
-from neural_rmp.sim.episodes import EpisodeSpec
-from neural_rmp.sim.sensors import CameraParams
+from neural_rmp.sim.planning.episodes import EpisodeSpec
 from neural_rmp.sim.spaces import Space, resolve_spaces
+from neural_rmp.sim.world.sensors import CameraParams
 
 OBSERVATIONS = ("image", "scan", "odometry", "waypoint")
 COMMAND = "controls"  # the action that is the command itself; any other names a head

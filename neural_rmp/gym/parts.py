@@ -30,8 +30,8 @@ from neural_rmp.rmp.expert import Expert
 from neural_rmp.rmp.expert_params import ExpertParams
 from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.rollout import RolloutParams
-from neural_rmp.sim.planner import PlannerParams
-from neural_rmp.sim.sensors import CameraParams, LaserParams
+from neural_rmp.sim.planning.planner import PlannerParams
+from neural_rmp.sim.world.sensors import CameraParams, LaserParams
 
 DEFAULT_PRESETS = {"vehicle": "minirccar", "expert": "default", "planner": "default",
                    "laser": "default", "rollout": "default"}

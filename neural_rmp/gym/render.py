@@ -8,8 +8,8 @@ import numpy as np
 
 from neural_rmp.rmp.vehicle import Vehicle
 from neural_rmp.rollout import Observation
-from neural_rmp.sim.atlas import floorplan_image
-from neural_rmp.sim.floorplan import Floorplan
+from neural_rmp.sim.maps.atlas import floorplan_image
+from neural_rmp.sim.maps.floorplan import Floorplan
 
 COLOURS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
            (140, 86, 75), (227, 119, 194), (127, 127, 127)]  # RGB, one per car

@@ -11,7 +11,7 @@ import numpy as np
 
 from neural_rmp.rmp.ackermann import CarState, integrate
 from neural_rmp.rollout import Observation, Progress, Rollout
-from neural_rmp.sim.episodes import EpisodeSpec
+from neural_rmp.sim.planning.episodes import EpisodeSpec
 
 
 @dataclass

@@ -11,7 +11,7 @@ from neural_rmp.camera_views import camera_views
 from neural_rmp.config import ConfigError
 from neural_rmp.models.network import NavigationNet
 from neural_rmp.rmp.vehicle import Vehicle
-from neural_rmp.sim.sensors import LaserParams
+from neural_rmp.sim.world.sensors import LaserParams
 
 
 def view_count(cfg: DictConfig) -> int:

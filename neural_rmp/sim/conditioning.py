@@ -39,8 +39,8 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan
-from neural_rmp.sim.planner import PlannerParams
+from neural_rmp.sim.maps.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan
+from neural_rmp.sim.planning.planner import PlannerParams
 
 
 @dataclass(frozen=True)

@@ -25,8 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan, FloorplanError
-from neural_rmp.sim.planner import NoPathError, Planner, PlannerParams
+from neural_rmp.sim.maps.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan, FloorplanError
+from neural_rmp.sim.planning.planner import NoPathError, Planner, PlannerParams
 
 OCCUPIED_SHARE = 0.25  # a cell is occupied when at least this share of its rays ended in it
 
@@ -168,7 +168,7 @@ def _add_specks(grid: np.ndarray, count: int, rng: np.random.Generator) -> None:
 def draw_slam_map(space, style: SlamStyle, name: str) -> Floorplan:
     """The SLAM map of a space (a :class:`neural_rmp.sim.spaces.Space`) in ``style``: the
     mapping tour on its floorplan, the laser cast against its world's geometry."""
-    from neural_rmp.sim.world import World
+    from neural_rmp.sim.world.world import World
 
     rng = np.random.default_rng([style.seed, 3])
     truth = space.floorplan

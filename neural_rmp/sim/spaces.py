@@ -25,11 +25,11 @@ from neural_rmp.config import config_dir
 from neural_rmp.ranges import check_ranges
 from neural_rmp.sim import slam as slam_module
 from neural_rmp.sim.conditioning import MapConditioning, condition
-from neural_rmp.sim.drawn import read_drawing
-from neural_rmp.sim.floorplan import Floorplan, FloorplanError
-from neural_rmp.sim.generator import clearance_map, connected_at, generate, stable_seed
-from neural_rmp.sim.layout import Layout
-from neural_rmp.sim.rosmap import read_ros_map, write_ros_map
+from neural_rmp.sim.maps.drawn import read_drawing
+from neural_rmp.sim.maps.floorplan import Floorplan, FloorplanError
+from neural_rmp.sim.maps.generator import clearance_map, connected_at, generate, stable_seed
+from neural_rmp.sim.maps.layout import Layout
+from neural_rmp.sim.maps.rosmap import read_ros_map, write_ros_map
 from neural_rmp.sim.slam import SlamStyle, draw_slam_map, map_frame
 
 # novel: building types train and holdout never use; novel_tuning: more of them, for tuning
@@ -43,7 +43,7 @@ SLAM_CODE = hashlib.sha1(inspect.getsource(slam_module).encode()).hexdigest()
 class Space:
     """A named space: procedural (with its layout), read from a ROS map (grid only), a
     SLAM-style map of another space (grid only; ``slam_of`` that space) or a drawn building
-    (grid only; ``drawing`` its file, :mod:`neural_rmp.sim.drawn`)."""
+    (grid only; ``drawing`` its file, :mod:`neural_rmp.sim.maps.drawn`)."""
 
     name: str
     split: str  # train | holdout | novel | novel_tuning | slam | slam_train | train_wide |
@@ -350,7 +350,7 @@ def space_stats(space: Space) -> dict:
 
 def main(argv: list[str] | None = None) -> None:
     from neural_rmp.io import save_figure, write_json
-    from neural_rmp.sim.atlas import atlas_figure
+    from neural_rmp.sim.maps.atlas import atlas_figure
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--split", default="all",

@@ -29,7 +29,7 @@ from neural_rmp.data.generate import generate_shard
 from neural_rmp.data.shards import ShardRecord, read_manifest
 from neural_rmp.models.driver import learned_driver, open_network
 from neural_rmp.scene import OpenWorld
-from neural_rmp.sim.episodes import HEADINGS
+from neural_rmp.sim.planning.episodes import HEADINGS
 from neural_rmp.sim.spaces import Space, map_conditioning, resolve_spaces
 from neural_rmp.threads import job_count
 from neural_rmp.training.driving import dagger_round_scalars

@@ -30,8 +30,8 @@ from neural_rmp.data.shards import read_manifest
 from neural_rmp.models.driver import learned_driver, open_network
 from neural_rmp.rollout import OUTCOMES
 from neural_rmp.scene import Scene
-from neural_rmp.sim.sensors import CameraParams
 from neural_rmp.sim.spaces import Space, map_conditioning, resolve_spaces
+from neural_rmp.sim.world.sensors import CameraParams
 from neural_rmp.threads import job_count
 from neural_rmp.training.pool import map_with_network
 

@@ -24,7 +24,7 @@ import numpy as np
 from neural_rmp.io import atomic_path
 from neural_rmp.rmp.packed import unpack_rmp
 from neural_rmp.rollout import Observation
-from neural_rmp.sim.sensors import CameraParams
+from neural_rmp.sim.world.sensors import CameraParams
 
 PREDICTED, EXPERT = "tab:blue", "tab:red"
 
@@ -132,7 +132,7 @@ def _draw_rmps(ax: plt.Axes, frame: FilmFrame, points: np.ndarray) -> None:
 
 def _draw_map(ax: plt.Axes, floorplan, frames: Sequence[FilmFrame], upto: int, goal,
               points: np.ndarray) -> None:
-    from neural_rmp.sim.atlas import draw_floorplan
+    from neural_rmp.sim.maps.atlas import draw_floorplan
     from neural_rmp.viz.trajectories import draw_run
 
     draw_floorplan(ax, floorplan)

@@ -87,7 +87,7 @@ def draw_episodes(ax: plt.Axes, floorplan, results: Sequence, outline: np.ndarra
                   max_episodes: int = 12) -> None:
     """Sampled trajectories on the floorplan (one panel of Fig. 8): planned path dotted, start
     arrow, collision cross, goal star; colour by outcome; outcome counts in the title."""
-    from neural_rmp.sim.atlas import draw_floorplan
+    from neural_rmp.sim.maps.atlas import draw_floorplan
 
     draw_floorplan(ax, floorplan)
     for r in list(results)[:max_episodes]:

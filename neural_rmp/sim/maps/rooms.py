@@ -1,4 +1,4 @@
-"""Room partitions and doors of the procedural building types (``neural_rmp.sim.generator``).
+"""Room partitions and doors of the procedural building types (``neural_rmp.sim.maps.generator``).
 
 Homes are a binary space partition of an outline (sometimes L-shaped) into rooms; offices and
 corridor wings are rooms on both sides of a corridor; halls are a large open room with a strip
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from neural_rmp.sim.layout import Door
+from neural_rmp.sim.maps.layout import Door
 
 DOOR_WIDTH = (0.7, 1.2)  # m, the range of door widths
 DOOR_MODE = 1.0  # m, the most common door width (interior doors of homes and offices)

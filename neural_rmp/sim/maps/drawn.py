@@ -2,7 +2,7 @@
 from the procedural generator (walls of any angle and thickness, curved walls, pillars, rotated
 clutter, open areas), for out-of-distribution evaluation.
 
-    python -m neural_rmp.sim.drawn conf/drawn/loft.yaml --out maps/   # maps/loft.yaml + .png
+    python -m neural_rmp.sim.maps.drawn conf/drawn/loft.yaml --out maps/   # maps/loft.yaml + .png
 
 ``spaces=drawn`` (or ``drawn_NAME``) evaluates on every drawing in ``conf/drawn/``.
 
@@ -37,8 +37,8 @@ import yaml
 
 from neural_rmp.config import one_line
 from neural_rmp.limits import MAX_MAP_CELLS, UnsafeYAML, load_yaml
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan, FloorplanError
-from neural_rmp.sim.rosmap import write_ros_map
+from neural_rmp.sim.maps.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan, FloorplanError
+from neural_rmp.sim.maps.rosmap import write_ros_map
 
 MAX_SHAPES = 5000  # shapes of one kind in one drawing
 ARC_STEP = 5.0     # deg between the points of a drawn arc

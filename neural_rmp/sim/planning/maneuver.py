@@ -18,7 +18,7 @@ import numpy as np
 
 from neural_rmp.rmp.ackermann import CarState, integrate
 from neural_rmp.rmp.vehicle import Vehicle
-from neural_rmp.sim.floorplan import FREE
+from neural_rmp.sim.maps.floorplan import FREE
 
 # (direction: +1 forwards / −1 backwards, steering: −1 right lock / 0 straight / +1 left lock)
 MOVES = tuple((d, s) for d in (1, -1) for s in (-1, 0, 1))

@@ -5,7 +5,7 @@ rollout with ``rollout.recovery=backup_replan`` (backing up straight) or ``backu
 (backing up with the wheels turned away from the waypoint, the reversing leg of a three-point
 turn: the nose swings toward where the car must go, so an Ackermann car that stands before a
 turn too tight for it takes the turn on the next try) or ``maneuver`` (a manoeuvre planned for
-the car — a three-point turn or more legs, ``neural_rmp.sim.maneuver`` — to a pose on its path a
+the car — a three-point turn or more legs, ``sim.planning.maneuver`` — to a pose on its path a
 little further on, headed along it; where none is found, ``backup_replan``'s backing up);
 ``none`` keeps the paper's rule (no progress for ``stuck_time`` ends the episode as stuck).
 With ``backup_replan``, ``recovery_direction=away`` moves a car whose waypoint lies behind it
@@ -21,8 +21,12 @@ import numpy as np
 
 from neural_rmp.rmp.ackermann import CarState
 from neural_rmp.rmp.vehicle import Vehicle
-from neural_rmp.sim.maneuver import ManeuverPlanner, path_pose_ahead, speed_steering_controls
-from neural_rmp.sim.planner import NoPathError, Planner
+from neural_rmp.sim.planning.maneuver import (
+    ManeuverPlanner,
+    path_pose_ahead,
+    speed_steering_controls,
+)
+from neural_rmp.sim.planning.planner import NoPathError, Planner
 
 RECOVERY_KINDS = ("none", "backup_replan", "backup_turn", "maneuver")
 RECOVERY_DIRECTIONS = ("back", "away")  # always backwards | forwards when the waypoint is behind

@@ -31,7 +31,7 @@ import numba
 import numpy as np
 
 from neural_rmp.config import ConfigError
-from neural_rmp.sim.floorplan import FREE, Floorplan
+from neural_rmp.sim.maps.floorplan import FREE, Floorplan
 from neural_rmp.threads import pick
 
 SQRT2 = math.sqrt(2.0)

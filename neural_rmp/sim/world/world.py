@@ -15,9 +15,9 @@ import numpy as np
 import pybullet as pb
 
 from neural_rmp.geometry2d import Shapes2D
-from neural_rmp.sim.floorplan import FREE, Floorplan
-from neural_rmp.sim.generator import stable_seed
-from neural_rmp.sim.layout import WALL_HEIGHT, Box, Cylinder
+from neural_rmp.sim.maps.floorplan import FREE, Floorplan
+from neural_rmp.sim.maps.generator import stable_seed
+from neural_rmp.sim.maps.layout import WALL_HEIGHT, Box, Cylinder
 
 PALETTES = {  # (wall, floor, furniture, clutter) base colours, RGB in [0, 1]
     "warm": ((0.93, 0.89, 0.80), (0.55, 0.40, 0.27), (0.45, 0.30, 0.22), (0.75, 0.35, 0.25)),
@@ -135,7 +135,7 @@ class World:
     def raycaster(self):
         """The world's grid-accelerated 2-D ray caster (built on first use)."""
         if getattr(self, "_raycaster", None) is None:
-            from neural_rmp.sim.raycast import GridRayCaster
+            from neural_rmp.sim.world.raycast import GridRayCaster
 
             self._raycaster = GridRayCaster(self.shapes)
         return self._raycaster

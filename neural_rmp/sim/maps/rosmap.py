@@ -31,7 +31,7 @@ from neural_rmp.limits import (
     check_map_cells,
     load_yaml,
 )
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan, FloorplanError
+from neural_rmp.sim.maps.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan, FloorplanError
 
 REQUIRED_KEYS = ("image", "resolution", "origin", "negate", "occupied_thresh", "free_thresh")
 MODES = ("trinary", "scale", "raw")

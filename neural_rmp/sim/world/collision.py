@@ -18,7 +18,7 @@ import numpy as np
 
 from neural_rmp.geometry2d import Shapes2D, polygon_contacts
 from neural_rmp.rmp.ackermann import CarState
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, Floorplan
+from neural_rmp.sim.maps.floorplan import FREE, OCCUPIED, Floorplan
 
 
 class FootprintChecker:

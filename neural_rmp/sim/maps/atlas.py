@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, Floorplan
+from neural_rmp.sim.maps.floorplan import FREE, OCCUPIED, Floorplan
 
 
 def floorplan_image(plan: Floorplan) -> np.ndarray:

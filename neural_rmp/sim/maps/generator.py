@@ -22,9 +22,9 @@ import hashlib
 import cv2
 import numpy as np
 
-from neural_rmp.sim.floorplan import FREE
-from neural_rmp.sim.layout import Box, Cylinder, Layout
-from neural_rmp.sim.rooms import partition, place_doors
+from neural_rmp.sim.maps.floorplan import FREE
+from neural_rmp.sim.maps.layout import Box, Cylinder, Layout
+from neural_rmp.sim.maps.rooms import partition, place_doors
 
 STYLES = ("home", "office", "hall", "corridor", "openplan", "lab")
 INNER_WALL = 0.10  # m

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from neural_rmp.config import human
-from neural_rmp.sim.generator import stable_seed
-from neural_rmp.sim.planner import NoPathError, Planner
+from neural_rmp.sim.maps.generator import stable_seed
+from neural_rmp.sim.planning.planner import NoPathError, Planner
 
 HEADINGS = ("uniform", "path", "behind")
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from neural_rmp.sim.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan
+from neural_rmp.sim.maps.floorplan import FREE, OCCUPIED, UNKNOWN, Floorplan
 
 WALL_HEIGHT = 2.5  # m
 
