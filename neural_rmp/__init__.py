@@ -17,8 +17,9 @@ import-linter contract in ``pyproject.toml`` holds this order, top to bottom:
 ``runtime``             what runs on the car: exported model files, predictors, the controller
 ``agents``              observations → commands: the expert agent, learned agents, fail-safe
 ``rollout``, ``scripted``  the batched closed loop | the analytic scripted scenarios
-``sim``, ``heads``      spaces, floorplans, ROS maps, pybullet world, sensors, planner,
-                        episodes | the heads' registry: label, decode into a command, loss
+``sim``, ``heads``      spaces over ``sim.maps`` (grids, generator, ROS and drawn maps),
+                        ``sim.world`` (pybullet, sensors) and ``sim.planning`` (planner,
+                        episodes) | the heads' registry: label, decode into a command, loss
 ``rmp``                 the RMP mathematics and the expert (the paper's section III)
 ``ranges``              the range rule of every numeric config key
 ``config``, ``io``,      config access and errors, atomic files and figures,
