@@ -437,3 +437,13 @@ def test_learning_rate_schedules_follow_their_shapes(tmp_path, base_data, schedu
         assert lr[-1] < 0.02e-3
     with pytest.raises(Exception, match="schedule must be one of step, onecycle, cosine"):
         train(smoke_cfg(tmp_path, base_data, "model.module.schedule=linear", name="bad"))
+
+
+@pytest.mark.parametrize("spaces", ["holdout", "drawn", "[home_01,slam_office_h1_05]"])
+def test_dagger_in_a_reporting_space_is_refused_before_training(tmp_path, spaces):
+    (tmp_path / "no_data").mkdir()
+    cfg = smoke_cfg(tmp_path, tmp_path / "no_data", "dagger.enabled=true",
+                    f"dagger.spaces={spaces}", name="held")
+    with pytest.raises(ConfigError, match=r"dagger\.spaces: .* are for reporting only"):
+        train(cfg)
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").rglob("*.ckpt"))

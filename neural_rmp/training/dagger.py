@@ -130,6 +130,18 @@ def rounds_within_cap(manifest: dict[str, ShardRecord], cap: int | None, upto: i
     return sorted(chosen)
 
 
+def dagger_spaces(params: DaggerParams, conditioning_node=None) -> list[Space]:
+    """The spaces DAgger drives in (``dagger.spaces``, resolved); a reporting space (holdout,
+    novel, drawn, or a map drawn from one) is a ConfigError."""
+    spaces = resolve_spaces(params.spaces, map_conditioning(conditioning_node))
+    held = [s.name for s in spaces if s.reporting_only]
+    if held:
+        raise ConfigError(f"config key dagger.spaces: {', '.join(held)} are for reporting "
+                          "only (holdout, novel or drawn spaces, or maps drawn from them): "
+                          "never driven during training")
+    return spaces
+
+
 def collect_round(cfg: DictConfig, params: DaggerParams, net, round_: int,
                   show_progress: bool = False) -> list[tuple[str, ShardRecord | None]]:
     """Round ``round_``'s shards: the learner ``net`` mixed with the expert, expert labels;
@@ -142,7 +154,7 @@ def collect_round(cfg: DictConfig, params: DaggerParams, net, round_: int,
                      drop_outcomes=[], start_heading=params.start_heading)
     was_training = net.training
     try:
-        spaces = resolve_spaces(params.spaces, map_conditioning(part.get("map_conditioning")))
+        spaces = dagger_spaces(params, part.get("map_conditioning"))
         tasks = [RoundTask(s, part, params, round_, show_progress) for s in spaces]
         records = map_with_network(collect_space, tasks, net, part, params.n_jobs)
     finally:

@@ -27,7 +27,7 @@ from neural_rmp.models.build import build_net
 from neural_rmp.models.checkpoint import CheckpointError, load_network, read_checkpoint
 from neural_rmp.ranges import check_ranges
 from neural_rmp.training.console import quiet_lightning_logging
-from neural_rmp.training.dagger import DaggerPlan, check_dagger
+from neural_rmp.training.dagger import DaggerPlan, check_dagger, dagger_spaces
 from neural_rmp.training.driving import log_run_hparams
 from neural_rmp.training.precision import choose_precision
 from neural_rmp.training.profile import phase_seconds
@@ -103,6 +103,8 @@ def train(cfg: DictConfig, extra_callbacks: Sequence[L.Callback] = ()) -> tuple[
     L.seed_everything(int(cfg.seed), workers=True)
     checkpoint = checked_resume(cfg)
     dagger = check_dagger(cfg.dagger)
+    if dagger.enabled:
+        dagger_spaces(dagger, cfg.get("map_conditioning"))  # a reporting space fails here
     plan = DaggerPlan(cfg, dagger) if dagger.enabled else None
     datamodule = ShardDataModule(cfg, plan, lambda: prepare_shards(cfg))
     if cfg.get("init_from"):
