@@ -7,6 +7,7 @@ import pytest
 
 from neural_rmp.agents.behaviour import ExpertBehaviour
 from neural_rmp.config import compose
+from neural_rmp.data.generate import generate
 from neural_rmp.rmp import Expert
 
 HEADS = ("rmp", "depth", "controls")
@@ -20,6 +21,15 @@ def make_expert(*overrides: str) -> Expert:
 def make_behaviour(*overrides: str) -> ExpertBehaviour:
     """The expert agent's behaviour from the project's own config with Hydra overrides."""
     return ExpertBehaviour.from_config(compose("main", list(overrides)).expert)
+
+
+@pytest.fixture(scope="session")
+def base_data(tmp_path_factory):
+    """The smoke experiment's expert data, generated once per test session (tests copy it
+    before writing: ``tests.test_train.smoke_cfg``)."""
+    directory = tmp_path_factory.mktemp("smoke_data")
+    generate(compose("train", ["experiment=smoke", f"data.dir={directory}"]))
+    return directory
 
 
 @pytest.fixture(scope="session")

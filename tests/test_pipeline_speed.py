@@ -24,13 +24,6 @@ from tests.test_data import tiny
 from tests.test_train import smoke_cfg
 
 
-@pytest.fixture(scope="module")
-def base_data(tmp_path_factory) -> Path:
-    directory = tmp_path_factory.mktemp("speed_data")
-    generate(compose("train", ["experiment=smoke", f"data.dir={directory}"]))
-    return directory
-
-
 def assert_same_bytes(a: Path, b: Path) -> None:
     left, right = read_manifest(a), read_manifest(b)
     assert sorted(left) == sorted(right) and left
