@@ -35,6 +35,7 @@ from neural_rmp.sim.planning.recovery import (
     replan_avoiding,
 )
 from neural_rmp.sim.world.collision import FootprintChecker
+from neural_rmp.sim.world.culling import CULLING_MODES
 from neural_rmp.sim.world.sensors import Camera, Laser
 from neural_rmp.threads import compiled_threads
 
@@ -147,6 +148,10 @@ class RolloutParams:
                                        # controls held for 4 steps would)
     replan_radius: float = 0.6     # m around the stuck place that the new plan avoids
     replan_penalty: float = 500.0  # extra cost per step there (the only way stays open)
+    view_culling: str = "auto"     # the camera draws per view only what it can see: on (the
+                                   # same images) | merged (also ≤ 16 boxes a body: images
+                                   # equal to rounding) | off | auto (on for worlds of ≥ 200
+                                   # bodies: SLAM and ROS maps; merged for ≥ 2,000 boxes)
 
     def __post_init__(self) -> None:
         for name in ("record", "maneuver_hold_check"):
@@ -158,6 +163,9 @@ class RolloutParams:
         if self.recovery not in RECOVERY_KINDS:
             raise ValueError(f"rollout.recovery must be one of {', '.join(RECOVERY_KINDS)}, "
                              f"got {self.recovery!r}")
+        if self.view_culling not in CULLING_MODES:
+            raise ValueError(f"rollout.view_culling must be one of {', '.join(CULLING_MODES)}, "
+                             f"got {self.view_culling!r}")
         if self.recovery_direction not in RECOVERY_DIRECTIONS:
             raise ValueError("rollout.recovery_direction must be one of "
                              f"{', '.join(RECOVERY_DIRECTIONS)}, got {self.recovery_direction!r}")

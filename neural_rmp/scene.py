@@ -157,7 +157,7 @@ class Scene:
         """The space as a pybullet world in look ``style`` (None: its own) with a camera
         (``camera`` None: none) and a laser whose noise draws from ``laser_rng``; closed on
         exit."""
-        with World.from_space(self.space, style) as world:
+        with World.from_space(self.space, style, self.rollout_params.view_culling) as world:
             laser = Laser(world, self.expert.vehicle.laser_mount, self.laser_params,
                           rng=laser_rng)
             cam = None if camera is None else Camera(world, camera)

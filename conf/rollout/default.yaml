@@ -27,3 +27,8 @@ maneuver_hold_check: false  # a planned step stops the manoeuvre only where the 
                             # true: also where holding its controls 4 steps would
 replan_radius: 0.6     # m around the stuck place the new plan avoids
 replan_penalty: 500.0  # extra cost per step there (a finite cost: the only way stays open)
+view_culling: auto     # the camera draws per view only the bodies it can see (TinyRenderer's cost
+                       # grows with what it draws): on (the same images) | merged (also up to 16
+                       # neighbouring boxes a body; images equal to rounding, about 1e-4 of the
+                       # pixels) | off | auto (on for worlds of >= 200 bodies: SLAM and ROS maps;
+                       # merged for >= 2,000 boxes: a large building's map)

@@ -21,6 +21,7 @@ import pybullet as pb
 from neural_rmp.camera_views import camera_image_shape, view_yaws
 from neural_rmp.geometry2d import beam_end_points, fan_angles
 from neural_rmp.rmp.ackermann import CarState
+from neural_rmp.sim.world.culling import ViewCuller, culls
 
 RAY_BATCH = pb.MAX_RAY_INTERSECTION_BATCH_SIZE if hasattr(
     pb, "MAX_RAY_INTERSECTION_BATCH_SIZE") else 16384
@@ -169,7 +170,13 @@ class CameraParams:
 class Camera:
     """Pinhole camera (one per view) at the car's mount; uint8 RGB images (H, W · views, 3)."""
 
-    def __init__(self, world, params: CameraParams | None = None) -> None:
+    def __init__(self, world, params: CameraParams | None = None,
+                 culling: str | None = None) -> None:
+        """``culling``: draw per view only the bodies it can see
+        (:mod:`neural_rmp.sim.world.culling`; the same images): auto (worlds of at least
+        ``CULL_MIN_BODIES`` static bodies: SLAM and ROS maps) | on | merged | off; None: the
+        world's own setting."""
+        self.world = world
         self.client = client = world.client
         self.params = params or CameraParams()
         p = self.params
@@ -182,6 +189,11 @@ class Camera:
         if p.renderer == "egl" and self._load_egl():
             self.renderer_name = "egl"
             self._renderer = pb.ER_BULLET_HARDWARE_OPENGL
+        self.culler = None  # TinyRenderer skips transparent bodies; EGL would draw them
+        culling = getattr(world, "culling", "off") if culling is None else culling
+        if culls(culling, len(world.static_bodies)) and self.renderer_name == "tiny":
+            self.culler = ViewCuller(world.static_bounds(), world.occluder_faces(),
+                                     p.fov_horizontal, p.width, p.near, p.far)
 
     def _load_egl(self) -> bool:
         egl = pkgutil.get_loader("eglRenderer")
@@ -210,6 +222,7 @@ class Camera:
         c, s = np.cos(heading), np.sin(heading)
         target = [eye[0] + c, eye[1] + s, p.mount_z]
         view = pb.computeViewMatrix(eye, target, [0, 0, 1], physicsClientId=self.client)
+        self.world.draw_only(None if self.culler is None else self.culler.visible(eye, heading))
         extra = {} if light is None else light.pybullet_args()
         if light is None:
             extra["lightDirection"] = self.light_direction

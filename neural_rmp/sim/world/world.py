@@ -18,6 +18,7 @@ from neural_rmp.geometry2d import Shapes2D
 from neural_rmp.sim.maps.floorplan import FREE, Floorplan
 from neural_rmp.sim.maps.generator import stable_seed
 from neural_rmp.sim.maps.layout import WALL_HEIGHT, Box, Cylinder
+from neural_rmp.sim.world.culling import box_groups, merges
 
 PALETTES = {  # (wall, floor, furniture, clutter) base colours, RGB in [0, 1]
     "warm": ((0.93, 0.89, 0.80), (0.55, 0.40, 0.27), (0.45, 0.30, 0.22), (0.75, 0.35, 0.25)),
@@ -108,9 +109,13 @@ class World:
 
     def __init__(self, floorplan: Floorplan, boxes: list[Box] | None = None,
                  cylinders: list[Cylinder] | None = None, name: str | None = None,
-                 style: str | None = None) -> None:
+                 style: str | None = None, culling: str = "auto") -> None:
         """``style`` names another visual style (colours, textures, light) of the same
-        geometry; None is the space's own look."""
+        geometry; None is the space's own look. ``culling``: how its cameras draw it
+        (:mod:`neural_rmp.sim.world.culling`): auto | on | merged | off; ``merged`` (and
+        ``auto`` for worlds of at least ``MERGE_MIN_BOXES`` boxes) builds the boxes as bodies of
+        up to 16 neighbouring boxes each."""
+        self.culling = culling
         self.floorplan = floorplan
         self.name = name or floorplan.name
         self.style = style
@@ -120,6 +125,7 @@ class World:
             cylinders = []
         self.boxes = list(boxes)
         self.cylinders = list(cylinders or [])
+        self.box_groups = box_groups(self.boxes, merges(culling, len(self.boxes)))
         self.client = pb.connect(pb.DIRECT)
         try:
             self._build()
@@ -141,13 +147,14 @@ class World:
         return self._raycaster
 
     @classmethod
-    def from_space(cls, space, style: str | None = None) -> World:
-        """Build from a :class:`neural_rmp.sim.spaces.Space` (``style``: see :class:`World`)."""
+    def from_space(cls, space, style: str | None = None, culling: str = "auto") -> World:
+        """Build from a :class:`neural_rmp.sim.spaces.Space` (``style``, ``culling``: see
+        :class:`World`)."""
         layout = space.layout
         if layout is None:
-            return cls(space.floorplan, name=space.name, style=style)
+            return cls(space.floorplan, name=space.name, style=style, culling=culling)
         return cls(space.floorplan, layout.boxes, layout.cylinders, name=space.name,
-                   style=style)
+                   style=style, culling=culling)
 
     @staticmethod
     def _boxes_from_grid(plan: Floorplan) -> list[Box]:
@@ -174,17 +181,82 @@ class World:
         self._apply_texture(floor, texture_image(self.look.floor_texture, self.look.floor, seed))
         wall_texture = texture_image(self.look.wall_texture, self.look.wall, seed + 1)
         wall_id = None
-        for box in self.boxes:
+        self.static_bodies: list[int] = []  # the box groups', then the cylinders' bodies
+        self.static_colours: list[tuple[float, ...]] = []
+        for group in self.box_groups:
+            boxes = [self.boxes[k] for k in group]
             colour = {"wall": (1.0, 1.0, 1.0), "furniture": self.look.furniture}.get(
-                box.kind, self.look.clutter)
-            body = self._body(pb.GEOM_BOX, {"halfExtents": [box.sx / 2, box.sy / 2,
-                                                            box.height / 2]},
-                              [box.cx, box.cy, box.height / 2], box.yaw, (*colour, 1.0))
-            if box.kind == "wall":
+                boxes[0].kind, self.look.clutter)
+            if len(boxes) == 1:
+                box = boxes[0]
+                body = self._body(pb.GEOM_BOX, {"halfExtents": [box.sx / 2, box.sy / 2,
+                                                                box.height / 2]},
+                                  [box.cx, box.cy, box.height / 2], box.yaw, (*colour, 1.0))
+            else:
+                body = self._merged_body(boxes, (*colour, 1.0))
+            if boxes[0].kind == "wall":
                 wall_id = self._apply_texture(body, wall_texture, wall_id)
+            self.static_bodies.append(body)
+            self.static_colours.append((*colour, 1.0))
         for cyl in self.cylinders:
-            self._body(pb.GEOM_CYLINDER, {"radius": cyl.radius, "height": cyl.height},
-                       [cyl.cx, cyl.cy, cyl.height / 2], 0.0, (*self.look.clutter, 1.0))
+            body = self._body(pb.GEOM_CYLINDER, {"radius": cyl.radius, "height": cyl.height},
+                              [cyl.cx, cyl.cy, cyl.height / 2], 0.0, (*self.look.clutter, 1.0))
+            self.static_bodies.append(body)
+            self.static_colours.append((*self.look.clutter, 1.0))
+        self._drawn = np.ones(len(self.static_bodies), dtype=bool)
+
+    def _merged_body(self, boxes: list[Box], rgba) -> int:
+        """One body of up to 16 boxes (pybullet's limit of shapes in one array), at their
+        centre."""
+        cid = self.client
+        ox = float(np.mean([b.cx for b in boxes]))
+        oy = float(np.mean([b.cy for b in boxes]))
+        shape = {"shapeTypes": [pb.GEOM_BOX] * len(boxes),
+                 "halfExtents": [[b.sx / 2, b.sy / 2, b.height / 2] for b in boxes]}
+        frames = {"visualFramePositions": [[b.cx - ox, b.cy - oy, b.height / 2] for b in boxes],
+                  "visualFrameOrientations": [pb.getQuaternionFromEuler([0, 0, b.yaw])
+                                              for b in boxes]}
+        visual = pb.createVisualShapeArray(**shape, **frames, physicsClientId=cid)
+        collision = pb.createCollisionShapeArray(
+            **shape, collisionFramePositions=frames["visualFramePositions"],
+            collisionFrameOrientations=frames["visualFrameOrientations"], physicsClientId=cid)
+        body = pb.createMultiBody(0, collision, visual, [ox, oy, 0.0], physicsClientId=cid)
+        pb.changeVisualShape(body, -1, rgbaColor=rgba, physicsClientId=cid)
+        return body
+
+    def static_bounds(self) -> np.ndarray:
+        """(N, 4) bounding boxes (x0, y0, x1, y1), m, of :attr:`static_bodies`."""
+        corners = [b.corners() for b in self.boxes]
+        boxes = [np.concatenate((np.min([corners[k].min(axis=0) for k in g], axis=0),
+                                 np.max([corners[k].max(axis=0) for k in g], axis=0)))
+                 for g in self.box_groups]
+        discs = [[c.cx - c.radius, c.cy - c.radius, c.cx + c.radius, c.cy + c.radius]
+                 for c in self.cylinders]
+        return np.array(boxes + discs, dtype=float).reshape(-1, 4)
+
+    def occluder_faces(self) -> np.ndarray:
+        """(F, 4) edges (x0, y0, x1, y1), m, counter-clockwise around each box as tall as the
+        tallest body: seen from below their top, they hide everything behind them."""
+        heights = [b.height for b in self.boxes] + [c.height for c in self.cylinders]
+        if not heights:
+            return np.zeros((0, 4))
+        tallest = max(heights)
+        edges = [_box_edges(b) for b in self.boxes if b.height >= tallest - 1e-9]
+        return np.concatenate(edges).reshape(-1, 4) if edges else np.zeros((0, 4))
+
+    def draw_only(self, wanted: np.ndarray | None) -> None:
+        """Draw only the :attr:`static_bodies` marked in ``wanted`` (N,) bool (None: all); the
+        others are made fully transparent, which TinyRenderer skips. Only bodies whose state
+        changes are touched."""
+        if wanted is None:
+            if self._drawn.all():
+                return
+            wanted = np.ones_like(self._drawn)
+        for k in np.flatnonzero(wanted != self._drawn):
+            colour = self.static_colours[k] if wanted[k] else (0.0, 0.0, 0.0, 0.0)
+            pb.changeVisualShape(self.static_bodies[k], -1, rgbaColor=colour,
+                                 physicsClientId=self.client)
+        self._drawn = np.array(wanted, dtype=bool)
 
     def _apply_texture(self, body: int, image: np.ndarray, texture_id: int | None = None) -> int:
         """Give a body a texture (loaded once per world from a temporary PNG)."""
