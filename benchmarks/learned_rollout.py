@@ -65,21 +65,23 @@ def steps_per_second(space_name: str, cars: int, steps: int, culling: str = "aut
             "seconds": elapsed, "car_steps_per_s": done / elapsed}
 
 
-def _pinned(job: tuple[int, str, int, int]) -> dict:
-    core, space, cars, steps = job
+def _pinned(job: tuple[int, list[str], int, int]) -> list[dict]:
+    core, spaces, cars, steps = job
     os.sched_setaffinity(0, {core})
-    return steps_per_second(space, cars, steps)
+    return [steps_per_second(space, cars, steps) for space in spaces]
 
 
 def two_cores(cars: int, steps: int) -> float:
-    """Car-steps/s of the holdout spaces over two processes, one core each (evaluate.py's
-    n_jobs=2 splits the spaces the same way)."""
+    """Car-steps/s of the holdout spaces driven by two processes at once, one core each, the
+    spaces split between them as evaluate.py's n_jobs=2 splits them: the car-steps of both
+    over the longer of the two processes' driving times (building the worlds and networks
+    left out, as in the one-core rows)."""
     cores = ALL_CORES[:2]
-    jobs = [(cores[k % 2], space, cars, steps) for k, space in enumerate(HOLDOUT)]
-    start = time.perf_counter()
+    jobs = [(cores[k], list(HOLDOUT[k::2]), cars, steps) for k in range(2)]
     with multiprocessing.get_context("spawn").Pool(2) as pool:
-        rows = pool.map(_pinned, jobs, chunksize=1)
-    return sum(r["car_steps"] for r in rows) / (time.perf_counter() - start)
+        per_process = pool.map(_pinned, jobs, chunksize=1)
+    driving = max(sum(r["seconds"] for r in rows) for rows in per_process)
+    return sum(r["car_steps"] for rows in per_process for r in rows) / driving
 
 
 def main() -> None:
