@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -11,6 +13,16 @@ from neural_rmp.data.generate import generate
 from neural_rmp.rmp import Expert
 
 HEADS = ("rmp", "depth", "controls")
+
+
+def pytest_configure(config) -> None:
+    """Under pytest-xdist each worker gets its share of the cores as torch threads, so the
+    workers of ``-n auto`` do not oversubscribe the machine."""
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    if workers > 1:
+        import torch
+
+        torch.set_num_threads(max(1, (os.cpu_count() or 1) // workers))
 
 
 def make_expert(*overrides: str) -> Expert:
