@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol
 
-import numba
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
@@ -380,27 +379,10 @@ class Rollout:
         improved = dist < prog.best_goal_distance[idx] - self.params.progress_step
         prog.best_goal_distance[idx] = np.minimum(prog.best_goal_distance[idx], dist)
         ahead = round(PATH_SEARCH_SPAN / resolution)
-        nearest = _nearest_ahead(packed.points, packed.offsets, idx, here,
-                                 prog.best_path_index[idx], ahead)
+        nearest = packed.nearest_ahead(idx, here, prog.best_path_index[idx], ahead)
         moved_on = nearest >= prog.best_path_index[idx] + step_cells
         prog.best_path_index[idx] = np.where(moved_on, nearest, prog.best_path_index[idx])
         improved |= moved_on
         prog.last_improved[idx[improved]] = step
         return step - prog.last_improved[idx] >= window
 
-
-@numba.njit(cache=True, nogil=True)
-def _nearest_ahead(points, offsets, cars, here, start, ahead):  # pragma: no cover - compiled
-    """Per robot: the index (along its path) of the path point nearest to it among the
-    ``ahead`` points from ``start``."""
-    out = np.empty(cars.shape[0], np.int64)
-    for b in range(cars.shape[0]):
-        first = offsets[cars[b]] + start[b]
-        last = min(first + ahead, offsets[cars[b] + 1])
-        best, best_d = first, np.inf
-        for k in range(first, last):
-            d = (points[k, 0] - here[b, 0]) ** 2 + (points[k, 1] - here[b, 1]) ** 2
-            if d < best_d:
-                best, best_d = k, d
-        out[b] = best - offsets[cars[b]]
-    return out

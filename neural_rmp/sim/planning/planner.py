@@ -282,6 +282,11 @@ class PackedPaths:
         """World points (B, 2) at ``index`` along paths ``path`` (B,)."""
         return self.points[self.offsets[path] + index]
 
+    def nearest_ahead(self, path: np.ndarray, here: np.ndarray, start: np.ndarray,
+                      ahead: int) -> np.ndarray:
+        """(B,) index along ``path`` of the nearest to ``here`` (B, 2; m) of ``ahead`` points."""
+        return _nearest_ahead(self.points, self.offsets, path, here, start, ahead)
+
 
 class Planner:
     """Plans paths on one floorplan and chooses waypoints along them."""
@@ -377,3 +382,19 @@ class Planner:
     def _to_cell_units(self, xy: np.ndarray) -> np.ndarray:
         """World points (..., 2) → continuous (row, col) grid coordinates."""
         return self.floorplan._to_local(xy)[..., ::-1] / self.floorplan.resolution
+
+
+@numba.njit(cache=True, nogil=True)
+def _nearest_ahead(points, offsets, cars, here, start, ahead):  # pragma: no cover - compiled
+    """Per car: the index along its path of the nearest of the ``ahead`` points from ``start``."""
+    out = np.empty(cars.shape[0], np.int64)
+    for b in range(cars.shape[0]):
+        first = offsets[cars[b]] + start[b]
+        last = min(first + ahead, offsets[cars[b] + 1])
+        best, best_d = first, np.inf
+        for k in range(first, last):
+            d = (points[k, 0] - here[b, 0]) ** 2 + (points[k, 1] - here[b, 1]) ** 2
+            if d < best_d:
+                best, best_d = k, d
+        out[b] = best - offsets[cars[b]]
+    return out
