@@ -179,6 +179,7 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     ("dagger.share.decay", Range(low=0, high=1, low_open=True)),
     ("dagger.share.rounds", count(0)),
     ("dagger.cap_frames", count(1, optional=True)),
+    ("dagger.failure_weight", count(1)),
     ("dagger.cars", count(1)),
     ("dagger.episodes_per_space", count(1)),
     ("dagger.max_steps", count(1)),

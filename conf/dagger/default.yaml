@@ -29,5 +29,7 @@ share:                      # share of an epoch's samples drawn from DAgger roun
   decay: 0.5
 cap_frames: 200000          # most DAgger frames trained on (newest rounds first); null: all
 takeover_distance: null     # m: the expert drives when an obstacle is closer (null: off)
+failure_weight: 1           # DAgger frames of episodes that ended stuck or in a collision are drawn
+                            # this many times as often as the others (1: all alike, the paper)
 start_heading: uniform      # the learner's starts: uniform (as the expert data) | behind (facing
                             # away from the path: the manoeuvre learned agents fail most) | path

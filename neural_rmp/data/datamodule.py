@@ -3,10 +3,11 @@ and an epoch sampler that mixes DAgger samples in at the scheduled share.
 
 An epoch draws ``samples_per_epoch`` frames (null: as many as the expert training frames):
 a share ``dagger_share(epoch)`` from DAgger rounds (≥ 1), the rest from the expert's round 0,
-each without replacement while it lasts. The draw depends only on (seed, epoch), and each rank
-of a DDP run takes every world-size-th sample, so resumed and distributed runs see the same
-data. The shards are re-read every epoch (``reload_dataloaders_every_n_epochs=1``), which is
-how new DAgger shards join training.
+each without replacement while it lasts; with the plan's ``failure_weight`` w > 1 a DAgger frame
+of an episode that ended stuck or in a collision is in the DAgger pool w times. The draw
+depends only on (seed, epoch), and each rank of a DDP run takes every world-size-th sample, so
+resumed and distributed runs see the same data. The shards are re-read every epoch
+(``reload_dataloaders_every_n_epochs=1``), which is how new DAgger shards join training.
 """
 
 from __future__ import annotations
@@ -70,6 +71,32 @@ def validation_mask(dataset: ShardDataset, fraction: float, seed: int) -> np.nda
     return mask
 
 
+FAILED_OUTCOMES = ("stuck", "collision")
+
+
+def failed_episode_frames(dataset: ShardDataset, files: Sequence[int]) -> np.ndarray:
+    """(N,) bool: frames of shards ``files`` (indices into ``dataset.files``) whose episode
+    ended stuck or in a collision (the shard's episode table)."""
+    import h5py
+
+    mask = np.zeros(len(dataset), bool)
+    failed = [o.encode() for o in FAILED_OUTCOMES]
+    for k in files:
+        with h5py.File(dataset.files[k], "r") as f:
+            episode = f["episode"][()]
+            ids = f["episodes/id"][()][np.isin(f["episodes/outcome"][()], failed)]
+        mask[dataset.offsets[k]:dataset.offsets[k + 1]] = np.isin(episode, ids)
+    return mask
+
+
+def weighted_pool(indices: np.ndarray, failed: np.ndarray, weight: int) -> np.ndarray:
+    """``indices`` with each one where ``failed`` (per frame) is true ``weight`` times."""
+    if weight <= 1:
+        return indices
+    repeats = np.where(failed[indices], int(weight), 1)
+    return np.repeat(indices, repeats)
+
+
 class Unaugmented(Dataset):
     """The frames of a :class:`ShardDataset` without augmentation (validation), sharing its
     open shards, frame offsets and small-array cache instead of reading the shards again."""
@@ -102,6 +129,7 @@ class EpochPlan(Protocol):
     (DAgger: :class:`neural_rmp.training.dagger.DaggerPlan` collects a round)."""
 
     run: str
+    failure_weight: int  # draws of a failed DAgger episode's frame per draw of another's
 
     def rounds(self, directory: Path, epoch: int) -> list[int]:
         """The DAgger rounds (≥ 1) of ``run`` that epoch ``epoch`` trains on."""
@@ -171,6 +199,14 @@ class ShardDataModule(L.LightningDataModule):
         self.val_indices = validation_sample(np.flatnonzero(val), self.val_frames, self.seed)
         self.expert_indices = np.flatnonzero(~val & (rounds == 0))
         self.dagger_indices = np.flatnonzero(rounds > 0)
+        weight = 1 if self.plan is None else int(self.plan.failure_weight)
+        if weight > 1 and len(self.dagger_indices):
+            dagger_files = [k for k, path in enumerate(self.train_set.files)
+                            if manifest[path.name].round > 0]
+            failed = failed_episode_frames(self.train_set, dagger_files)
+            self.dagger_pool = weighted_pool(self.dagger_indices, failed, weight)
+        else:
+            self.dagger_pool = self.dagger_indices
 
     def _epoch(self) -> int:
         return 0 if self.trainer is None else int(self.trainer.current_epoch)
@@ -185,7 +221,7 @@ class ShardDataModule(L.LightningDataModule):
         rank, world = ((self.trainer.global_rank, self.trainer.world_size) if self.trainer
                        else (0, 1))
         total = int(self.samples_per_epoch or len(self.expert_indices))
-        self.last_sampler = EpochSampler(self.expert_indices, self.dagger_indices, total,
+        self.last_sampler = EpochSampler(self.expert_indices, self.dagger_pool, total,
                                          self.dagger_share(epoch), self.seed, epoch, rank, world)
         self.log_info = {"epoch": epoch, "dagger_share": self.last_sampler.dagger_fraction,
                          "dagger_frames": len(self.dagger_indices)}

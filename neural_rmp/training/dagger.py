@@ -84,6 +84,7 @@ class DaggerParams:
     run: str = ""
     start_heading: str = "uniform"  # the learner's starts: uniform | path | behind
     n_jobs: int = 1  # processes collecting a round's spaces
+    failure_weight: int = 1  # draws of a failed episode's frame per draw of another's
 
     @classmethod
     def from_config(cls, node: Mapping[str, Any]) -> DaggerParams:
@@ -103,7 +104,9 @@ class DaggerParams:
                    check.optional_number("takeover_distance", positive=True),
                    int(check.number("seed", nonnegative=True)), str(node.get("run", "") or ""),
                    check.choice("start_heading", HEADINGS) if "start_heading" in node
-                   else "uniform", job_count(check.jobs("n_jobs")) if "n_jobs" in node else 1)
+                   else "uniform", job_count(check.jobs("n_jobs")) if "n_jobs" in node else 1,
+                   int(check.number("failure_weight", positive=True))
+                   if "failure_weight" in node else 1)
 
     def round_for_epoch(self, epoch: int) -> int:
         """The DAgger round collected before ``epoch`` (0: none)."""
@@ -204,6 +207,7 @@ class DaggerPlan:
         self.cfg = cfg
         self.params = params
         self.run = params.run
+        self.failure_weight = params.failure_weight
 
     def rounds(self, directory, epoch: int) -> list[int]:
         return dagger_rounds(directory, self.params, epoch)
