@@ -26,8 +26,8 @@ from neural_rmp.training.dagger import Schedule, check_dagger, rounds_within_cap
 from neural_rmp.training.run import train
 
 ROOT = Path(__file__).resolve().parents[1]
-EXPERIMENTS = ("smoke", "demo", "cpu", "cpu_e6", "cpu_onecycle", "cpu_wide90", "cpu_faithful",
-               "paper")
+EXPERIMENTS = ("smoke", "demo", "cpu", "cpu_e6", "cpu_onecycle", "cpu_fast", "cpu_wide90",
+               "cpu_faithful", "paper")
 HEADS = ("rmp", "depth", "controls")
 
 
@@ -48,7 +48,7 @@ def test_every_experiment_composes_and_builds(experiment, head):
     cfg = compose("train", [f"experiment={experiment}", f"model={head}"])
     assert cfg.model.net.head == head and cfg.name == f"{experiment}_{head}"
     net = build_net(cfg)
-    rear = experiment in ("cpu", "cpu_e6", "cpu_onecycle", "cpu_wide90")
+    rear = experiment in ("cpu", "cpu_e6", "cpu_onecycle", "cpu_fast", "cpu_wide90")
     full_circle = head == "depth" and rear  # depth_sector: all
     assert net.head == ("depth_all" if full_circle else head)
     height, width, _ = camera_image_shape(cfg.data.camera)
@@ -72,6 +72,12 @@ def test_every_experiment_composes_and_builds(experiment, head):
         assert cfg.data.dir == long.data.dir and cfg.model.net == long.model.net
         assert cfg.trainer.max_epochs * 2 == long.trainer.max_epochs
         assert cfg.model.module.schedule == "onecycle" and long.model.module.schedule == "step"
+    if experiment == "cpu_fast":  # cpu_onecycle in the host's faster precision, a lower peak
+        onecycle = compose("train", ["experiment=cpu_onecycle", f"model={head}"])
+        assert cfg.data.dir == onecycle.data.dir and cfg.model.net == onecycle.model.net
+        assert cfg.trainer.max_epochs == onecycle.trainer.max_epochs
+        assert cfg.model.module.precision == "auto" and onecycle.model.module.precision == "fp32"
+        assert cfg.model.module.lr * 2 == onecycle.model.module.lr
     if experiment == "cpu_faithful":  # its row was trained on the 6-epoch schedule
         assert cfg.trainer.max_epochs == compose("train", ["experiment=cpu_e6"]).trainer.max_epochs
     size = height
