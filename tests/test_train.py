@@ -63,26 +63,22 @@ def test_every_experiment_composes_and_builds(experiment, head):
     if experiment == "cpu":  # experiment=cpu_e6's schedule continued for 4 more epochs
         short = compose("train", ["experiment=cpu_e6", f"model={head}"])
         assert cfg.trainer.max_epochs == short.trainer.max_epochs + 4
-        assert cfg.model.module.step_size == short.model.module.step_size
-        assert cfg.model.module.gamma == short.model.module.gamma
-        assert cfg.data.dir == short.data.dir
+        assert (cfg.model.module.step_size, cfg.model.module.gamma, cfg.data.dir) == (
+            short.model.module.step_size, short.model.module.gamma, short.data.dir)
         assert cfg.model.module.channels_last and not short.model.module.channels_last
     if experiment == "cpu_onecycle":  # experiment=cpu's data and network, half the epochs
         long = compose("train", ["experiment=cpu", f"model={head}"])
         assert cfg.data.dir == long.data.dir and cfg.model.net == long.model.net
         assert cfg.trainer.max_epochs * 2 == long.trainer.max_epochs
         assert cfg.model.module.schedule == "onecycle" and long.model.module.schedule == "step"
-    if experiment == "cpu_fast":  # cpu_onecycle in the host's faster precision, a lower peak
-        onecycle = compose("train", ["experiment=cpu_onecycle", f"model={head}"])
-        assert cfg.data.dir == onecycle.data.dir and cfg.model.net == onecycle.model.net
-        assert cfg.trainer.max_epochs == onecycle.trainer.max_epochs
-        assert cfg.model.module.precision == "auto" and onecycle.model.module.precision == "fp32"
-        assert cfg.model.module.lr * 2 == onecycle.model.module.lr
+    if experiment == "cpu_fast":  # cpu_onecycle in the host's faster precision, half the peak
+        one = compose("train", ["experiment=cpu_onecycle", f"model={head}",
+                                "model.module.precision=auto", "model.module.lr=5.0e-4"])
+        assert all(cfg[k] == one[k] for k in ("model", "data", "trainer", "expert"))
     if experiment == "cpu_faithful":  # its row was trained on the 6-epoch schedule
         assert cfg.trainer.max_epochs == compose("train", ["experiment=cpu_e6"]).trainer.max_epochs
-    size = height
     if experiment == "paper":
-        assert cfg.model.net.backbone == "resnet50" and size == 224
+        assert cfg.model.net.backbone == "resnet50" and height == 224
         assert cfg.trainer.precision == "16-mixed"
 
 
