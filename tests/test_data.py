@@ -110,6 +110,10 @@ def test_round_trip_of_the_writer(tmp_path, rng, extra):
         np.testing.assert_array_equal(f["episode"][()], [0] * 3 + [1] * 7)
         np.testing.assert_array_equal(f["episodes/first"][()], [0, 3])
         assert f.attrs["seed"] == 3 and f.attrs["frames"] == 10
+    with h5py.File(path, "r+") as f:  # the outcomes DAgger's failure weight reads
+        del f["episodes/outcome"]
+    with pytest.raises(ShardError, match=r"'episodes/outcome' .* is missing"):
+        check_shard(path)
 
 
 def test_same_seed_same_arrays_and_rerun_skips(shards, tmp_path):

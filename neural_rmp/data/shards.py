@@ -54,6 +54,7 @@ MANIFEST = "manifest.json"
 FRAME_FLOAT = ("scan", "waypoint", "path_waypoint", "speed", "steering", "yaw_rate",
                "local_velocity", "pose", "controls")
 FRAME_DATASETS = ("images", "extra_obstacles", "extra_valid", *FRAME_FLOAT, "episode", "step")
+TABLE_DATASETS = ("laser/angles", "episodes/id", "episodes/first", "episodes/outcome")
 SMALL_CHUNK = 256  # frames per chunk of the small per-frame datasets
 
 
@@ -189,8 +190,10 @@ def check_shard(path: Path, record: ShardRecord | None = None, verify: str = "si
                 if f[name].shape[0] != frames:
                     raise ShardError(f"{path}: dataset {name!r} has {f[name].shape[0]} frames, "
                                      f"the shard says {frames}")
-            if "laser/angles" not in f or "episodes/first" not in f:
-                raise ShardError(f"{path}: laser geometry or episode table missing")
+            for name in TABLE_DATASETS:
+                if name not in f:
+                    raise ShardError(f"{path}: {name!r} (laser geometry or episode table) "
+                                     "is missing")
     except ShardError:
         raise
     except InputTooLarge as exc:
