@@ -10,8 +10,12 @@ the head's solve, the waypoint, the integration and the footprint test.
 
 Rows: each holdout space; the 60 m × 60 m SLAM-style office map (``benchmarks/large_map.py``,
 0.10 m cells) with ``rollout.view_culling`` off, on and auto (merged bodies), side by side in one
-run; the ratio of the large map's cost per car-step to the holdout spaces' mean; and the two
-cores of ``evaluate.py n_jobs=2`` (one space per process, each pinned to its own core).
+run; the ratio of the large map's cost per car-step to the holdout spaces' mean; the two
+cores of ``evaluate.py n_jobs=2`` (one space per process, each pinned to its own core); and
+the renderers' ceiling: both views rendered and nothing else, per car on one core, for
+pybullet's TinyRenderer (what the data and every head use) and its EGL renderer (software
+OpenGL where the host has no GPU; its images differ from TinyRenderer's), each in its own
+process. Twice a one-core rendering rate bounds what two cores can drive.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import common
 
 ALL_CORES = sorted(os.sched_getaffinity(0))
 CORE = common.pin_one_core()
+CORE_ID = min(os.sched_getaffinity(0))
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import multiprocessing  # noqa: E402
@@ -63,6 +68,42 @@ def steps_per_second(space_name: str, cars: int, steps: int, culling: str = "aut
     done = sum(r.steps for r in results)
     return {"space": space.name, "culling": culling, "bodies": bodies, "car_steps": done,
             "seconds": elapsed, "car_steps_per_s": done / elapsed}
+
+
+def render_rate(job: tuple[str, str, int]) -> dict:
+    """Cars/s for which both 64² views are rendered (nothing else) in ``space_name`` with
+    ``renderer`` (tiny | egl), at the start poses of ``cars`` benchmark episodes, on one core."""
+    space_name, renderer, cars = job
+    os.sched_setaffinity(0, {CORE_ID})
+    from neural_rmp.config import compose
+    from neural_rmp.scene import Scene
+    from neural_rmp.sim.planning.episodes import sample_episodes
+    from neural_rmp.sim.spaces import resolve_spaces
+    from neural_rmp.sim.world.sensors import CameraParams
+
+    camera = dict(compose("train", ["experiment=cpu", "model=rmp"]).data.camera)
+    camera["renderer"] = renderer
+    space = resolve_spaces([space_name])[0]
+    scene = Scene.from_config(compose("evaluate"), space, record=False)
+    radius = scene.expert.vehicle.radius + 0.02
+    poses = [e.start for e in sample_episodes(space.name, scene.planner, cars, 7, radius)]
+    with scene.open(camera=CameraParams(**camera)) as world:
+        cam = world.camera
+        used = cam.renderer_name
+        rate = common.rate(lambda: [cam.render(*pose) for pose in poses], len(poses), 1.0, 3)
+    return {"space": space.name, "renderer": used, "cars_rendered_per_s": rate}
+
+
+def renderer_ceiling(cars: int) -> list[dict]:
+    """:func:`render_rate` of every holdout space for both renderers, each in a fresh process
+    (loading the EGL plugin changes the pybullet process)."""
+    jobs = [(space, renderer, cars) for renderer in ("tiny", "egl") for space in HOLDOUT]
+    ctx = multiprocessing.get_context("spawn")
+    rows = []
+    for job in jobs:
+        with ctx.Pool(1) as pool:
+            rows.append(pool.apply(render_rate, (job,)))
+    return rows
 
 
 def _pinned(job: tuple[int, list[str], int, int]) -> list[dict]:
@@ -116,6 +157,16 @@ def main() -> None:
         results["holdout_car_steps_per_s_2cores"] = rate
         table.append(["holdout, 2 processes on 2 cores", "", "auto",
                       f"{rate:,.0f} (target ≥ 1,500)"])
+    ceiling = renderer_ceiling(cars)
+    results["render_rows"] = ceiling
+    for renderer in ("tiny", "egl"):
+        rows = [r for r in ceiling if r["renderer"] == renderer]
+        if not rows:  # EGL did not load: the camera fell back to TinyRenderer
+            continue
+        one_core = len(rows) / sum(1.0 / r["cars_rendered_per_s"] for r in rows)
+        results[f"render_only_cars_per_s_1core_{renderer}"] = one_core
+        table.append([f"holdout, both views rendered only ({renderer}), 1 core", "", "auto",
+                      f"{one_core:,.0f} (2 cores at most {2 * one_core:,.0f})"])
     print(f"learned closed loop, two-view rmp head at 64², {cars} cars × ≤ {steps} steps, {CORE}")
     common.print_table(["space", "bodies", "view_culling", "car-steps/s"], table)
     common.write_json(args.json, results)
