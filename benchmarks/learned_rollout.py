@@ -91,7 +91,7 @@ def render_rate(job: tuple[str, str, int]) -> dict:
         cam = world.camera
         used = cam.renderer_name
         rate = common.rate(lambda: [cam.render(*pose) for pose in poses], len(poses), 1.0, 3)
-    return {"space": space.name, "renderer": used, "cars_rendered_per_s": rate}
+    return {"space": space.name, "asked": renderer, "renderer": used, "cars_rendered_per_s": rate}
 
 
 def renderer_ceiling(cars: int) -> list[dict]:
@@ -160,7 +160,7 @@ def main() -> None:
     ceiling = renderer_ceiling(cars)
     results["render_rows"] = ceiling
     for renderer in ("tiny", "egl"):
-        rows = [r for r in ceiling if r["renderer"] == renderer]
+        rows = [r for r in ceiling if r["asked"] == r["renderer"] == renderer]
         if not rows:  # EGL did not load: the camera fell back to TinyRenderer
             continue
         one_core = len(rows) / sum(1.0 / r["cars_rendered_per_s"] for r in rows)
