@@ -35,6 +35,20 @@ import time  # noqa: E402
 HOLDOUT = ("home_h1", "home_h2", "office_h1", "office_h2", "hall_h1")
 
 
+def benchmark_episodes(space_name: str, cars: int, **scene_overrides):
+    """The space ``space_name``, its evaluation Scene (``scene_overrides`` passed on) and the
+    ``cars`` benchmark episodes every row drives or renders from (seed 7)."""
+    from neural_rmp.config import compose
+    from neural_rmp.scene import Scene
+    from neural_rmp.sim.planning.episodes import sample_episodes
+    from neural_rmp.sim.spaces import resolve_spaces
+
+    space = resolve_spaces([space_name])[0]
+    scene = Scene.from_config(compose("evaluate"), space, record=False, **scene_overrides)
+    radius = scene.expert.vehicle.radius + 0.02
+    return space, scene, sample_episodes(space.name, scene.planner, cars, 7, radius)
+
+
 def steps_per_second(space_name: str, cars: int, steps: int, culling: str = "auto") -> dict:
     """Car-steps/s of the untrained two-view rmp head driving ``cars`` cars for up to
     ``steps`` steps in space ``space_name`` (a name or a ROS map YAML) on this process's core."""
@@ -43,9 +57,6 @@ def steps_per_second(space_name: str, cars: int, steps: int, culling: str = "aut
     from neural_rmp.config import compose
     from neural_rmp.models.build import build_net
     from neural_rmp.models.driver import learned_driver, open_network
-    from neural_rmp.scene import Scene
-    from neural_rmp.sim.planning.episodes import sample_episodes
-    from neural_rmp.sim.spaces import resolve_spaces
     from neural_rmp.sim.world.sensors import CameraParams
 
     torch.set_num_threads(1)
@@ -53,11 +64,8 @@ def steps_per_second(space_name: str, cars: int, steps: int, culling: str = "aut
     cfg = compose("train", ["experiment=cpu", "model=rmp"])
     net = build_net(cfg).eval()
     network = open_network(net, cfg)
-    space = resolve_spaces([space_name])[0]
-    scene = Scene.from_config(compose("evaluate"), space, max_steps=steps, record=False,
-                              view_culling=culling)
-    radius = scene.expert.vehicle.radius + 0.02
-    episodes = sample_episodes(space.name, scene.planner, cars, 7, radius)
+    space, scene, episodes = benchmark_episodes(space_name, cars, max_steps=steps,
+                                                view_culling=culling)
     with scene.open(camera=CameraParams(**cfg.data.camera)) as world:
         agent = learned_driver(network, world.expert, scene.rollout_params.dt)
         world.rollout.run(agent, episodes[:2])  # warm-up: compilation, first renders
@@ -76,17 +84,12 @@ def render_rate(job: tuple[str, str, int]) -> dict:
     space_name, renderer, cars = job
     os.sched_setaffinity(0, {CORE_ID})
     from neural_rmp.config import compose
-    from neural_rmp.scene import Scene
-    from neural_rmp.sim.planning.episodes import sample_episodes
-    from neural_rmp.sim.spaces import resolve_spaces
     from neural_rmp.sim.world.sensors import CameraParams
 
     camera = dict(compose("train", ["experiment=cpu", "model=rmp"]).data.camera)
     camera["renderer"] = renderer
-    space = resolve_spaces([space_name])[0]
-    scene = Scene.from_config(compose("evaluate"), space, record=False)
-    radius = scene.expert.vehicle.radius + 0.02
-    poses = [e.start for e in sample_episodes(space.name, scene.planner, cars, 7, radius)]
+    space, scene, episodes = benchmark_episodes(space_name, cars)
+    poses = [e.start for e in episodes]
     with scene.open(camera=CameraParams(**camera)) as world:
         cam = world.camera
         used = cam.renderer_name
