@@ -9,6 +9,7 @@ for ``stuck_time`` seconds, or runs out of time. World frame: metres, radians, s
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -30,6 +31,7 @@ from neural_rmp.sim.planning.recovery import (
     PATH_SEARCH_SPAN,
     RECOVERY_DIRECTIONS,
     RECOVERY_KINDS,
+    TURN_ROUND_KINDS,
     RecoveryState,
     replan_avoiding,
 )
@@ -73,10 +75,12 @@ class Agent(Protocol):
 
 class RolloutObserver(Protocol):
     """Sees every step of a rollout (data generation, DAgger): ``step`` after the agent acted
-    (controls (B, 2) for the cars ``obs.car_index``), ``finish`` when episodes end (their
-    indices into the episode list and their outcomes)."""
+    (the controls (B, 2) the cars ``obs.car_index`` drive with; ``planned`` (B,) bool: those
+    that are a planned manoeuvre's, None without recovery or turn-rounds), ``finish`` when
+    episodes end (their indices into the episode list and their outcomes)."""
 
-    def step(self, step: int, obs: Observation, controls: np.ndarray) -> None: ...
+    def step(self, step: int, obs: Observation, controls: np.ndarray,
+             planned: np.ndarray | None = None) -> None: ...
 
     def finish(self, episodes: np.ndarray, outcomes: list[str]) -> None: ...
 
@@ -145,6 +149,10 @@ class RolloutParams:
     maneuver_hold_check: bool = False  # a planned step stops the manoeuvre only where the
                                        # step itself would touch (True: also where its
                                        # controls held for 4 steps would)
+    turn_round: str = "none"       # none | maneuver: planned turn-rounds (RecoveryState)
+    turn_round_angle: float = 90.0  # deg of waypoint off the nose ...
+    turn_round_speed: float = 0.05  # ... below this speed (m/s): a turn-round state
+    turn_round_attempts: int = 3    # turn-rounds tried per episode
     replan_radius: float = 0.6     # m around the stuck place that the new plan avoids
     replan_penalty: float = 500.0  # extra cost per step there (the only way stays open)
     view_culling: str = "auto"     # the camera draws per view only what it can see: on (the
@@ -159,15 +167,12 @@ class RolloutParams:
                                  f"got {getattr(self, name)!r}")
         if int(self.threads) != self.threads or self.threads < 1:
             raise ValueError(f"rollout.threads must be an integer ≥ 1, got {self.threads!r}")
-        if self.recovery not in RECOVERY_KINDS:
-            raise ValueError(f"rollout.recovery must be one of {', '.join(RECOVERY_KINDS)}, "
-                             f"got {self.recovery!r}")
-        if self.view_culling not in CULLING_MODES:
-            raise ValueError(f"rollout.view_culling must be one of {', '.join(CULLING_MODES)}, "
-                             f"got {self.view_culling!r}")
-        if self.recovery_direction not in RECOVERY_DIRECTIONS:
-            raise ValueError("rollout.recovery_direction must be one of "
-                             f"{', '.join(RECOVERY_DIRECTIONS)}, got {self.recovery_direction!r}")
+        for name, kinds in (("recovery", RECOVERY_KINDS), ("turn_round", TURN_ROUND_KINDS),
+                            ("view_culling", CULLING_MODES),
+                            ("recovery_direction", RECOVERY_DIRECTIONS)):
+            if getattr(self, name) not in kinds:
+                raise ValueError(f"rollout.{name} must be one of {', '.join(kinds)}, "
+                                 f"got {getattr(self, name)!r}")
 
     @classmethod
     def from_config(cls, node, **overrides) -> RolloutParams:
@@ -239,8 +244,8 @@ class Rollout:
         active[:limit] = True
         waiting = limit  # the next episode to start
         agent.reset(n)
-        recovery = RecoveryState(n, p, self.maneuver_planner()) if p.recovery != "none" \
-            else None
+        recovery = RecoveryState(n, p, self.maneuver_planner()) \
+            if p.recovery != "none" or p.turn_round != "none" else None
         step = -1
         while True:
             step += 1
@@ -268,11 +273,16 @@ class Rollout:
                 bad = idx[~np.all(np.isfinite(controls), axis=-1)]
                 raise FloatingPointError(f"agent returned non-finite controls for cars "
                                          f"{bad[:10].tolist()} at step {step}")
+            if p.turn_round != "none":
+                recovery.turn_round(idx, cars, obs.waypoint, paths, prog, step,
+                                    math.radians(p.turn_round_angle), p.turn_round_speed,
+                                    p.turn_round_attempts)
             if recovery is not None:
                 controls = recovery.override(idx, cars, controls, self.vehicle,
                                              self._backing_blocked)
             if observer is not None:
-                observer.step(step, obs, controls)
+                observer.step(step, obs, controls,
+                              None if recovery is None else recovery.planned[idx])
             moved = integrate(cars, np.asarray(controls, dtype=float), self.vehicle, p.dt)
             travelled[idx] += np.hypot(moved.x - cars.x, moved.y - cars.y)
             min_speed[idx] = np.minimum(min_speed[idx], moved.speed)
@@ -282,7 +292,7 @@ class Rollout:
                 for k, i in enumerate(idx):
                     poses[i].append(np.array([moved.x[k], moved.y[k], moved.theta[k]]))
             hit, reached, stuck = self.judge(moved, goals[idx], prog, idx, packed, step)
-            if recovery is not None and stuck.any():
+            if p.recovery != "none" and stuck.any():
                 stuck = recovery.start(idx, stuck, moved, obs.waypoint, self.vehicle,
                                        prog, step, paths)
             for k in np.flatnonzero(hit):
@@ -341,7 +351,7 @@ class Rollout:
         per rollout: manoeuvres keep ``maneuver_margin`` m from obstacles and the whole outline
         on known free cells of the planner's map."""
         p = self.params
-        if p.recovery != "maneuver":
+        if "maneuver" not in (p.recovery, p.turn_round):
             return None
         if self._maneuvers is None:
             outline = grown_outline(self.vehicle.points, p.collision_margin + p.maneuver_margin)

@@ -380,7 +380,7 @@ def test_inspect_prints_statistics_and_writes_the_grid(shards, tmp_path, capsys)
 
 @pytest.mark.parametrize("compression", [None, "lzf"])
 def test_frame_reader_matches_h5py(tmp_path, rng, compression):
-    from neural_rmp.data.dataset import FrameReader
+    from neural_rmp.data.frames import FrameReader
 
     path = tmp_path / "frames.h5"
     images = rng.integers(0, 256, (9, 8, 6, 3), dtype=np.uint8)

@@ -22,6 +22,11 @@ looks: 4                    # looks per space a shard's episodes are spread over
                             # looks - 1 other colour/texture/light styles (domain randomisation
                             # for the camera: docs/results.md, "The learned agents"; 1 = the paper's lighting-only
                             # randomisation; another value needs another data.dir)
+turn_round: none            # none | maneuver: a car in a turn-round state (rollout.turn_round_angle
+                            # off its waypoint, slower than turn_round_speed) drives a manoeuvre
+                            # planned onto its path; its frames are labelled with the plan's
+                            # command, and no augmentation makes such a state (another value needs
+                            # another data.dir)
 camera:
   width: 64                 # px
   height: 64                # px

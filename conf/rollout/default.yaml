@@ -25,6 +25,13 @@ maneuver_margin: 0.02   # m a planned manoeuvre keeps from obstacles (on top of 
 maneuver_hold_check: false  # a planned step stops the manoeuvre only where the step itself would
                             # touch (the plan was checked step by step with maneuver_margin) |
                             # true: also where holding its controls 4 steps would
+turn_round: none       # none | maneuver: a car in a turn-round state (slower than turn_round_speed,
+                       # its waypoint more than turn_round_angle off the nose) drives a manoeuvre
+                       # planned onto its path (as recovery=maneuver plans it), whatever the agent
+                       # commands; data.turn_round switches it on for generated data
+turn_round_angle: 90.0  # deg off the nose
+turn_round_speed: 0.05  # m/s
+turn_round_attempts: 3  # turn-rounds tried per episode
 replan_radius: 0.6     # m around the stuck place the new plan avoids
 replan_penalty: 500.0  # extra cost per step there (a finite cost: the only way stays open)
 view_culling: auto     # the camera draws per view only the bodies it can see (TinyRenderer's cost

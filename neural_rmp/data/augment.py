@@ -11,6 +11,7 @@ The expert labels the augmented state, so labels stay consistent (labels at load
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -111,6 +112,33 @@ def augment_batch(batch: dict[str, np.ndarray], params: AugmentParams,
     return out
 
 
+def turn_round_states(waypoint: np.ndarray, speed: np.ndarray, angle: float,
+                      slower_than: float) -> np.ndarray:
+    """(B,) bool: frames whose waypoint (B, 2, robot frame, m) lies more than ``angle`` rad off
+    the nose at a speed (B,) below ``slower_than`` m/s (where ``rollout.turn_round`` plans a
+    manoeuvre)."""
+    bearing = np.abs(np.arctan2(waypoint[:, 1], waypoint[:, 0]))
+    return (bearing > angle) & (np.abs(speed) < slower_than)
+
+
+def hold_turn_rounds(raw: dict[str, np.ndarray], augmented: dict[str, np.ndarray],
+                     angle: float, slower_than: float) -> dict[str, np.ndarray]:
+    """``augmented`` with the waypoint and velocity of ``raw`` put back in the frames a planned
+    manoeuvre drove (their label is the plan's command for the stored waypoint and odometry)
+    and in those the augmentation turned into a turn-round state (whose label no expert
+    decision on the frame gives); the images stay augmented."""
+    held = turn_round_states(augmented["waypoint"], augmented["speed"], angle, slower_than)
+    if "planned" in raw:
+        held |= np.asarray(raw["planned"], dtype=bool)
+    if not held.any():
+        return augmented
+    out = dict(augmented)
+    for name in ("waypoint", "local_velocity", "speed"):
+        out[name] = np.where(held.reshape(-1, *[1] * (raw[name].ndim - 1)), raw[name],
+                             augmented[name])
+    return out
+
+
 def photometric(images: np.ndarray, contrast, brightness) -> np.ndarray:
     """uint8 image(s) (..., H, W, C) with contrast about each image's mean and brightness
     (fraction of full scale); ``contrast`` and ``brightness`` are scalars or one per image.
@@ -127,3 +155,11 @@ def photometric(images: np.ndarray, contrast, brightness) -> np.ndarray:
     np.rint(y, out=y)
     np.clip(y, 0, 255, out=y)
     return y.astype(np.uint8).reshape(images.shape)
+
+
+def turn_round_rule(cfg) -> tuple[float, float] | None:
+    """(angle rad, speed m/s) of the turn-round states ``data.turn_round`` plans manoeuvres
+    in (``rollout.turn_round_angle``, ``turn_round_speed``); None when it is off."""
+    if str(cfg.data.get("turn_round", "none")) == "none":
+        return None
+    return math.radians(float(cfg.rollout.turn_round_angle)), float(cfg.rollout.turn_round_speed)

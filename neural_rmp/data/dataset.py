@@ -23,13 +23,27 @@ from torch.utils.data import Dataset, default_collate
 from neural_rmp import heads
 from neural_rmp.camera_views import camera_image_shape, camera_views
 from neural_rmp.config import ConfigError, group_file
-from neural_rmp.data.augment import AugmentParams, augment_batch, sample_uniforms
+from neural_rmp.data.augment import (
+    AugmentParams,
+    augment_batch,
+    hold_turn_rounds,
+    sample_uniforms,
+    turn_round_rule,
+)
+from neural_rmp.data.frames import FrameReader
 from neural_rmp.data.labels import Labeller
-from neural_rmp.data.shards import FRAME_DATASETS, ShardError, check_shard, read_manifest
+from neural_rmp.data.shards import (
+    FRAME_DATASETS,
+    OPTIONAL_FRAME,
+    ShardError,
+    check_shard,
+    read_manifest,
+)
 from neural_rmp.rmp.expert import Expert
 
 INPUTS = ("waypoint", "local_velocity", "yaw_rate", "steering", "speed")
-READ = tuple(name for name in FRAME_DATASETS if name not in ("episode", "step", "pose"))
+READ = (*(name for name in FRAME_DATASETS if name not in ("episode", "step", "pose")),
+        *OPTIONAL_FRAME)
 EXTRA = ("extra_obstacles", "extra_valid")  # the recording expert's points beyond the scan
 CHUNK_CACHE = 8 << 20  # bytes of HDF5 chunk cache per dataset
 
@@ -88,7 +102,8 @@ class ShardDataset(Dataset):
                  files: Sequence[str] | None = None, verify: str = "size",
                  on_corrupt: str = "fail", cache_mb: float = 1024.0,
                  run: str | None = None, labels: Sequence[str] = (),
-                 rear_beams: int = 0) -> None:
+                 rear_beams: int = 0, turn_round: tuple[float, float] | None = None) -> None:
+        self.turn_round = turn_round  # (angle rad, speed m/s): data.turn_round's state rule
         self.directory = Path(directory)
         self.extra_labels = tuple(labels)  # heads labelled beyond heads.ALWAYS_LABELLED
         self.rear_beams = int(rear_beams)  # the rear beams a head with them is labelled with
@@ -144,7 +159,7 @@ class ShardDataset(Dataset):
         """Bytes of all frames' small arrays (everything but the images)."""
         with h5py.File(self.files[0], "r") as f:
             per_frame = sum(f[name].dtype.itemsize * int(np.prod(f[name].shape[1:]))
-                            for name in self.names if name != "images")
+                            for name in self.names if name != "images" and name in f)
         return per_frame * len(self)
 
     def _geometry(self) -> None:
@@ -202,7 +217,8 @@ class ShardDataset(Dataset):
                 except OSError as exc:
                     raise ShardError(f"{path}: cannot be opened ({exc})") from None
                 self._handles.append({"file": f, "frames": None,
-                                      **{name: f[name] for name in self.names}})
+                                      **{name: f[name] if name in f else None
+                                         for name in self.names}})
             self._pid = os.getpid()
         return self._handles
 
@@ -234,7 +250,7 @@ class ShardDataset(Dataset):
                 if name == "images":
                     continue
                 try:
-                    values = self._pad_extra(name, handles[s][name][unique])  # increasing
+                    values = self._pad_extra(name, self._values(handles[s], name, unique))
                 except Exception as exc:
                     raise ShardError(f"{self.files[s]}: cannot read {name!r} ({exc})") from None
                 if name not in out:
@@ -251,13 +267,23 @@ class ShardDataset(Dataset):
             for s, handle in enumerate(handles):
                 for name, part in parts.items():
                     try:
-                        part.append(self._pad_extra(name, handle[name][()]))
+                        part.append(self._pad_extra(name, self._values(handle, name)))
                     except Exception as exc:
                         raise ShardError(f"{self.files[s]}: cannot read {name!r} ({exc})") \
                             from None
             self._small = {name: np.concatenate(part) for name, part in parts.items()}
             self._small_pid = os.getpid()
         return self._small
+
+    @staticmethod
+    def _values(handle: dict, name: str, rows: np.ndarray | None = None) -> np.ndarray:
+        """A per-frame dataset of one open shard at increasing ``rows`` (None: every frame);
+        an optional dataset the shard lacks (``OPTIONAL_FRAME``) reads as False."""
+        ds = handle[name]
+        if ds is None:
+            count = handle["images"].shape[0] if rows is None else len(rows)
+            return np.zeros(count, dtype=bool)
+        return ds[()] if rows is None else ds[rows]
 
     def _read_images(self, handles: list[dict], shard: np.ndarray,
                      local: np.ndarray) -> np.ndarray:
@@ -295,7 +321,9 @@ class ShardDataset(Dataset):
         raw = self.read(indices)
         if augment and self.augment.enabled:
             draws = sample_uniforms(self.seed, self.epoch, np.asarray(indices), 8)
-            raw = augment_batch(raw, self.augment, draws)
+            augmented = augment_batch(raw, self.augment, draws)
+            raw = augmented if self.turn_round is None else \
+                hold_turn_rounds(raw, augmented, *self.turn_round)
         raw.update(self.labeller(raw))
         raw["index"] = np.asarray(indices, dtype=np.int64)
         return raw
@@ -318,53 +346,6 @@ class ShardDataset(Dataset):
         return self.__getitems__([int(index)])[0]
 
 
-class FrameReader:
-    """Frames of a one-frame-per-chunk image dataset. When the chunks are stored unfiltered
-    (the default), their byte offsets are listed once and frames are read with ``os.preadv``,
-    bypassing HDF5's chunk lookup (several times faster); otherwise through h5py."""
-
-    def __init__(self, path: str | Path, ds: h5py.Dataset) -> None:
-        self.ds = ds
-        self.shape = ds.shape[1:]
-        self.nbytes = int(np.prod(self.shape)) * ds.dtype.itemsize
-        self.offsets: np.ndarray | None = None
-        self.fd: int | None = None
-        if (hasattr(os, "preadv") and ds.compression is None and not ds.shuffle
-                and ds.chunks == (1, *self.shape)):
-            offsets = np.full(ds.shape[0], -1, dtype=np.int64)
-
-            def note(info) -> None:
-                if info.size == self.nbytes:
-                    offsets[info.chunk_offset[0]] = info.byte_offset
-
-            ds.id.chunk_iter(note)
-            if (offsets >= 0).all():  # every frame is one whole unfiltered chunk
-                self.offsets = offsets
-                self.fd = os.open(path, os.O_RDONLY)
-
-    def read(self, frames: np.ndarray) -> np.ndarray:
-        """uint8 frames at shard-local indices ``frames`` (N, H, W, 3)."""
-        if self.fd is None:
-            return np.stack([self.ds[int(i)] for i in frames])
-        out = np.empty((len(frames), *self.shape), self.ds.dtype)
-        flat = out.reshape(len(frames), -1).view(np.uint8)
-        for k, i in enumerate(frames):
-            self.read_into(int(i), flat[k])
-        return out
-
-    def read_into(self, frame: int, out: np.ndarray) -> None:
-        """Frame ``frame`` into the contiguous uint8 buffer ``out`` (nbytes), one ``preadv``
-        (only when ``fd`` is set: unfiltered one-frame chunks)."""
-        got = os.preadv(self.fd, [out], int(self.offsets[frame]))
-        if got != self.nbytes:
-            raise OSError(f"frame {frame}: short read ({got} of {self.nbytes} bytes)")
-
-    def close(self) -> None:
-        if self.fd is not None:
-            os.close(self.fd)
-            self.fd = None
-
-
 def dataset_from_config(cfg, augment: bool = True, rounds: Sequence[int] | None = None,
                         run: str | None = None) -> ShardDataset:
     """The ShardDataset of a composed config (``data``, ``vehicle``, ``expert`` nodes);
@@ -380,7 +361,7 @@ def dataset_from_config(cfg, augment: bool = True, rounds: Sequence[int] | None 
                            rounds, verify=str(data.verify), on_corrupt=str(data.on_corrupt),
                            run=run, labels=(spec.name,) if spec else (),
                            rear_beams=int(cfg.expert.rear_beams) if spec and spec.rear_beams
-                           else 0)
+                           else 0, turn_round=turn_round_rule(cfg))
     expected = camera_image_shape(data.camera)
     if tuple(dataset.image_shape) != expected:
         raise ShardError(f"{data.dir}: images are {list(dataset.image_shape)} but data.camera "

@@ -2,17 +2,19 @@
 
 Per space of ``data.spaces`` this worker writes one shard (``data.worker`` of ``data.workers``,
 DAgger round ``data.round``): its share of ``data.episodes_per_space`` sampled start/goal
-pairs (docs/reference.md, "Episodes, planner and outcomes"), driven by the expert in pybullet with
-one random light per episode,
-collided and short episodes dropped. With ``data.looks`` = K > 1 the episodes are spread over K
-looks of the space (its own and K − 1 other colour, texture and light styles of the same
-geometry, drawn per round and worker): domain randomisation for the image. A shard already
-complete in the manifest is skipped, so a re-run after an interruption finishes only what is
-missing (a complete shard made with other ``data.looks`` or camera views is an error, not
-skipped). The shards are written by ``data.n_jobs`` processes (``auto``: every usable core),
-one (worker, space) shard each; a shard's bytes do not depend on the process count. Spread one
-dataset over machines with Hydra: ``python -m neural_rmp.data.generate -m data.workers=4
-data.worker=0,1,2,3``.
+pairs (docs/reference.md, "Episodes, planner and outcomes"), driven by the expert in pybullet
+with one random light per episode, collided and short episodes dropped. With
+``data.turn_round=maneuver`` a car in a turn-round state drives a planned manoeuvre onto its
+path instead (``rollout.turn_round``; those frames are flagged ``planned`` and labelled with
+the plan's command). With ``data.looks`` = K > 1 the episodes are spread over K looks of the
+space (its own and K − 1 other colour, texture and light styles of the same geometry, drawn
+per round and worker): domain randomisation for the image. A shard already complete in the
+manifest is skipped, so a re-run after an interruption finishes only what is missing (a
+complete shard made with other ``data.looks``, ``data.turn_round`` or camera views is an
+error, not skipped). The shards are written by ``data.n_jobs`` processes (``auto``: every
+usable core), one (worker, space) shard each; a shard's bytes do not depend on the process
+count. Spread one dataset over machines with Hydra: ``python -m neural_rmp.data.generate -m
+data.workers=4 data.worker=0,1,2,3``.
 """
 
 from __future__ import annotations
@@ -55,6 +57,7 @@ from neural_rmp.sim.maps.floorplan import FloorplanError
 from neural_rmp.sim.maps.generator import stable_seed
 from neural_rmp.sim.planning.episodes import HEADINGS
 from neural_rmp.sim.planning.planner import NoPathError
+from neural_rmp.sim.planning.recovery import TURN_ROUND_KINDS
 from neural_rmp.sim.spaces import Space, map_conditioning, resolve_spaces
 from neural_rmp.sim.world.sensors import CameraParams, Lighting
 from neural_rmp.threads import job_count
@@ -87,6 +90,7 @@ class GenerationParams:
     tint: float
     run: str = ""  # DAgger: the run whose learner drove (its shards are its own)
     looks: int = 1  # looks of each space a shard's episodes are spread over (1: its own)
+    turn_round: str = "none"  # none | maneuver: planned turn-rounds drive (rollout.turn_round)
 
     @classmethod
     def from_config(cls, node) -> GenerationParams:
@@ -120,24 +124,32 @@ class GenerationParams:
                    compression, camera_params, bool(light.get("randomise")),
                    light.vector("ambient", 2), light.vector("diffuse", 2),
                    light.number("tint", nonnegative=True), str(node.get("run", "") or ""),
-                   count("looks") if "looks" in node else 1)
+                   count("looks") if "looks" in node else 1,
+                   check.choice("turn_round", TURN_ROUND_KINDS) if "turn_round" in node
+                   else "none")
 
 
-def check_complete_shard(path: Path, looks: int, image_shape: tuple[int, int, int]) -> None:
-    """Raise ShardError when the complete shard at ``path`` was made with other looks or
-    another camera (shard names carry neither; shards from before data.looks existed have
-    one)."""
+def check_complete_shard(path: Path, looks: int, image_shape: tuple[int, int, int],
+                         wanted_turn_round: str = "none") -> None:
+    """Raise ShardError when the complete shard at ``path`` was made with other looks, another
+    camera or another ``data.turn_round`` (shard names carry none of them; shards from before
+    data.looks and data.turn_round existed have one look and none)."""
     import h5py
 
     try:
         with h5py.File(path, "r") as f:
             stored = int(f.attrs.get("looks", 1))
+            turn_round = str(f.attrs.get("turn_round", "none"))
             images = tuple(int(n) for n in f["images"].shape[1:])
     except (OSError, KeyError) as exc:
         raise ShardError(f"{path}: cannot be opened ({exc})") from None
     if stored != looks:
         raise ShardError(f"{path}: generated with data.looks={stored}, but the config asks for "
                          f"data.looks={looks}; give such data its own data.dir")
+    if turn_round != wanted_turn_round:
+        raise ShardError(f"{path}: generated with data.turn_round={turn_round}, but the config "
+                         f"asks for data.turn_round={wanted_turn_round}; give such data its own "
+                         "data.dir")
     if images != tuple(image_shape):
         raise ShardError(f"{path}: holds images {list(images)}, but data.camera makes "
                          f"{list(image_shape)}; give such data its own data.dir")
@@ -177,7 +189,7 @@ def generate_shard(space: Space, cfg: DictConfig, show_progress: bool = True,
     with writing(gen.directory, name, waiting):
         if is_complete(gen.directory, name):
             check_complete_shard(gen.directory / name, gen.looks,
-                                 camera_image_shape(cfg.data.camera))
+                                 camera_image_shape(cfg.data.camera), gen.turn_round)
             return None
         remove_stale_temporaries(gen.directory, name)
         return _write_shard(space, cfg, gen, name, show_progress, driver)
@@ -187,7 +199,8 @@ def _write_shard(space: Space, cfg: DictConfig, gen: GenerationParams, name: str
                  show_progress: bool, driver: Callable[[OpenWorld], Any]) -> ShardRecord:
     """Drive this worker's episodes of ``space`` and write them as shard ``name`` (atomically),
     then list it in the manifest."""
-    scene = Scene.from_config(cfg, space, max_steps=gen.max_steps, record=False)
+    scene = Scene.from_config(cfg, space, max_steps=gen.max_steps, record=False,
+                              turn_round=gen.turn_round)
     expert, params, laser_params = scene.expert, scene.rollout_params, scene.laser_params
     seed = gen.seed + 1_000_003 * gen.round
     everything = scene.episodes(gen.episodes_per_space, seed, gen.min_path_length,
@@ -239,7 +252,7 @@ def _write_shard(space: Space, cfg: DictConfig, gen: GenerationParams, name: str
                  "space": space.name, "code_version": code_version(), "dt": params.dt,
                  "outcomes": json.dumps(outcomes), "dropped": json.dumps(dropped),
                  "expert": str(cfg.expert.name), "vehicle": str(cfg.vehicle.name),
-                 "looks": gen.looks, "driven": json.dumps(driven)}
+                 "looks": gen.looks, "driven": json.dumps(driven), "turn_round": gen.turn_round}
         frames, kept = writer.frames, len(writer.episode_rows)
         writer.close(attrs, laser_params.angles, expert.vehicle.laser_mount)
         size, digest = tmp.stat().st_size, sha256(tmp)
@@ -307,7 +320,8 @@ def complete_already(space: Space, cfg: DictConfig) -> bool:
     name = shard_name(space.name, gen.round, gen.worker, gen.workers, gen.run)
     if not is_complete(gen.directory, name):
         return False
-    check_complete_shard(gen.directory / name, gen.looks, camera_image_shape(cfg.data.camera))
+    check_complete_shard(gen.directory / name, gen.looks, camera_image_shape(cfg.data.camera),
+                         gen.turn_round)
     return True
 
 

@@ -6,6 +6,12 @@ From the stored scan, the expert's extra obstacle points, the (augmented) odomet
 (:mod:`neural_rmp.heads`) makes its label from that decision, keyed by the head's name. Every
 batch carries the labels of :data:`neural_rmp.heads.ALWAYS_LABELLED` (inspection and pictures
 read them) and those of the heads asked for (the one a network trains).
+
+Frames a planned turn-round manoeuvre drove (``planned``, ``data.turn_round``) are labelled
+with the command that drove, u*: the decision's controls are u*, and its per-point RMPs are
+the accelerations u* gives each point with unit metrics (a_i = J_i u* (+ the velocity terms
+in ``exact`` mode), M_i = I), which the pull-back solve turns back into u* wherever the car
+moves (at rest the steering rate does not move any point, and the solve gives 0 for it).
 """
 
 from __future__ import annotations
@@ -14,7 +20,31 @@ import numpy as np
 
 from neural_rmp import heads
 from neural_rmp.geometry2d import beam_end_points
-from neural_rmp.rmp.expert import Expert
+from neural_rmp.rmp.ackermann import point_jacobians, velocity_bias
+from neural_rmp.rmp.expert import Expert, ExpertOutput
+
+
+def planned_decision(expert: Expert, decision: ExpertOutput, batch: dict[str, np.ndarray]
+                     ) -> ExpertOutput:
+    """``decision`` with the frames flagged ``planned`` (B,) relabelled by their stored command
+    u* = ``controls`` (B, 2) [v̇ m/s², ψ̇ rad/s]: controls u*, per-point accelerations J_i u*
+    (plus the velocity terms under ``expert.jacobian=exact``), robot frame m/s², unit metrics."""
+    planned = np.asarray(batch["planned"], dtype=bool)
+    u = np.asarray(batch["controls"], dtype=float)[planned]
+    v = expert.vehicle
+    lv = np.asarray(batch["local_velocity"], dtype=float)[planned]
+    jac = point_jacobians(v.points, lv[:, 0], np.asarray(batch["steering"])[planned],
+                          v.wheelbase, expert.params.jacobian)
+    accel_planned = np.einsum("bpij,bj->bpi", jac, u)
+    if expert.params.jacobian == "exact":
+        accel_planned += velocity_bias(v.points, lv, np.asarray(batch["yaw_rate"])[planned])
+    accel, metric = decision.accel.copy(), decision.metric.copy()
+    controls, raw = decision.controls.copy(), decision.controls_unclipped.copy()
+    accel[planned] = accel_planned
+    metric[planned] = np.eye(2)
+    controls[planned] = u
+    raw[planned] = u
+    return ExpertOutput(accel, metric, controls, raw)
 
 
 class Labeller:
@@ -57,6 +87,8 @@ class Labeller:
         obstacles, mask = self.obstacles(batch)
         decision = self.expert.solve(batch["steering"], batch["yaw_rate"],
                                      batch["local_velocity"], obstacles, batch["waypoint"], mask)
+        if "planned" in batch and np.any(batch["planned"]):
+            decision = planned_decision(self.expert, decision, batch)
         inputs = heads.LabelInputs(batch, decision, self.expert, obstacles, mask, self.mount,
                                    self.rear_beams)
         return {spec.name: spec.make_label(inputs) for spec in self.specs}

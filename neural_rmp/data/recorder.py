@@ -12,7 +12,7 @@ from neural_rmp.rollout import Observation
 from neural_rmp.sim.planning.episodes import EpisodeSpec
 
 FIELDS = ("images", "scan", "extra_obstacles", "extra_valid", "waypoint", "path_waypoint",
-          "speed", "steering", "yaw_rate", "local_velocity", "pose", "controls")
+          "speed", "steering", "yaw_rate", "local_velocity", "pose", "controls", "planned")
 
 
 class EpisodeRecorder:
@@ -23,7 +23,8 @@ class EpisodeRecorder:
 
     ``agent`` is the ExpertAgent that drives, or a DAgger mixture of learner and expert: its
     ``last`` expert inputs are what the labels need and ``last_controls`` the expert's command
-    (stored as the ``controls`` label, whoever drove).
+    (stored as the ``controls`` label, whoever drove); where a planned manoeuvre drove
+    (``planned``, from the rollout) the command that drove is stored instead, flagged.
     """
 
     def __init__(self, agent: ExpertAgent | Any, episodes: list[EpisodeSpec], min_steps: int,
@@ -38,7 +39,8 @@ class EpisodeRecorder:
         self.dropped: dict[str, int] = {}
         self.kept = 0
 
-    def step(self, step: int, obs: Observation, controls: np.ndarray) -> None:
+    def step(self, step: int, obs: Observation, controls: np.ndarray,
+             planned: np.ndarray | None = None) -> None:
         inputs = self.agent.last
         if inputs is None or obs.images is None:
             raise RuntimeError("EpisodeRecorder needs an ExpertAgent that acted and a camera")
@@ -55,6 +57,11 @@ class EpisodeRecorder:
                   "controls": getattr(self.agent, "last_controls", None)}
         if values["controls"] is None:
             values["controls"] = controls
+        values["planned"] = (np.zeros(len(obs.car_index), dtype=bool) if planned is None
+                             else np.asarray(planned, dtype=bool))
+        if values["planned"].any():
+            values["controls"] = np.where(values["planned"][:, None], controls,
+                                          values["controls"])
         for k, car in enumerate(obs.car_index):
             buffer = self.buffers.setdefault(int(car), {name: [] for name in FIELDS})
             for name in FIELDS:

@@ -19,7 +19,11 @@ steering           float64 (N,)                steering angle ψ, rad
 yaw_rate           float64 (N,)                yaw rate ω, rad/s
 local_velocity     float64 (N, 2)              velocity of the rear axle centre, m/s
 pose               float64 (N, 3)              world x, y (m), θ (rad)
-controls           float64 (N, 2)              the expert's command [v̇ m/s², ψ̇ rad/s]
+controls           float64 (N, 2)              the expert's command [v̇ m/s², ψ̇ rad/s]; in
+                                               planned frames the plan's, which drove
+planned            bool (N,)                   the car drove a planned turn-round manoeuvre
+                                               (``data.turn_round``; absent in older shards:
+                                               none)
 episode, step      int32 (N,)                  episode id in the shard, step in the episode
 =================  ==========================  =============================================
 
@@ -54,6 +58,7 @@ MANIFEST = "manifest.json"
 FRAME_FLOAT = ("scan", "waypoint", "path_waypoint", "speed", "steering", "yaw_rate",
                "local_velocity", "pose", "controls")
 FRAME_DATASETS = ("images", "extra_obstacles", "extra_valid", *FRAME_FLOAT, "episode", "step")
+OPTIONAL_FRAME = ("planned",)  # per-frame datasets a shard may lack (older shards): all False
 TABLE_DATASETS = ("laser/angles", "episodes/id", "episodes/first", "episodes/outcome")
 SMALL_CHUNK = 256  # frames per chunk of the small per-frame datasets
 
@@ -121,6 +126,7 @@ class ShardWriter:
         self._small("extra_valid", (extra,), np.bool_)
         self._small("episode", (), np.int32)
         self._small("step", (), np.int32)
+        self._small("planned", (), np.bool_)
 
     def _small(self, name: str, shape: tuple[int, ...], dtype) -> None:
         # a zero-size dimension (no extra obstacle points: rear_sensing=none) gets an
@@ -135,7 +141,8 @@ class ShardWriter:
         episode = len(self.episode_rows)
         frames = dict(frames, episode=np.full(count, episode, np.int32),
                       step=np.arange(count, dtype=np.int32))
-        for name in FRAME_DATASETS:
+        frames.setdefault("planned", np.zeros(count, np.bool_))
+        for name in (*FRAME_DATASETS, *OPTIONAL_FRAME):
             ds = self.file[name]
             ds.resize(self.frames + count, axis=0)
             ds[self.frames:] = frames[name]
@@ -186,7 +193,7 @@ def check_shard(path: Path, record: ShardRecord | None = None, verify: str = "si
                 if name not in f:
                     raise ShardError(f"{path}: dataset {name!r} is missing")
             check_declared(declared_shapes(f), frames, path.stat().st_size, str(path))
-            for name in FRAME_DATASETS:
+            for name in (*FRAME_DATASETS, *(n for n in OPTIONAL_FRAME if n in f)):
                 if f[name].shape[0] != frames:
                     raise ShardError(f"{path}: dataset {name!r} has {f[name].shape[0]} frames, "
                                      f"the shard says {frames}")

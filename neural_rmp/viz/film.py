@@ -67,7 +67,8 @@ class EpisodeFilm:
         if expert_agent is not None:
             expert_agent.reset(0)
 
-    def step(self, step: int, obs: Observation, controls: np.ndarray) -> None:
+    def step(self, step: int, obs: Observation, controls: np.ndarray,
+             planned: np.ndarray | None = None) -> None:
         rows = np.flatnonzero(np.isin(obs.car_index, self.filmed))
         if rows.size == 0 or obs.images is None:
             return

@@ -29,6 +29,7 @@ from neural_rmp.sim.planning.maneuver import (
 from neural_rmp.sim.planning.planner import NoPathError, Planner
 
 RECOVERY_KINDS = ("none", "backup_replan", "backup_turn", "maneuver")
+TURN_ROUND_KINDS = ("none", "maneuver")  # rollout.turn_round: never | a planned manoeuvre
 RECOVERY_DIRECTIONS = ("back", "away")  # always backwards | forwards when the waypoint is behind
 PATH_SEARCH_SPAN = 3.0  # m of path from the car's progress point searched for its nearest point
 
@@ -138,6 +139,36 @@ class RecoveryState:
         self.speed = np.full(n, float(params.backup_speed))
         self.due = np.zeros(n, dtype=bool)
         self.avoid: list[list[np.ndarray]] = [[] for _ in range(n)]
+        self.turns = np.zeros(n, dtype=int)  # turn-rounds tried (``turn_round``)
+        self.planned = np.zeros(n, dtype=bool)  # this step's command is a plan's
+
+    def turn_round(self, idx: np.ndarray, cars: CarState, waypoints: np.ndarray,
+                   paths: list[np.ndarray], prog: StepProgress, step: int, angle: float,
+                   speed: float, attempts: int) -> np.ndarray:
+        """Cars of episodes ``idx`` (at ``cars``, waypoints (B, 2) robot frame m) that are in a
+        turn-round state — not recovering, slower than ``speed`` m/s, their waypoint more
+        than ``angle`` rad off the nose — start a manoeuvre planned to their path ``ahead``
+        m on (``rollout.turn_round=maneuver``), at most ``attempts`` tries an episode (a try
+        whose search finds nothing drives on as before). Returns which started (B,) bool."""
+        bearing = np.abs(np.arctan2(waypoints[:, 1], waypoints[:, 0]))
+        due = (self.backing[idx] == 0) & (np.abs(cars.speed) < speed) & (bearing > angle) \
+            & (self.turns[idx] < attempts)
+        started = np.zeros(len(idx), dtype=bool)
+        for k in np.flatnonzero(due):
+            i = idx[k]
+            self.turns[i] += 1
+            target = path_pose_ahead(paths[i], cars.position[k], self.maneuvers.params.ahead,
+                                     near_index=prog.best_path_index[i],
+                                     within=PATH_SEARCH_SPAN)
+            plan = self.maneuvers.plan(cars.select(np.array([k])), target)
+            if plan is None:
+                continue
+            self.plans[i], self.plan_step[i] = plan, 0
+            self.backing[i] = len(plan) + 1
+            self.steering[i] = 0.0
+            prog.last_improved[i] = step
+            started[k] = True
+        return started
 
     def start(self, idx: np.ndarray, stuck: np.ndarray, cars: CarState,
               waypoints: np.ndarray, vehicle: Vehicle, prog: StepProgress, step: int,
@@ -194,6 +225,7 @@ class RecoveryState:
         manoeuvre without ``maneuver_hold_check`` only where ``blocked(cars, controls, 1)``
         says its next step would; the last step brakes it to rest, and then it is due for a
         new plan."""
+        self.planned[idx] = False
         rows = np.flatnonzero(self.backing[idx] > 0)
         if rows.size == 0:
             return controls
@@ -203,6 +235,7 @@ class RecoveryState:
         back = backup_controls(recovering, speed, vehicle.steering_rate_limit, self.params.dt,
                                steering=self.steering[idx[rows]])
         planned = np.array([self.plans[i] is not None for i in idx[rows]], dtype=bool)
+        self.planned[idx[rows[planned]]] = True
         for k in np.flatnonzero(planned):  # the manoeuvre's controls, step by step
             i = idx[rows[k]]
             back[k] = self.plans[i][min(self.plan_step[i], len(self.plans[i]) - 1)]
