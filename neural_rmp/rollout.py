@@ -14,11 +14,10 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
 
-from neural_rmp.config import ConfigError
 from neural_rmp.rmp.ackermann import CarState, integrate
 from neural_rmp.rmp.vehicle import Vehicle
+from neural_rmp.rollout_params import RolloutParams
 from neural_rmp.sim.planning.episodes import EpisodeSpec
 from neural_rmp.sim.planning.maneuver import (
     KnownFreeTest,
@@ -27,18 +26,13 @@ from neural_rmp.sim.planning.maneuver import (
     grown_outline,
 )
 from neural_rmp.sim.planning.planner import Planner
-from neural_rmp.sim.planning.recovery import (
-    PATH_SEARCH_SPAN,
-    RECOVERY_DIRECTIONS,
-    RECOVERY_KINDS,
-    TURN_ROUND_KINDS,
-    RecoveryState,
-    replan_avoiding,
-)
+from neural_rmp.sim.planning.recovery import PATH_SEARCH_SPAN, RecoveryState, replan_avoiding
 from neural_rmp.sim.world.collision import FootprintChecker
-from neural_rmp.sim.world.culling import CULLING_MODES
 from neural_rmp.sim.world.sensors import Camera, Laser
 from neural_rmp.threads import compiled_threads
+
+__all__ = ["OUTCOMES", "Agent", "EpisodeResult", "Observation", "Rollout", "RolloutObserver",
+           "RolloutParams"]
 
 # unreachable and unmapped: never ended so by the rollout; an evaluation marks a start/goal pair
 # drawn in the building that a SLAM map's planner cannot join (neural_rmp.scene.Scene.
@@ -76,8 +70,9 @@ class Agent(Protocol):
 class RolloutObserver(Protocol):
     """Sees every step of a rollout (data generation, DAgger): ``step`` after the agent acted
     (the controls (B, 2) the cars ``obs.car_index`` drive with; ``planned`` (B,) bool: those
-    that are a planned manoeuvre's, None without recovery or turn-rounds), ``finish`` when
-    episodes end (their indices into the episode list and their outcomes)."""
+    that are a planned manoeuvre's, or with ``turn_round_drive=false`` a plan's label for the
+    state, None without recovery or turn-rounds), ``finish`` when episodes end (their indices
+    into the episode list and their outcomes)."""
 
     def step(self, step: int, obs: Observation, controls: np.ndarray,
              planned: np.ndarray | None = None) -> None: ...
@@ -117,72 +112,6 @@ class EpisodeResult:
                 [round(v, 3) for v in self.collision_at],
                 "min_speed": round(self.min_speed, 3), "guarded_steps": self.guarded_steps,
                 "recoveries": self.recoveries}
-
-
-@dataclass(frozen=True)
-class RolloutParams:
-    """dt, stuck_time in s; progress_step in m; max_steps steps; goal_tolerance in units of the
-    vehicle radius r; collision margin m; record trajectories; threads: numba threads the
-    compiled batch loops (laser, waypoints, obstacle sums) split the cars over (the results do
-    not depend on it)."""
-
-    dt: float = 0.1
-    max_steps: int = 2000
-    goal_tolerance: float = 1.5
-    stuck_time: float = 10.0
-    progress_step: float = 0.05
-    collision_margin: float = 0.0
-    record: bool = True
-    threads: int = 1
-    recovery: str = "none"         # none (the paper: no progress ends it) | backup_replan |
-                                   # backup_turn (backing up with the wheels turned) |
-                                   # maneuver (a planned multi-point turn onto the path)
-    recovery_attempts: int = 3     # recoveries per episode before it counts as stuck
-    recovery_direction: str = "away"  # away (forwards when the waypoint is behind the car,
-                                      # else backwards) | back (always backwards)
-    backup_time: float = 1.5       # s of backing up per recovery
-    backup_speed: float = 0.25     # m/s backwards
-    backup_turn_within: float = 15.0  # deg: backup_turn backs up straight when the waypoint
-                                      # lies within this of dead ahead
-    maneuver_ahead: float = 1.0    # m of path past the car where a manoeuvre ends
-    maneuver_margin: float = 0.02  # m a manoeuvre keeps from obstacles (beyond collision_margin)
-    maneuver_hold_check: bool = False  # a planned step stops the manoeuvre only where the
-                                       # step itself would touch (True: also where its
-                                       # controls held for 4 steps would)
-    turn_round: str = "none"       # none | maneuver: planned turn-rounds (RecoveryState)
-    turn_round_angle: float = 90.0  # deg of waypoint off the nose ...
-    turn_round_speed: float = 0.05  # ... below this speed (m/s): a turn-round state
-    turn_round_attempts: int = 3    # turn-rounds tried per episode
-    replan_radius: float = 0.6     # m around the stuck place that the new plan avoids
-    replan_penalty: float = 500.0  # extra cost per step there (the only way stays open)
-    view_culling: str = "auto"     # the camera draws per view only what it can see: on (the
-                                   # same images) | merged (also ≤ 16 boxes a body: images
-                                   # equal to rounding) | off | auto (on for worlds of ≥ 200
-                                   # bodies: SLAM and ROS maps; merged for ≥ 2,000 boxes)
-
-    def __post_init__(self) -> None:
-        for name in ("record", "maneuver_hold_check"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"rollout.{name} must be true or false, "
-                                 f"got {getattr(self, name)!r}")
-        if int(self.threads) != self.threads or self.threads < 1:
-            raise ValueError(f"rollout.threads must be an integer ≥ 1, got {self.threads!r}")
-        for name, kinds in (("recovery", RECOVERY_KINDS), ("turn_round", TURN_ROUND_KINDS),
-                            ("view_culling", CULLING_MODES),
-                            ("recovery_direction", RECOVERY_DIRECTIONS)):
-            if getattr(self, name) not in kinds:
-                raise ValueError(f"rollout.{name} must be one of {', '.join(kinds)}, "
-                                 f"got {getattr(self, name)!r}")
-
-    @classmethod
-    def from_config(cls, node, **overrides) -> RolloutParams:
-        """From a ``rollout`` config node (with ``overrides``); a bad key is one ConfigError."""
-        values = {**OmegaConf.to_container(node, resolve=True), **overrides} \
-            if isinstance(node, DictConfig) else {**node, **overrides}
-        try:
-            return cls(**values)
-        except (TypeError, ValueError) as exc:
-            raise ConfigError(f"config group rollout: {exc}") from None
 
 
 @dataclass
@@ -273,16 +202,19 @@ class Rollout:
                 bad = idx[~np.all(np.isfinite(controls), axis=-1)]
                 raise FloatingPointError(f"agent returned non-finite controls for cars "
                                          f"{bad[:10].tolist()} at step {step}")
-            if p.turn_round != "none":
+            if p.turn_round != "none" and p.turn_round_drive:
                 recovery.turn_round(idx, cars, obs.waypoint, paths, prog, step,
                                     math.radians(p.turn_round_angle), p.turn_round_speed,
                                     p.turn_round_attempts)
+            elif p.turn_round != "none":
+                recovery.labelled[idx] = False
+                recovery.label_turn_rounds(idx, cars, obs.waypoint, paths, prog,
+                                           math.radians(p.turn_round_angle))
             if recovery is not None:
                 controls = recovery.override(idx, cars, controls, self.vehicle,
                                              self._backing_blocked)
             if observer is not None:
-                observer.step(step, obs, controls,
-                              None if recovery is None else recovery.planned[idx])
+                self._observe(observer, step, obs, controls, recovery, idx)
             moved = integrate(cars, np.asarray(controls, dtype=float), self.vehicle, p.dt)
             travelled[idx] += np.hypot(moved.x - cars.x, moved.y - cars.y)
             min_speed[idx] = np.minimum(min_speed[idx], moved.speed)
@@ -319,6 +251,19 @@ class Rollout:
                               collision_at[i], float(min_speed[i]),
                               recoveries=0 if recovery is None else int(recovery.count[i]))
                 for i in range(n)]
+
+    @staticmethod
+    def _observe(observer: RolloutObserver, step: int, obs: Observation, controls: np.ndarray,
+                 recovery: RecoveryState | None, idx: np.ndarray) -> None:
+        """Hand the step to the observer: where a plan labels a state the agent drives
+        (``turn_round_drive=false``), the plan's command stands in for the controls."""
+        if recovery is None:
+            observer.step(step, obs, controls, None)
+            return
+        labelled = recovery.labelled[idx]
+        if labelled.any():
+            controls = np.where(labelled[:, None], recovery.planned_command[idx], controls)
+        observer.step(step, obs, controls, recovery.planned[idx] | labelled)
 
     def sense(self, cars: CarState, packed, paths: np.ndarray, wp_index: np.ndarray,
               render: bool, lights: list | None = None) -> tuple[Observation, np.ndarray]:

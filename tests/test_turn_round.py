@@ -1,9 +1,10 @@
 """Labels that turn round (data.turn_round=maneuver, rollout.turn_round): a car that starts
 facing away from its path drives a planned manoeuvre onto it whatever the agent commands, and
-the rollout's observers see which steps were planned; the recorder stores the command that
-drove; planned frames are labelled with it, so the rmp head's pull-back solve and the controls
-head give back exactly that command; the augmentation makes no turn-round state it cannot
-label; a shard made with another turn_round is refused."""
+the rollout's observers see which steps were planned (or, for DAgger, a plan's command for a
+state the agent drives); the recorder stores the command that drove; planned frames are
+labelled with it, so the rmp head's pull-back solve and the controls head give back exactly
+that command; the augmentation makes no turn-round state it cannot label; a shard made with
+another turn_round is refused."""
 
 from __future__ import annotations
 
@@ -57,10 +58,10 @@ class Watcher:
         pass
 
 
-def _drive(tmp_path, turn_round: str):
+def _drive(tmp_path, turn_round: str, *overrides: str):
     space = two_ways(tmp_path)
     cfg = compose("evaluate", ["rollout.max_steps=150", f"rollout.turn_round={turn_round}",
-                               "rollout.recovery=none"])
+                               "rollout.recovery=none", *overrides])
     scene = Scene.from_config(cfg, space)
     path = scene.planner.plan(np.array(START[:2]), np.array(GOAL))
     watcher = Watcher()
@@ -93,6 +94,21 @@ def test_a_car_facing_away_turns_round_onto_its_path_with_a_planned_manoeuvre(tm
             moved = integrate(car, controls[None], scene.expert.vehicle, 0.1)
             np.testing.assert_allclose([moved.x[0], moved.y[0], moved.theta[0]], after[:3],
                                        atol=1e-9)
+
+
+def test_with_turn_round_drive_false_plans_label_the_agents_own_turn_round(tmp_path):
+    """turn_round_drive=false (DAgger's dagger.turn_round=label): the braking agent keeps
+    driving (the car never moves), and every step it faces away is flagged and carries a
+    plan's first command from that state, which moves the car at once, within the limits."""
+    scene, _, result, watched = _drive(tmp_path, "maneuver", "rollout.turn_round_drive=false",
+                                       "rollout.max_steps=20")
+    assert result.travelled == 0.0 and len(watched.steps) == 20
+    assert all(planned for _, _, planned in watched.steps)
+    v = scene.expert.vehicle
+    for state, command, _ in watched.steps:
+        assert abs(command[0]) > 0.5 and abs(command[1]) <= v.steering_rate_limit + 1e-12
+        car = CarState(*(np.array([x]) for x in state))
+        assert abs(integrate(car, command[None], v, 0.1).speed[0]) > 0.05
 
 
 def _batch(rng, n: int, planned: np.ndarray) -> dict[str, np.ndarray]:

@@ -33,3 +33,8 @@ failure_weight: 1           # DAgger frames of episodes that ended stuck or in a
                             # this many times as often as the others (1: all alike, the paper)
 start_heading: uniform      # the learner's starts: uniform (as the expert data) | behind (facing
                             # away from the path: the manoeuvre learned agents fail most) | path
+turn_round: drive           # with data.turn_round=maneuver: drive (the planned manoeuvre drives the
+                            # learner's turn-round states, as in the expert data) | label (the
+                            # learner drives them; each state facing more than
+                            # rollout.turn_round_angle off its waypoint is labelled with the first
+                            # command of a manoeuvre planned from it)

@@ -91,6 +91,7 @@ class GenerationParams:
     run: str = ""  # DAgger: the run whose learner drove (its shards are its own)
     looks: int = 1  # looks of each space a shard's episodes are spread over (1: its own)
     turn_round: str = "none"  # none | maneuver: planned turn-rounds drive (rollout.turn_round)
+    turn_round_drive: bool = True  # false: plans label the driver's turn-rounds (DAgger)
 
     @classmethod
     def from_config(cls, node) -> GenerationParams:
@@ -126,7 +127,7 @@ class GenerationParams:
                    light.number("tint", nonnegative=True), str(node.get("run", "") or ""),
                    count("looks") if "looks" in node else 1,
                    check.choice("turn_round", TURN_ROUND_KINDS) if "turn_round" in node
-                   else "none")
+                   else "none", bool(node.get("turn_round_drive", True)))
 
 
 def check_complete_shard(path: Path, looks: int, image_shape: tuple[int, int, int],
@@ -200,7 +201,7 @@ def _write_shard(space: Space, cfg: DictConfig, gen: GenerationParams, name: str
     """Drive this worker's episodes of ``space`` and write them as shard ``name`` (atomically),
     then list it in the manifest."""
     scene = Scene.from_config(cfg, space, max_steps=gen.max_steps, record=False,
-                              turn_round=gen.turn_round)
+                              turn_round=gen.turn_round, turn_round_drive=gen.turn_round_drive)
     expert, params, laser_params = scene.expert, scene.rollout_params, scene.laser_params
     seed = gen.seed + 1_000_003 * gen.round
     everything = scene.episodes(gen.episodes_per_space, seed, gen.min_path_length,

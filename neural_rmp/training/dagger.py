@@ -37,6 +37,10 @@ from neural_rmp.training.pool import map_with_network
 
 SCHEDULES = ("constant", "linear", "exponential", "growing")
 
+# dagger.turn_round (with data.turn_round=maneuver): the planned manoeuvre drives the learner's
+# turn-round states, as in the expert data | the learner drives them, each labelled by a plan
+TURN_ROUND_LABELS = ("drive", "label")
+
 
 @dataclass(frozen=True)
 class Schedule:
@@ -85,6 +89,7 @@ class DaggerParams:
     start_heading: str = "uniform"  # the learner's starts: uniform | path | behind
     n_jobs: int = 1  # processes collecting a round's spaces
     failure_weight: int = 1  # draws of a failed episode's frame per draw of another's
+    turn_round: str = "drive"  # with data.turn_round: the plan drives | labels the learner's
 
     @classmethod
     def from_config(cls, node: Mapping[str, Any]) -> DaggerParams:
@@ -106,7 +111,9 @@ class DaggerParams:
                    check.choice("start_heading", HEADINGS) if "start_heading" in node
                    else "uniform", job_count(check.jobs("n_jobs")) if "n_jobs" in node else 1,
                    int(check.number("failure_weight", positive=True))
-                   if "failure_weight" in node else 1)
+                   if "failure_weight" in node else 1,
+                   check.choice("turn_round", TURN_ROUND_LABELS) if "turn_round" in node
+                   else "drive")
 
     def round_for_epoch(self, epoch: int) -> int:
         """The DAgger round collected before ``epoch`` (0: none)."""
@@ -154,7 +161,8 @@ def collect_round(cfg: DictConfig, params: DaggerParams, net, round_: int,
     part.data.update(round=round_, episodes_per_space=params.episodes_per_space, workers=1,
                      worker=0, cars=params.cars, max_steps=params.max_steps,
                      min_steps=params.min_steps, seed=params.seed, run=params.run,
-                     drop_outcomes=[], start_heading=params.start_heading)
+                     drop_outcomes=[], start_heading=params.start_heading,
+                     turn_round_drive=params.turn_round == "drive")
     was_training = net.training
     try:
         spaces = dagger_spaces(params, part.get("map_conditioning"))

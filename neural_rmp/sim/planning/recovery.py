@@ -141,6 +141,8 @@ class RecoveryState:
         self.avoid: list[list[np.ndarray]] = [[] for _ in range(n)]
         self.turns = np.zeros(n, dtype=int)  # turn-rounds tried (``turn_round``)
         self.planned = np.zeros(n, dtype=bool)  # this step's command is a plan's
+        self.planned_command = np.zeros((n, 2))  # label_turn_rounds: a fresh plan's first command
+        self.labelled = np.zeros(n, dtype=bool)  # this step's label is planned_command
 
     def turn_round(self, idx: np.ndarray, cars: CarState, waypoints: np.ndarray,
                    paths: list[np.ndarray], prog: StepProgress, step: int, angle: float,
@@ -169,6 +171,25 @@ class RecoveryState:
             prog.last_improved[i] = step
             started[k] = True
         return started
+
+    def label_turn_rounds(self, idx: np.ndarray, cars: CarState, waypoints: np.ndarray,
+                          paths: list[np.ndarray], prog: StepProgress, angle: float) -> None:
+        """For cars of episodes ``idx`` whose waypoint lies more than ``angle`` rad off the nose
+        (at any speed) and that are not recovering, a manoeuvre planned from where they are
+        onto their path, as :meth:`turn_round` plans it, but not driven: its first command is
+        this step's label (``planned_command``, flagged ``planned``; the agent drives on).
+        DAgger rounds with ``rollout.turn_round_drive=false``: the learner's own turn-rounds,
+        each state labelled by a plan from it."""
+        bearing = np.abs(np.arctan2(waypoints[:, 1], waypoints[:, 0]))
+        for k in np.flatnonzero((self.backing[idx] == 0) & (bearing > angle)):
+            i = idx[k]
+            target = path_pose_ahead(paths[i], cars.position[k], self.maneuvers.params.ahead,
+                                     near_index=prog.best_path_index[i],
+                                     within=PATH_SEARCH_SPAN)
+            plan = self.maneuvers.plan(cars.select(np.array([k])), target)
+            if plan is not None:
+                self.planned_command[i] = plan[0]
+                self.labelled[i] = True
 
     def start(self, idx: np.ndarray, stuck: np.ndarray, cars: CarState,
               waypoints: np.ndarray, vehicle: Vehicle, prog: StepProgress, step: int,
