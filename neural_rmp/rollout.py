@@ -257,8 +257,8 @@ class Rollout:
                  recovery: RecoveryState | None, idx: np.ndarray) -> None:
         """Hand the step to the observer: where a plan labels a state the agent drives
         (``turn_round_drive=false``), the plan's command stands in for the controls."""
-        if recovery is None:
-            observer.step(step, obs, controls, None)
+        if recovery is None:  # observers written before ``planned`` existed still work
+            observer.step(step, obs, controls)
             return
         labelled = recovery.labelled[idx]
         if labelled.any():

@@ -60,7 +60,7 @@ def test_the_seen_expert_never_uses_a_point_the_camera_has_not_shown():
         steps: list[tuple] = []
 
         class Record:
-            def step(self, step, obs, controls):
+            def step(self, step, obs, controls, planned=None):
                 steps.append((obs.car_index.copy(), obs.state, obs.ranges.copy(),
                               agent.last.obstacles.copy(), agent.last.mask.copy()))
 

@@ -32,6 +32,9 @@ turn_round: none       # none | maneuver: a car in a turn-round state (slower th
 turn_round_angle: 90.0  # deg off the nose
 turn_round_speed: 0.05  # m/s
 turn_round_attempts: 3  # turn-rounds tried per episode
+turn_round_drive: true  # false: the agent drives its own turn-rounds and each state facing more than
+                        # turn_round_angle off its waypoint is labelled by a plan from it (set by
+                        # dagger.turn_round=label for DAgger rounds)
 replan_radius: 0.6     # m around the stuck place the new plan avoids
 replan_penalty: 500.0  # extra cost per step there (a finite cost: the only way stays open)
 view_culling: auto     # the camera draws per view only the bodies it can see (TinyRenderer's cost
