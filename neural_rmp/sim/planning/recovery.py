@@ -144,6 +144,15 @@ class RecoveryState:
         self.planned_command = np.zeros((n, 2))  # label_turn_rounds: a fresh plan's first command
         self.labelled = np.zeros(n, dtype=bool)  # this step's label is planned_command
 
+    def _plan_onto_path(self, cars: CarState, k: int, path: np.ndarray,
+                        progress_index: int) -> np.ndarray | None:
+        """Controls (T, 2) of a manoeuvre that takes car ``k`` of ``cars`` onto ``path`` (N, 2)
+        ``ahead`` m past its nearest point (sought within PATH_SEARCH_SPAN m of path point
+        ``progress_index``), headed along it; None when the search finds none."""
+        target = path_pose_ahead(path, cars.position[k], self.maneuvers.params.ahead,
+                                 near_index=progress_index, within=PATH_SEARCH_SPAN)
+        return self.maneuvers.plan(cars.select(np.array([k])), target)
+
     def turn_round(self, idx: np.ndarray, cars: CarState, waypoints: np.ndarray,
                    paths: list[np.ndarray], prog: StepProgress, step: int, angle: float,
                    speed: float, attempts: int) -> np.ndarray:
@@ -159,10 +168,7 @@ class RecoveryState:
         for k in np.flatnonzero(due):
             i = idx[k]
             self.turns[i] += 1
-            target = path_pose_ahead(paths[i], cars.position[k], self.maneuvers.params.ahead,
-                                     near_index=prog.best_path_index[i],
-                                     within=PATH_SEARCH_SPAN)
-            plan = self.maneuvers.plan(cars.select(np.array([k])), target)
+            plan = self._plan_onto_path(cars, k, paths[i], prog.best_path_index[i])
             if plan is None:
                 continue
             self.plans[i], self.plan_step[i] = plan, 0
@@ -183,10 +189,7 @@ class RecoveryState:
         bearing = np.abs(np.arctan2(waypoints[:, 1], waypoints[:, 0]))
         for k in np.flatnonzero((self.backing[idx] == 0) & (bearing > angle)):
             i = idx[k]
-            target = path_pose_ahead(paths[i], cars.position[k], self.maneuvers.params.ahead,
-                                     near_index=prog.best_path_index[i],
-                                     within=PATH_SEARCH_SPAN)
-            plan = self.maneuvers.plan(cars.select(np.array([k])), target)
+            plan = self._plan_onto_path(cars, k, paths[i], prog.best_path_index[i])
             if plan is not None:
                 self.planned_command[i] = plan[0]
                 self.labelled[i] = True
@@ -222,11 +225,7 @@ class RecoveryState:
             prog.last_improved[i] = step
             out[k] = False
             if p.recovery == "maneuver":
-                car = cars.select(np.array([k]))
-                target = path_pose_ahead(paths[i], cars.position[k], self.maneuvers.params.ahead,
-                                         near_index=prog.best_path_index[i],
-                                         within=PATH_SEARCH_SPAN)
-                plan = self.maneuvers.plan(car, target)
+                plan = self._plan_onto_path(cars, k, paths[i], prog.best_path_index[i])
                 if plan is not None:  # drive it, then brake to rest and re-plan from there
                     self.plans[i], self.plan_step[i] = plan, 0
                     self.backing[i] = len(plan) + 1
