@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from neural_rmp.config import Checker
+from neural_rmp.sim.planning.recovery import turn_round_states
 
 
 @dataclass(frozen=True)
@@ -110,15 +111,6 @@ def augment_batch(batch: dict[str, np.ndarray], params: AugmentParams,
                                        between(7, p.brightness)[image_on])
         out["images"] = images
     return out
-
-
-def turn_round_states(waypoint: np.ndarray, speed: np.ndarray, angle: float,
-                      slower_than: float) -> np.ndarray:
-    """(B,) bool: frames whose waypoint (B, 2, robot frame, m) lies more than ``angle`` rad off
-    the nose at a speed (B,) below ``slower_than`` m/s (where ``rollout.turn_round`` plans a
-    manoeuvre)."""
-    bearing = np.abs(np.arctan2(waypoint[:, 1], waypoint[:, 0]))
-    return (bearing > angle) & (np.abs(speed) < slower_than)
 
 
 def hold_turn_rounds(raw: dict[str, np.ndarray], augmented: dict[str, np.ndarray],

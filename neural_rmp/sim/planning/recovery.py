@@ -34,6 +34,14 @@ RECOVERY_DIRECTIONS = ("back", "away")  # always backwards | forwards when the w
 PATH_SEARCH_SPAN = 3.0  # m of path from the car's progress point searched for its nearest point
 
 
+def turn_round_states(waypoint: np.ndarray, speed: np.ndarray, angle: float,
+                      slower_than: float = math.inf) -> np.ndarray:
+    """(B,) bool: cars (or frames) whose waypoint (B, 2, robot frame, m) lies more than
+    ``angle`` rad off the nose at a speed (B,) m/s below ``slower_than`` (any speed: inf)."""
+    bearing = np.abs(np.arctan2(waypoint[:, 1], waypoint[:, 0]))
+    return (bearing > angle) & (np.abs(speed) < slower_than)
+
+
 def backup_controls(cars: CarState, speed: np.ndarray | float, steering_rate_limit: float,
                     dt: float, accel_limit: float = 2.0, steering: np.ndarray | float = 0.0
                     ) -> np.ndarray:
@@ -161,8 +169,7 @@ class RecoveryState:
         than ``angle`` rad off the nose — start a manoeuvre planned to their path ``ahead``
         m on (``rollout.turn_round=maneuver``), at most ``attempts`` tries an episode (a try
         whose search finds nothing drives on as before). Returns which started (B,) bool."""
-        bearing = np.abs(np.arctan2(waypoints[:, 1], waypoints[:, 0]))
-        due = (self.backing[idx] == 0) & (np.abs(cars.speed) < speed) & (bearing > angle) \
+        due = (self.backing[idx] == 0) & turn_round_states(waypoints, cars.speed, angle, speed) \
             & (self.turns[idx] < attempts)
         started = np.zeros(len(idx), dtype=bool)
         for k in np.flatnonzero(due):
@@ -186,8 +193,8 @@ class RecoveryState:
         this step's label (``planned_command``, flagged ``planned``; the agent drives on).
         DAgger rounds with ``rollout.turn_round_drive=false``: the learner's own turn-rounds,
         each state labelled by a plan from it."""
-        bearing = np.abs(np.arctan2(waypoints[:, 1], waypoints[:, 0]))
-        for k in np.flatnonzero((self.backing[idx] == 0) & (bearing > angle)):
+        facing_away = turn_round_states(waypoints, cars.speed, angle)
+        for k in np.flatnonzero((self.backing[idx] == 0) & facing_away):
             i = idx[k]
             plan = self._plan_onto_path(cars, k, paths[i], prog.best_path_index[i])
             if plan is not None:
