@@ -111,6 +111,27 @@ def test_with_turn_round_drive_false_plans_label_the_agents_own_turn_round(tmp_p
         assert abs(integrate(car, command[None], v, 0.1).speed[0]) > 0.05
 
 
+def test_turn_rounds_and_the_stuck_recovery_compose(tmp_path):
+    """Both switches on (the "learned + planned turn-round + planned manoeuvre" rows): the
+    braking agent is turned round at once, then stays at rest on its path until it counts as
+    stuck, and the recovery's manoeuvre takes it on toward the goal: two planned stretches
+    apart, a recovery counted, the car nearer the goal after the second."""
+    _, _, result, watched = _drive(tmp_path, "maneuver", "rollout.recovery=maneuver",
+                                   "rollout.max_steps=400")
+    flags = np.array([p for _, _, p in watched.steps])
+    starts = np.flatnonzero(flags[1:] & ~flags[:-1]) + 1
+    ends = np.flatnonzero(flags[:-1] & ~flags[1:]) + 1
+    assert flags[0] and len(starts) >= 1 and len(ends) >= 2
+    assert result.recoveries >= 1 and result.outcome != "collision"
+    gap = starts[0] - ends[0]  # the agent drove (at rest) until the stuck test fired
+    loop = compose("evaluate", []).rollout
+    assert gap >= round(loop.stuck_time / loop.dt) - 1
+    goal = np.array(GOAL)
+    after_turn = np.hypot(*(watched.steps[ends[0]][0][:2] - goal))
+    after_recovery = np.hypot(*(watched.steps[ends[1]][0][:2] - goal))
+    assert after_recovery < after_turn - 0.5
+
+
 def _batch(rng, n: int, planned: np.ndarray) -> dict[str, np.ndarray]:
     beams = 50
     return {"scan": rng.uniform(0.5, 4.0, (n, beams)), "steering": rng.uniform(-0.3, 0.3, n),
