@@ -58,10 +58,13 @@ class Watcher:
         pass
 
 
-def _drive(tmp_path, turn_round: str, *overrides: str):
+def _drive(tmp_path, turn_round: str | None, *overrides: str):
+    """The braking agent from START toward GOAL in ``two_ways``; ``turn_round`` None leaves
+    rollout.turn_round and rollout.recovery to ``overrides``."""
     space = two_ways(tmp_path)
-    cfg = compose("evaluate", ["rollout.max_steps=150", f"rollout.turn_round={turn_round}",
-                               "rollout.recovery=none", *overrides])
+    loop = [] if turn_round is None else [f"rollout.turn_round={turn_round}",
+                                          "rollout.recovery=none"]
+    cfg = compose("evaluate", ["rollout.max_steps=150", *loop, *overrides])
     scene = Scene.from_config(cfg, space)
     path = scene.planner.plan(np.array(START[:2]), np.array(GOAL))
     watcher = Watcher()
@@ -112,12 +115,11 @@ def test_with_turn_round_drive_false_plans_label_the_agents_own_turn_round(tmp_p
 
 
 def test_turn_rounds_and_the_stuck_recovery_compose(tmp_path):
-    """Both switches on (the "learned + planned turn-round + planned manoeuvre" rows): the
-    braking agent is turned round at once, then stays at rest on its path until it counts as
-    stuck, and the recovery's manoeuvre takes it on toward the goal: two planned stretches
-    apart, a recovery counted, the car nearer the goal after the second."""
-    _, _, result, watched = _drive(tmp_path, "maneuver", "rollout.recovery=maneuver",
-                                   "rollout.max_steps=400")
+    """``rollout=planned`` (turn_round and recovery both ``maneuver``; the "learned + planned"
+    rows): the braking agent is turned round at once, then stays at rest on its path until it
+    counts as stuck, and the recovery's manoeuvre takes it on toward the goal: two planned
+    stretches apart, a recovery counted, the car nearer the goal after the second."""
+    _, _, result, watched = _drive(tmp_path, None, "rollout=planned", "rollout.max_steps=400")
     flags = np.array([p for _, _, p in watched.steps])
     starts = np.flatnonzero(flags[1:] & ~flags[:-1]) + 1
     ends = np.flatnonzero(flags[:-1] & ~flags[1:]) + 1
