@@ -205,7 +205,7 @@ class Rollout:
             if p.turn_round != "none" and p.turn_round_drive:
                 recovery.turn_round(idx, cars, obs.waypoint, paths, prog, step,
                                     math.radians(p.turn_round_angle), p.turn_round_speed,
-                                    p.turn_round_attempts)
+                                    p.turn_round_attempts, p.turn_round_toward)
             elif p.turn_round != "none":
                 recovery.labelled[idx] = False
                 recovery.label_turn_rounds(idx, cars, obs.waypoint, paths, prog,

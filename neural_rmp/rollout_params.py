@@ -12,6 +12,7 @@ from neural_rmp.sim.planning.recovery import (
     RECOVERY_DIRECTIONS,
     RECOVERY_KINDS,
     TURN_ROUND_KINDS,
+    TURN_ROUND_TOWARD,
 )
 from neural_rmp.sim.world.culling import CULLING_MODES
 
@@ -50,6 +51,8 @@ class RolloutParams:
     turn_round_angle: float = 90.0  # deg of waypoint off the nose ...
     turn_round_speed: float = 0.05  # ... below this speed (m/s): a turn-round state
     turn_round_attempts: int = 3    # turn-rounds tried per episode
+    turn_round_toward: str = "waypoint"  # off the nose: the waypoint | path (the pose the
+                                         # manoeuvre ends at, maneuver_ahead m along the path)
     turn_round_drive: bool = True   # false: the agent drives its own turn-rounds, each state
                                     # facing away labelled by a fresh plan (DAgger)
     replan_radius: float = 0.6     # m around the stuck place that the new plan avoids
@@ -67,6 +70,7 @@ class RolloutParams:
         if int(self.threads) != self.threads or self.threads < 1:
             raise ValueError(f"rollout.threads must be an integer ≥ 1, got {self.threads!r}")
         for name, kinds in (("recovery", RECOVERY_KINDS), ("turn_round", TURN_ROUND_KINDS),
+                            ("turn_round_toward", TURN_ROUND_TOWARD),
                             ("view_culling", CULLING_MODES),
                             ("recovery_direction", RECOVERY_DIRECTIONS)):
             if getattr(self, name) not in kinds:

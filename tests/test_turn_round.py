@@ -21,10 +21,11 @@ from neural_rmp.data.generate import generate
 from neural_rmp.data.labels import Labeller
 from neural_rmp.data.shards import ShardError
 from neural_rmp.rmp.ackermann import CarState, integrate
-from neural_rmp.rollout import Observation
+from neural_rmp.rollout import Observation, Progress
 from neural_rmp.scene import Scene
 from neural_rmp.sim.planning.episodes import EpisodeSpec
 from neural_rmp.sim.planning.maneuver import wrap_angle
+from neural_rmp.sim.planning.recovery import RecoveryState
 from tests.conftest import make_expert
 from tests.test_recovery import two_ways
 
@@ -132,6 +133,30 @@ def test_turn_rounds_and_the_stuck_recovery_compose(tmp_path):
     after_turn = np.hypot(*(watched.steps[ends[0]][0][:2] - goal))
     after_recovery = np.hypot(*(watched.steps[ends[1]][0][:2] - goal))
     assert after_recovery < after_turn - 0.5
+
+
+@pytest.mark.parametrize("heading", [math.pi, 0.0])
+def test_toward_path_turns_round_where_the_waypoint_is_the_cars_own_place(tmp_path, heading):
+    """A start whose waypoint is the car's own place (the planner's line of sight finds no
+    farther point near a wall) gives no bearing: ``turn_round_toward=waypoint`` never turns it
+    round. ``path`` measures the bearing to where the manoeuvre would end, 1 m along the path:
+    facing away (west, the path runs east) a manoeuvre starts; facing along it none does."""
+    space = two_ways(tmp_path)
+    cfg = compose("evaluate", ["rollout.turn_round=maneuver", "rollout.recovery=none"])
+    scene = Scene.from_config(cfg, space)
+    path = scene.planner.plan(np.array(START[:2]), np.array(GOAL))
+    car = CarState(*(np.array([v]) for v in (START[0], START[1], heading, 0.0, 0.0, 0.0)))
+    own_place = np.zeros((1, 2))  # the waypoint, robot frame: where the car stands
+    started = {}
+    with scene.open() as world:
+        planner = world.rollout.maneuver_planner()
+        for toward in ("waypoint", "path"):
+            state = RecoveryState(1, world.rollout.params, planner)
+            prog = Progress(np.zeros(1), np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64))
+            started[toward] = bool(state.turn_round(np.array([0]), car, own_place, [path], prog,
+                                                    0, math.radians(90.0), 0.05, 3, toward)[0])
+            assert started[toward] == (state.plans[0] is not None)
+    assert started == {"waypoint": False, "path": heading == math.pi}
 
 
 def _batch(rng, n: int, planned: np.ndarray) -> dict[str, np.ndarray]:

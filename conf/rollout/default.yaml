@@ -32,6 +32,9 @@ turn_round: none       # none | maneuver: a car in a turn-round state (slower th
 turn_round_angle: 90.0  # deg off the nose
 turn_round_speed: 0.05  # m/s
 turn_round_attempts: 3  # turn-rounds tried per episode
+turn_round_toward: waypoint  # what must lie turn_round_angle off the nose: the waypoint | path (the
+                             # pose the manoeuvre ends at, maneuver_ahead m along the path: ahead
+                             # even where the waypoint is the car's own place, as at starts near walls)
 turn_round_drive: true  # false: the agent drives its own turn-rounds and each state facing more than
                         # turn_round_angle off its waypoint is labelled by a plan from it (set by
                         # dagger.turn_round=label for DAgger rounds)

@@ -30,6 +30,7 @@ from neural_rmp.sim.planning.planner import NoPathError, Planner
 
 RECOVERY_KINDS = ("none", "backup_replan", "backup_turn", "maneuver")
 TURN_ROUND_KINDS = ("none", "maneuver")  # rollout.turn_round: never | a planned manoeuvre
+TURN_ROUND_TOWARD = ("waypoint", "path")  # rollout.turn_round_toward: what must lie off the nose
 RECOVERY_DIRECTIONS = ("back", "away")  # always backwards | forwards when the waypoint is behind
 PATH_SEARCH_SPAN = 3.0  # m of path from the car's progress point searched for its nearest point
 
@@ -152,25 +153,39 @@ class RecoveryState:
         self.planned_command = np.zeros((n, 2))  # label_turn_rounds: a fresh plan's first command
         self.labelled = np.zeros(n, dtype=bool)  # this step's label is planned_command
 
+    def _path_target(self, cars: CarState, k: int, path: np.ndarray,
+                     progress_index: int) -> np.ndarray:
+        """(x, y, heading) world frame: where a manoeuvre of car ``k`` of ``cars`` onto
+        ``path`` (N, 2) ends, ``ahead`` m past its nearest point (sought within
+        PATH_SEARCH_SPAN m of path point ``progress_index``), headed along the path."""
+        return path_pose_ahead(path, cars.position[k], self.maneuvers.params.ahead,
+                               near_index=progress_index, within=PATH_SEARCH_SPAN)
+
     def _plan_onto_path(self, cars: CarState, k: int, path: np.ndarray,
                         progress_index: int) -> np.ndarray | None:
-        """Controls (T, 2) of a manoeuvre that takes car ``k`` of ``cars`` onto ``path`` (N, 2)
-        ``ahead`` m past its nearest point (sought within PATH_SEARCH_SPAN m of path point
-        ``progress_index``), headed along it; None when the search finds none."""
-        target = path_pose_ahead(path, cars.position[k], self.maneuvers.params.ahead,
-                                 near_index=progress_index, within=PATH_SEARCH_SPAN)
+        """Controls (T, 2) of a manoeuvre that takes car ``k`` of ``cars`` onto ``path`` at
+        :meth:`_path_target`; None when the search finds none."""
+        target = self._path_target(cars, k, path, progress_index)
         return self.maneuvers.plan(cars.select(np.array([k])), target)
 
     def turn_round(self, idx: np.ndarray, cars: CarState, waypoints: np.ndarray,
                    paths: list[np.ndarray], prog: StepProgress, step: int, angle: float,
-                   speed: float, attempts: int) -> np.ndarray:
+                   speed: float, attempts: int, toward: str = "waypoint") -> np.ndarray:
         """Cars of episodes ``idx`` (at ``cars``, waypoints (B, 2) robot frame m) that are in a
-        turn-round state — not recovering, slower than ``speed`` m/s, their waypoint more
-        than ``angle`` rad off the nose — start a manoeuvre planned to their path ``ahead``
-        m on (``rollout.turn_round=maneuver``), at most ``attempts`` tries an episode (a try
-        whose search finds nothing drives on as before). Returns which started (B,) bool."""
-        due = (self.backing[idx] == 0) & turn_round_states(waypoints, cars.speed, angle, speed) \
+        turn-round state — not recovering, slower than ``speed`` m/s, their waypoint (``toward``
+        ``waypoint``) or the end of the manoeuvre onto their path (``path``: the path pose
+        ``ahead`` m past the car, which stays ahead where the waypoint is the car's own place)
+        more than ``angle`` rad off the nose — start a manoeuvre planned to their path
+        ``ahead`` m on (``rollout.turn_round=maneuver``), at most ``attempts`` tries an episode
+        (a try whose search finds nothing drives on as before). Returns which started (B,)."""
+        slow = (self.backing[idx] == 0) & (np.abs(cars.speed) < speed) \
             & (self.turns[idx] < attempts)
+        reference = np.array(waypoints, dtype=float, copy=True)
+        if toward == "path":
+            for k in np.flatnonzero(slow):
+                end = self._path_target(cars, k, paths[idx[k]], prog.best_path_index[idx[k]])
+                reference[k] = cars.select(np.array([k])).to_robot_frame(end[None, None, :2])[0, 0]
+        due = slow & turn_round_states(reference, cars.speed, angle)
         started = np.zeros(len(idx), dtype=bool)
         for k in np.flatnonzero(due):
             i = idx[k]
