@@ -285,6 +285,7 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     ("rollout.backup_turn_within", Range(low=0, high=180)),
     ("rollout.maneuver_ahead", POSITIVE),
     ("rollout.maneuver_margin", NONNEGATIVE),
+    ("rollout.maneuver_expansions", count(1)),
     ("rollout.replan_radius", POSITIVE),
     ("rollout.replan_penalty", NONNEGATIVE),
     # the vehicle

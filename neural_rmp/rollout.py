@@ -307,7 +307,8 @@ class Rollout:
                 return checker.collides(cars) | off_free(cars)
 
             self._maneuvers = ManeuverPlanner(blocked, self.vehicle, p.dt, ManeuverParams(
-                speed=p.backup_speed, ahead=p.maneuver_ahead))
+                speed=p.backup_speed, ahead=p.maneuver_ahead,
+                max_expansions=p.maneuver_expansions))
         return self._maneuvers
 
     def _backing_blocked(self, cars: CarState, controls: np.ndarray,

@@ -44,6 +44,7 @@ class RolloutParams:
                                       # lies within this of dead ahead
     maneuver_ahead: float = 1.0    # m of path past the car where a manoeuvre ends
     maneuver_margin: float = 0.02  # m a manoeuvre keeps from obstacles (beyond collision_margin)
+    maneuver_expansions: int = 3000  # the manoeuvre search's budget (poses expanded)
     maneuver_hold_check: bool = False  # a planned step stops the manoeuvre only where the
                                        # step itself would touch (True: also where its
                                        # controls held for 4 steps would)

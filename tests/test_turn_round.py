@@ -100,6 +100,14 @@ def test_a_car_facing_away_turns_round_onto_its_path_with_a_planned_manoeuvre(tm
                                        atol=1e-9)
 
 
+def test_a_search_without_the_budget_for_the_turn_round_leaves_the_agent_driving(tmp_path):
+    """rollout.maneuver_expansions reaches the search: with 20 poses to expand it finds no
+    turn-round, so the braking agent keeps the car where it is, no step planned."""
+    _, _, result, watched = _drive(tmp_path, "maneuver", "rollout.maneuver_expansions=20",
+                                   "rollout.max_steps=30")
+    assert result.travelled == 0.0 and not any(p for _, _, p in watched.steps)
+
+
 def test_with_turn_round_drive_false_plans_label_the_agents_own_turn_round(tmp_path):
     """turn_round_drive=false (DAgger's dagger.turn_round=label): the braking agent keeps
     driving (the car never moves), and every step it faces away is flagged and carries a

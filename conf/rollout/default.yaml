@@ -22,6 +22,8 @@ backup_speed: 0.25     # m/s backwards
 backup_turn_within: 15.0  # deg: backup_turn backs up straight when the waypoint is this near ahead
 maneuver_ahead: 1.0     # m of path past the car where a planned manoeuvre ends
 maneuver_margin: 0.02   # m a planned manoeuvre keeps from obstacles (on top of collision_margin)
+maneuver_expansions: 3000  # poses the manoeuvre search expands before it gives up (a failed search
+                           # costs about 1 s on one core)
 maneuver_hold_check: false  # a planned step stops the manoeuvre only where the step itself would
                             # touch (the plan was checked step by step with maneuver_margin) |
                             # true: also where holding its controls 4 steps would
