@@ -18,6 +18,9 @@ device: cpu              # torch device of the learned agents' network
 rmp_metric: raw          # rmp head: raw (the predicted metrics as they are, the paper) | psd
                          # (each projected onto the positive semi-definite cone before the solve)
 learned_escape: false    # learned agents get the expert's deadlock escape waypoint (expert.escape_after)
+learned_brake_guard: null  # m/s²: learned agents' forward speed capped at what this deceleration sheds
+                           # within the free distance ahead in the laser scan (expert.brake_guard's
+                           # rule for a learned command; null: off, the paper's protocol)
 torch_threads: 1         # per evaluating process (spaces run in parallel with n_jobs)
 spaces: holdout          # holdout | train | all | a list of names or ROS map .yaml paths
 episodes: 200            # per space

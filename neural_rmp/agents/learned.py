@@ -6,6 +6,11 @@ the odometry inputs, robot frame) to predictions in label units — a torch netw
 (:class:`neural_rmp.models.predictor.TorchPredictor`) or an exported file
 (:class:`neural_rmp.runtime.predictors.OnnxPredictor`).
 
+With ``brake_guard`` (m/s²) the command's forward speed is capped at what that deceleration
+sheds within the free distance ahead in the laser scan, as ``expert.brake_guard`` caps the
+expert's (:func:`neural_rmp.rmp.brake_guard.brake_guard_controls`): the car's own sensor, not
+the map.
+
 A prediction (or the command solved from it) that holds a NaN or infinite value is not used:
 that car gets the safe command (:mod:`neural_rmp.agents.failsafe`: brake toward rest, steering
 held) for the step, and ``guarded`` counts such steps per episode.
@@ -25,6 +30,7 @@ import numpy as np
 from neural_rmp import heads
 from neural_rmp.agents.expert_agent import ExpertAgent
 from neural_rmp.agents.failsafe import BRAKE_DECEL, brake_controls, untrusted_rows
+from neural_rmp.rmp.brake_guard import brake_guard_controls
 from neural_rmp.rmp.expert import Expert
 from neural_rmp.rollout import Observation
 
@@ -38,7 +44,8 @@ class LearnedAgent:
 
     def __init__(self, predictor: Predictor, head: heads.HeadSpec | str, expert: Expert,
                  laser_angles: np.ndarray, laser_mount, metric: str = "raw", dt: float = 0.1,
-                 brake_decel: float = BRAKE_DECEL, escape: ExpertAgent | None = None) -> None:
+                 brake_decel: float = BRAKE_DECEL, escape: ExpertAgent | None = None,
+                 brake_guard: float | None = None) -> None:
         """``predictor``: numpy batch → predictions of ``head`` (a spec or a registered name)
         in label units; ``laser_angles`` (beams,) rad and ``laser_mount`` (x, y) m: a range
         head's bearings; ``metric``: see :class:`neural_rmp.heads.CommandInputs`; ``dt`` s and
@@ -46,7 +53,8 @@ class LearnedAgent:
         whose deadlock escape the network is given: after standing still
         ``expert.escape_after`` s it is handed the escape waypoint (behind it, away from the
         waypoint) for ``escape_time`` s, as the expert was while its labels were recorded (the
-        direction from the waypoint only, no laser); None: the paper's protocol."""
+        direction from the waypoint only, no laser); None: the paper's protocol;
+        ``brake_guard`` m/s²: the forward speed capped by the scan ahead (None: off)."""
         self.predictor = predictor
         self.spec = head if isinstance(head, heads.HeadSpec) else heads.get(head)
         self.head = self.spec.name
@@ -61,6 +69,9 @@ class LearnedAgent:
         self.dt, self.brake_decel = float(dt), float(brake_decel)
         self.guarded = np.zeros(0, dtype=int)  # per episode: steps given the safe command
         self.escape = escape
+        if brake_guard is not None and not brake_guard > 0.0:
+            raise ValueError(f"brake_guard must be a deceleration > 0 m/s², got {brake_guard!r}")
+        self.brake_guard = None if brake_guard is None else float(brake_guard)
 
     def reset(self, cars: int) -> None:
         self.last_prediction = None
@@ -94,6 +105,10 @@ class LearnedAgent:
         with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
             controls = np.array(self.controls_from_prediction(obs, predicted), dtype=float)
         bad |= untrusted_rows(controls)
+        if self.brake_guard is not None:
+            v = self.expert.vehicle
+            controls = brake_guard_controls(controls, obs.state.speed, obs.obstacles, None,
+                                            v.front, v.half_width, self.brake_guard, self.dt)
         if bad.any():
             controls[bad] = brake_controls(np.asarray(obs.state.speed, float)[bad], self.dt,
                                            self.brake_decel)

@@ -71,10 +71,13 @@ def load_learned(cfg: DictConfig, source: str) -> DriverNetwork:
 
 
 def learned_agent(cfg: DictConfig, world: OpenWorld, network: DriverNetwork) -> LearnedAgent:
-    """``network`` driving in ``world`` (with the expert's escape when ``learned_escape``)."""
+    """``network`` driving in ``world`` (with the expert's escape when ``learned_escape``, the
+    brake guard of ``learned_brake_guard`` m/s²)."""
+    guard = cfg.get("learned_brake_guard")
     return learned_driver(network, world.expert, world.rollout.params.dt,
                           metric=str(cfg.rmp_metric),
-                          escape=world.expert_agent() if bool(cfg.learned_escape) else None)
+                          escape=world.expert_agent() if bool(cfg.learned_escape) else None,
+                          brake_guard=None if guard is None else float(guard))
 
 
 def check_agent(cfg: DictConfig) -> None:

@@ -55,9 +55,12 @@ def open_network(source: str | Path | NavigationNet, cfg: DictConfig | None = No
 
 
 def learned_driver(network: DriverNetwork, expert: Expert, dt: float, metric: str = "raw",
-                   escape: ExpertAgent | None = None) -> LearnedAgent:
+                   escape: ExpertAgent | None = None,
+                   brake_guard: float | None = None) -> LearnedAgent:
     """``network`` driving with ``expert`` (its solve, extra RMPs and vehicle) at control
     period ``dt`` s; ``metric``: raw | psd (per-point RMP heads); ``escape``: an expert agent
-    whose deadlock escape waypoint the network is handed (None: the paper's protocol)."""
+    whose deadlock escape waypoint the network is handed (None: the paper's protocol);
+    ``brake_guard`` m/s²: the forward speed capped by the laser scan ahead (None: off)."""
     return LearnedAgent(network.predictor, network.spec, expert, depth_angles(network.cfg),
-                        expert.vehicle.laser_mount, metric=metric, dt=dt, escape=escape)
+                        expert.vehicle.laser_mount, metric=metric, dt=dt, escape=escape,
+                        brake_guard=brake_guard)
