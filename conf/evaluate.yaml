@@ -21,6 +21,10 @@ learned_escape: false    # learned agents get the expert's deadlock escape waypo
 learned_brake_guard: null  # m/s²: learned agents' forward speed capped at what this deceleration sheds
                            # within the free distance ahead in the laser scan (expert.brake_guard's
                            # rule for a learned command; null: off, the paper's protocol)
+learned_obstacle_rmps: null  # weight w: an rmp head's per-point RMPs combined with the expert's
+                             # obstacle RMPs of what the car senses (the laser, the blind sector
+                             # cast on the map as expert.rear_sensing says), scaled by w, before
+                             # the solve (null: off, the paper's protocol)
 torch_threads: 1         # per evaluating process (spaces run in parallel with n_jobs)
 spaces: holdout          # holdout | train | all | a list of names or ROS map .yaml paths
 episodes: 200            # per space

@@ -112,6 +112,7 @@ RULES: tuple[tuple[str, Range | None], ...] = (
     ("torch_threads", count(1)),
     ("plot_episodes", count(0)),
     ("learned_brake_guard", Range(low=0, low_open=True, optional=True)),
+    ("learned_obstacle_rmps", Range(low=0, low_open=True, optional=True)),
     ("video_episodes", count(0)),
     ("min_path_length", NONNEGATIVE),
     ("start_clearance", Range(low=0, low_open=True, optional=True)),

@@ -122,6 +122,7 @@ class ExpertLabelsAgent(LearnedAgent):
         self.head = self.spec.name
         self.expert = expert
         self._cos = self._sin = self.mount = None  # no scan: the rmp head
+        self.obstacle_rmps = self.sensor = None  # the prediction alone
         self.expert_controls: list[np.ndarray] = []
         self.own_controls: list[np.ndarray] = []
 

@@ -9,7 +9,11 @@ the odometry inputs, robot frame) to predictions in label units — a torch netw
 With ``brake_guard`` (m/s²) the command's forward speed is capped at what that deceleration
 sheds within the free distance ahead in the laser scan, as ``expert.brake_guard`` caps the
 expert's (:func:`neural_rmp.rmp.brake_guard.brake_guard_controls`): the car's own sensor, not
-the map.
+the map. With ``obstacle_rmps`` w a per-point RMP head's prediction is combined with the
+expert's obstacle RMPs of the points the car senses, scaled by w, before the solve
+(:func:`neural_rmp.heads.rmp.with_sensed_obstacles`): the laser's end points, and with a
+``sensor`` expert agent the points it adds (``expert.rear_sensing=map``: the blind sector cast
+on the map the car plans on).
 
 A prediction (or the command solved from it) that holds a NaN or infinite value is not used:
 that car gets the safe command (:mod:`neural_rmp.agents.failsafe`: brake toward rest, steering
@@ -45,7 +49,8 @@ class LearnedAgent:
     def __init__(self, predictor: Predictor, head: heads.HeadSpec | str, expert: Expert,
                  laser_angles: np.ndarray, laser_mount, metric: str = "raw", dt: float = 0.1,
                  brake_decel: float = BRAKE_DECEL, escape: ExpertAgent | None = None,
-                 brake_guard: float | None = None) -> None:
+                 brake_guard: float | None = None, obstacle_rmps: float | None = None,
+                 sensor: ExpertAgent | None = None) -> None:
         """``predictor``: numpy batch → predictions of ``head`` (a spec or a registered name)
         in label units; ``laser_angles`` (beams,) rad and ``laser_mount`` (x, y) m: a range
         head's bearings; ``metric``: see :class:`neural_rmp.heads.CommandInputs`; ``dt`` s and
@@ -54,7 +59,10 @@ class LearnedAgent:
         ``expert.escape_after`` s it is handed the escape waypoint (behind it, away from the
         waypoint) for ``escape_time`` s, as the expert was while its labels were recorded (the
         direction from the waypoint only, no laser); None: the paper's protocol;
-        ``brake_guard`` m/s²: the forward speed capped by the scan ahead (None: off)."""
+        ``brake_guard`` m/s²: the forward speed capped by the scan ahead (None: off);
+        ``obstacle_rmps`` w > 0: the sensed obstacles' RMPs combined with the prediction at
+        weight w (None: off; heads that ``combines_obstacles``); ``sensor``: the expert agent
+        whose obstacle points they are (None: the laser's end points)."""
         self.predictor = predictor
         self.spec = head if isinstance(head, heads.HeadSpec) else heads.get(head)
         self.head = self.spec.name
@@ -72,12 +80,21 @@ class LearnedAgent:
         if brake_guard is not None and not brake_guard > 0.0:
             raise ValueError(f"brake_guard must be a deceleration > 0 m/s², got {brake_guard!r}")
         self.brake_guard = None if brake_guard is None else float(brake_guard)
+        if obstacle_rmps is not None:
+            if not obstacle_rmps > 0.0:
+                raise ValueError(f"obstacle_rmps must be a weight > 0, got {obstacle_rmps!r}")
+            if not self.spec.combines_obstacles:
+                raise ValueError(f"obstacle_rmps: the {self.head} head's command combines no "
+                                 "sensed obstacle RMPs (the rmp heads' do)")
+        self.obstacle_rmps = None if obstacle_rmps is None else float(obstacle_rmps)
+        self.sensor = sensor
 
     def reset(self, cars: int) -> None:
         self.last_prediction = None
         self.guarded = np.zeros(cars, dtype=int)
-        if self.escape is not None:
-            self.escape.reset(cars)
+        for helper in (self.escape, self.sensor):
+            if helper is not None:
+                helper.reset(cars)
 
     def predict(self, obs: Observation) -> np.ndarray:
         """The network's prediction in label units, (B, *label_shape) (unchecked)."""
@@ -89,9 +106,14 @@ class LearnedAgent:
 
     def controls_from_prediction(self, obs: Observation, predicted: np.ndarray) -> np.ndarray:
         s = obs.state
+        obstacles, mask, weight = None, None, 0.0
+        if self.obstacle_rmps is not None:
+            weight = self.obstacle_rmps
+            obstacles, mask = (self.sensor.obstacles(obs) if self.sensor is not None
+                               else (obs.obstacles, None))
         return heads.solve(self.spec, self.expert, predicted, s.steering, s.yaw_rate,
                            s.local_velocity, obs.waypoint, (self._cos, self._sin, self.mount),
-                           self.metric)
+                           self.metric, obstacles, mask, weight)
 
     def act(self, obs: Observation) -> np.ndarray:
         if self.escape is not None:

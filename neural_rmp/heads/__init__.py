@@ -41,14 +41,20 @@ for _spec in (RMP, RMP_OBSTACLE, DEPTH, DEPTH_ALL, CONTROLS):
 
 def solve(spec: HeadSpec, expert, predicted: np.ndarray, steering: np.ndarray,
           yaw_rate: np.ndarray, local_velocity: np.ndarray, waypoint: np.ndarray,
-          laser, metric: str = "raw") -> np.ndarray:
+          laser, metric: str = "raw", obstacles: np.ndarray | None = None,
+          obstacle_mask: np.ndarray | None = None, obstacle_weight: float = 0.0) -> np.ndarray:
     """[v̇ m/s², ψ̇ rad/s] (B, 2) from a head's prediction in label units (B, ...); robot-frame
-    odometry; ``laser`` = (cos, sin of the head's bearings, mount (x, y) m); ``metric``: see
-    :class:`CommandInputs`. Shared by the learned agents, the export's parity check, the gym
-    environment and the car's controller."""
+    odometry; ``laser`` = (cos, sin of the head's bearings, mount (x, y) m); ``metric``,
+    ``obstacles`` (B, M, 2) m, ``obstacle_mask`` and ``obstacle_weight``: see
+    :class:`CommandInputs` (w > 0 only for a head that ``combines_obstacles``). Shared by the
+    learned agents, the export's parity check, the gym environment and the car's controller."""
     if metric not in METRIC_MODES:
         raise ValueError(f"metric must be one of {', '.join(METRIC_MODES)}; got {metric!r}")
-    inputs = CommandInputs(expert, steering, yaw_rate, local_velocity, waypoint, laser, metric)
+    if obstacle_weight and not spec.combines_obstacles:
+        raise ValueError(f"the {spec.name} head's command combines no sensed obstacle RMPs "
+                         f"(obstacle_weight={obstacle_weight})")
+    inputs = CommandInputs(expert, steering, yaw_rate, local_velocity, waypoint, laser, metric,
+                           obstacles, obstacle_mask, float(obstacle_weight))
     return spec.command(inputs, predicted)
 
 

@@ -62,7 +62,11 @@ class CommandInputs:
     RMPs), odometry (``steering`` (B,) rad, ``yaw_rate`` (B,) rad/s, ``local_velocity`` (B, 2)
     m/s), ``waypoint`` (B, 2) m (robot frame), ``laser`` = (cos, sin of the head's bearings,
     mount (x, y) m), ``metric``: ``raw`` (predicted metrics as they are) | ``psd`` (each
-    projected onto the positive semi-definite cone first; heads with per-point RMPs)."""
+    projected onto the positive semi-definite cone first; heads with per-point RMPs).
+    ``obstacles`` (B, M, 2) m (robot frame) with ``obstacle_mask`` (B, M) or None, and
+    ``obstacle_weight`` w > 0: the points the car senses, whose obstacle RMPs (the expert's,
+    scaled by w) a per-point RMP head's prediction is combined with before the solve (w = 0:
+    the prediction alone, the paper's protocol)."""
 
     expert: Any
     steering: np.ndarray
@@ -71,6 +75,9 @@ class CommandInputs:
     waypoint: np.ndarray
     laser: tuple[np.ndarray, np.ndarray, np.ndarray]
     metric: str = "raw"
+    obstacles: np.ndarray | None = None
+    obstacle_mask: np.ndarray | None = None
+    obstacle_weight: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -89,7 +96,9 @@ class HeadSpec:
     blind sector). ``make_label(LabelInputs) → (B, *label_shape)``; ``command(CommandInputs,
     predicted (B, *label_shape)) → (B, 2)``; ``components``: the loss components;
     ``figure``: one of :data:`FIGURES`; ``fit_names``: names of the label's last-axis entries
-    for the R² report (None: one value over every entry, named after the head)."""
+    for the R² report (None: one value over every entry, named after the head);
+    ``combines_obstacles``: ``command`` combines the sensed obstacles' RMPs of
+    :class:`CommandInputs` (``obstacle_weight``) with the prediction."""
 
     name: str
     agent: str
@@ -103,6 +112,7 @@ class HeadSpec:
     point_rmps: bool = False
     uses_laser: bool = False
     rear_beams: bool = False
+    combines_obstacles: bool = False
     description: str = ""
 
     def __post_init__(self) -> None:

@@ -56,11 +56,14 @@ def open_network(source: str | Path | NavigationNet, cfg: DictConfig | None = No
 
 def learned_driver(network: DriverNetwork, expert: Expert, dt: float, metric: str = "raw",
                    escape: ExpertAgent | None = None,
-                   brake_guard: float | None = None) -> LearnedAgent:
+                   brake_guard: float | None = None, obstacle_rmps: float | None = None,
+                   sensor: ExpertAgent | None = None) -> LearnedAgent:
     """``network`` driving with ``expert`` (its solve, extra RMPs and vehicle) at control
     period ``dt`` s; ``metric``: raw | psd (per-point RMP heads); ``escape``: an expert agent
     whose deadlock escape waypoint the network is handed (None: the paper's protocol);
-    ``brake_guard`` m/s²: the forward speed capped by the laser scan ahead (None: off)."""
+    ``brake_guard`` m/s²: the forward speed capped by the laser scan ahead (None: off);
+    ``obstacle_rmps`` w and ``sensor``: the sensed obstacles' RMPs combined with a per-point
+    RMP head's prediction (:class:`~neural_rmp.agents.learned.LearnedAgent`; None: off)."""
     return LearnedAgent(network.predictor, network.spec, expert, depth_angles(network.cfg),
                         expert.vehicle.laser_mount, metric=metric, dt=dt, escape=escape,
-                        brake_guard=brake_guard)
+                        brake_guard=brake_guard, obstacle_rmps=obstacle_rmps, sensor=sensor)
