@@ -147,7 +147,8 @@ def main() -> None:
         shutil.rmtree(scratch, ignore_errors=True)
     results.update(training_samples_per_s=train, loader_samples_per_s_1_worker=loader1,
                    loader_samples_per_s_in_process=loader0, loader_ratio=loader1 / train,
-                   loader_data=str(data_dir))
+                   loader_data=(str(data_dir.relative_to(ROOT)) if data_dir.is_relative_to(ROOT)
+                                else "the shards this benchmark generated"))
     rows.append(["cpu-profile training samples/s (small CNN 64², batch 64, 2 threads)",
                  f"{train:,.0f}", "—"])
     rows.append(["loader samples/s, 1 worker, labels + augmentation", f"{loader1:,.0f}",
