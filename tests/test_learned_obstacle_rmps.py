@@ -147,3 +147,40 @@ def test_the_evaluate_config_refuses_a_weight_that_is_not_positive():
 
     with pytest.raises(ConfigError, match="learned_obstacle_rmps"):
         check_ranges(compose("evaluate", ["learned_obstacle_rmps=-1"]), "evaluate")
+
+
+def test_the_cars_controller_combines_its_laser_returns_and_brakes_without_them(exported):
+    """The car's controller with ``obstacle_rmps``: a wall of laser returns ahead slows the
+    command below the prediction's own (the same solve ``evaluate.py`` uses); returns that are
+    not finite are no returns; no returns at all, or malformed ones, give the safe command."""
+    from neural_rmp.runtime.controller import Controller, Guard
+    from neural_rmp.runtime.model_file import read_metadata
+    from neural_rmp.runtime.predictors import OnnxPredictor
+
+    def make(weight):
+        return Controller(OnnxPredictor(exported), read_metadata(exported), rate_hz=10.0,
+                          guard=Guard(deadline=5.0), obstacle_rmps=weight)
+
+    plain, combined = make(None), make(1.0)
+    rng = np.random.default_rng(0)
+    image = rng.integers(0, 255, (plain.camera["height"], plain.camera["width"], 3),
+                         dtype=np.uint8)
+    args = (image, 0.6, 0.0, 0.0, [2.0, 0.0])
+    wall = np.stack((np.full(41, 0.45), np.linspace(-1.0, 1.0, 41)), -1)
+    alone = plain.step(*args)
+    with_wall = combined.step(*args, obstacles=wall)
+    assert alone.reason is None and with_wall.reason is None
+    assert with_wall.speed < alone.speed - 0.01
+    predicted = combined.predict_batch(image[None], 0.6, 0.0, 0.0, [2.0, 0.0])
+    expected = heads.solve(combined.spec, combined.expert, predicted, np.zeros(1), np.zeros(1),
+                           np.array([[0.6, 0.0]]), np.array([[2.0, 0.0]]), combined.laser,
+                           obstacles=wall[None], obstacle_weight=1.0)[0, 0]
+    assert with_wall.speed == pytest.approx(0.6 + expected * combined.period)
+    no_return = np.vstack((wall, np.full((5, 2), np.inf)))
+    assert combined.step(*args, obstacles=no_return).speed == pytest.approx(with_wall.speed)
+    for bad, why in ((None, "no obstacle points"), (np.zeros((3, 3)), "shape"),
+                     (np.zeros((5000, 2)), "shape"), ([["a", "b"]], "not numbers")):
+        command = combined.step(*args, obstacles=bad)
+        assert command.safe and why in command.reason
+    with pytest.raises(ValueError, match="weight > 0"):
+        make(0.0)

@@ -12,11 +12,17 @@ pull-back solve; depth: the expert on the predicted scan; controls: direct), and
 them over one control period into the speed and steering commands the car's low-level
 controller tracks. Timing statistics (network, solve, whole step) are kept.
 
+With ``obstacle_rmps`` w (an rmp head) ``step`` also takes ``obstacles``, the car's laser
+returns as points (M, 2) m in the robot frame (a row that is not finite: no return), and their
+obstacle RMPs, the expert's scaled by w, are combined with the predicted ones before the solve
+(as ``evaluate.py learned_obstacle_rmps``); without them the step is not trusted.
+
 The controller fails safe: a missing, malformed or NaN input, an out-of-range speed, steering,
-yaw rate or waypoint, a camera frame older than ``Guard.max_frame_age``, a network output or
-command that is not finite, any exception of the network or the solve, or a step over
-``Guard.deadline`` gives the safe command instead (brake toward rest at ``Guard.brake_decel``,
-hold the steering) with the reason in ``Command.reason``; ``step`` itself never raises.
+yaw rate or waypoint, obstacle points that are not (M, 2), a camera frame older than
+``Guard.max_frame_age``, a network output or command that is not finite, any exception of the
+network or the solve, or a step over ``Guard.deadline`` gives the safe command instead (brake
+toward rest at ``Guard.brake_decel``, hold the steering) with the reason in ``Command.reason``;
+``step`` itself never raises.
 ``faults`` counts the reasons by kind; one warning per ``warn_every`` faults is logged to the
 ``neural_rmp.runtime.controller`` logger.
 """
@@ -44,6 +50,7 @@ from neural_rmp.rmp.expert import Expert
 from neural_rmp.runtime.model_file import ExportError, read_metadata
 from neural_rmp.runtime.predictors import OnnxPredictor, TensorRTPredictor
 
+MAX_OBSTACLE_POINTS = 4096  # laser returns a step may hand in
 LOG = logging.getLogger(__name__)  # the fault reports (a long-running loop: no warnings
                                    # registry that grows with every distinct message)
 
@@ -121,9 +128,11 @@ class Controller:
     def __init__(self, predictor, meta: dict[str, str], rate_hz: float = 25.0,
                  warn_every: int = 25, guard: Guard | None = None,
                  clock: Callable[[], float] = time.monotonic,
-                 origin: str = "the exported file's config") -> None:
+                 origin: str = "the exported file's config",
+                 obstacle_rmps: float | None = None) -> None:
         """``clock``: the time base of ``step``'s ``image_time`` (s); ``origin``: what config
-        errors name."""
+        errors name; ``obstacle_rmps`` w > 0: the laser returns' obstacle RMPs combined with
+        the prediction at weight w (None: the prediction alone)."""
         self.predict = predictor
         self.inputs = json.loads(meta["inputs"])
         cfg = load_yaml(meta["config"], origin)
@@ -134,6 +143,12 @@ class Controller:
                                  dataclasses.replace(self.expert.params, backend="numpy"))
         self.spec = heads.from_file(meta["head"], cfg)
         self.head = self.spec.name
+        if obstacle_rmps is not None and not (np.isfinite(obstacle_rmps) and obstacle_rmps > 0):
+            raise ValueError(f"obstacle_rmps must be a finite weight > 0, got {obstacle_rmps!r}")
+        if obstacle_rmps is not None and not self.spec.combines_obstacles:
+            raise ValueError(f"obstacle_rmps: the {self.head} head's command combines no "
+                             "obstacle RMPs (the rmp heads' do)")
+        self.obstacle_rmps = obstacle_rmps
         self.vehicle = self.expert.vehicle
         angles = np.asarray(json.loads(meta["laser_angles"]))
         self.laser = (np.cos(angles), np.sin(angles),
@@ -153,7 +168,8 @@ class Controller:
     @classmethod
     def from_file(cls, path: str | Path, rate_hz: float = 25.0, threads: int = 1,
                   onnx_for_metadata: str | Path | None = None,
-                  guard: Guard | None = None) -> Controller:
+                  guard: Guard | None = None, obstacle_rmps: float | None = None
+                  ) -> Controller:
         """From an ONNX file, or a TensorRT ``.engine`` (its metadata from the ONNX file it was
         built from: ``onnx_for_metadata``, default the same name with ``.onnx``)."""
         path = Path(path)
@@ -162,9 +178,9 @@ class Controller:
             if not path.is_file():
                 raise ExportError(f"{path}: TensorRT engine does not exist")
             return cls(TensorRTPredictor(path), read_metadata(source), rate_hz, guard=guard,
-                       origin=f"the config stored in {source}")
+                       origin=f"the config stored in {source}", obstacle_rmps=obstacle_rmps)
         return cls(OnnxPredictor(path, threads), read_metadata(path), rate_hz, guard=guard,
-                   origin=f"the config stored in {path}")
+                   origin=f"the config stored in {path}", obstacle_rmps=obstacle_rmps)
 
     def predict_batch(self, images: np.ndarray, speed, steering, yaw_rate, waypoint
                       ) -> np.ndarray:
@@ -181,20 +197,32 @@ class Controller:
             raise FloatingPointError("the network predicted NaN or infinite values")
         return out
 
-    def controls(self, predicted: np.ndarray, speed, steering, yaw_rate, waypoint
-                 ) -> np.ndarray:
-        """[v̇ m/s², ψ̇ rad/s] (B, 2) from predictions (B, ...)."""
+    def controls(self, predicted: np.ndarray, speed, steering, yaw_rate, waypoint,
+                 obstacles: np.ndarray | None = None) -> np.ndarray:
+        """[v̇ m/s², ψ̇ rad/s] (B, 2) from predictions (B, ...); with ``obstacle_rmps``, the
+        laser returns ``obstacles`` (B, M, 2) m robot frame (rows not finite are ignored)."""
         speed = np.atleast_1d(np.asarray(speed, float))
         velocity = np.stack((speed, np.zeros_like(speed)), -1)
+        points, mask, weight = None, None, 0.0
+        if self.obstacle_rmps is not None and obstacles is not None:
+            points = np.asarray(obstacles, float).reshape(len(speed), -1, 2)
+            mask = np.all(np.isfinite(points), axis=-1)
+            points = np.where(mask[..., None], points, 0.0)
+            weight = self.obstacle_rmps
         return heads.solve(self.spec, self.expert, predicted,
                            np.atleast_1d(np.asarray(steering, float)),
                            np.atleast_1d(np.asarray(yaw_rate, float)), velocity,
-                           np.asarray(waypoint, float).reshape(-1, 2), self.laser)
+                           np.asarray(waypoint, float).reshape(-1, 2), self.laser,
+                           obstacles=points, obstacle_mask=mask, obstacle_weight=weight)
 
     def check_inputs(self, image, speed, steering, yaw_rate, waypoint,
-                     image_time: float | None, now: float) -> str | None:
+                     image_time: float | None, now: float, obstacles=None) -> str | None:
         """Why these inputs cannot be trusted (one line), or None."""
         g = self.guard
+        if self.obstacle_rmps is not None:
+            why = _obstacle_problem(obstacles)
+            if why is not None:
+                return why
         shape = camera_image_shape(self.camera)
         if image is None:
             return "input: no camera image"
@@ -245,12 +273,13 @@ class Controller:
         return speed_cmd, float(np.clip(hold, -limit, limit))
 
     def step(self, image: np.ndarray | None, speed: float, steering: float, yaw_rate: float,
-             waypoint, image_time: float | None = None) -> Command:
+             waypoint, image_time: float | None = None, obstacles=None) -> Command:
         """The command for the next control period. ``image_time``: when the image was
-        captured, on this controller's ``clock`` (s; None: not checked)."""
+        captured, on this controller's ``clock`` (s; None: not checked); ``obstacles``: the
+        laser returns (M, 2) m robot frame, needed with ``obstacle_rmps``."""
         start = time.perf_counter()
         reason = self.check_inputs(image, speed, steering, yaw_rate, waypoint, image_time,
-                                   self.clock())
+                                   self.clock(), obstacles)
         mid = start
         command = None
         if reason is None:
@@ -259,8 +288,9 @@ class Controller:
                                                yaw_rate, waypoint)
                 mid = time.perf_counter()
                 with np.errstate(all="ignore"):
-                    accel, steer_rate = self.controls(predicted, speed, steering, yaw_rate,
-                                                      waypoint)[0]
+                    accel, steer_rate = self.controls(
+                        predicted, speed, steering, yaw_rate, waypoint,
+                        None if obstacles is None else np.asarray(obstacles, float)[None])[0]
                 if not (np.isfinite(accel) and np.isfinite(steer_rate)):
                     raise FloatingPointError("the solve gave a NaN or infinite command")
                 command = self._integrate(float(accel), float(steer_rate), speed, steering)
@@ -304,6 +334,19 @@ class Controller:
         if total % self.warn_every == 1 or self.warn_every == 1:
             LOG.warning("safe command (brake, steering held): %s (%d of %d steps)", reason,
                         total, self.timing.steps + 1)
+
+
+def _obstacle_problem(obstacles) -> str | None:
+    """Why ``obstacles`` are not laser returns (M, 2) m (at most MAX_OBSTACLE_POINTS), or None."""
+    if obstacles is None:
+        return "input: no obstacle points (the controller combines their obstacle RMPs)"
+    if not _numeric(obstacles):
+        return "input: obstacle points are not numbers"
+    shape = np.shape(obstacles)
+    if len(shape) != 2 or shape[1] != 2 or shape[0] > MAX_OBSTACLE_POINTS:
+        return (f"input: obstacle points have shape {list(shape)}, expected (M, 2) m with "
+                f"M <= {MAX_OBSTACLE_POINTS}")
+    return None
 
 
 def _numeric(value) -> bool:
