@@ -90,3 +90,35 @@ def test_missing_and_stale_topics_give_the_safe_command_with_their_reason(export
                   encoding="16UC1", is_bigendian=0, step=4, data=np.zeros(8, np.uint8))
     assert "image encoding '16UC1'" in node.on_image(0, unknown)
     assert math.isfinite(node.tick(t).speed)
+
+
+def test_a_node_with_obstacle_rmps_needs_a_fresh_scan_and_drives_from_its_returns(exported):
+    """``obstacle_rmps``: the scan's valid returns (dropouts and no-returns left out) become
+    the controller's obstacle points at the laser's mount; no scan, or a stale one, is the safe
+    command."""
+    from neural_rmp.ros2.messages import scan_points
+    from tests.test_bags import laser_scan, scan_range
+
+    t = 10.0
+    controller = Controller.from_file(exported, rate_hz=10.0, guard=Guard(deadline=5.0),
+                                      obstacle_rmps=1.0)
+    controller.clock = lambda: t
+    node = NodeCore(controller, lookahead=2.0)
+    node.on_image(0, raw_image(t - 0.05))
+    node.on_odometry(odometry(t - 0.02))
+    node.on_path(straight_path(t - 1.0))
+    assert node.tick(t).reason == "missing: no laser scan yet"
+    scan = laser_scan(t - 0.5, 360, -math.pi, math.radians(1.0))
+    node.on_scan(scan)
+    assert node.tick(t).reason == "stale: laser scan 500 ms old > 200 ms"
+    scan = laser_scan(t - 0.05, 360, -math.pi, math.radians(1.0))
+    node.on_scan(scan)
+    command = node.tick(t)
+    assert command.reason is None
+    points = node.scan.value
+    mount = np.asarray(controller.vehicle.laser_mount)
+    ranges = np.hypot(*(points - mount).T)
+    bearings = np.arctan2(*(points - mount)[:, ::-1].T)
+    np.testing.assert_allclose(ranges, scan_range(bearings), rtol=1e-5)
+    assert 300 < len(points) < 360  # dropouts and the blind wedge are no returns
+    assert len(scan_points(scan, mount, 100)) <= 100  # a denser scan is thinned

@@ -2,7 +2,8 @@
 made from them, and the command it publishes, failing safe.
 
 Each control tick (``tick(now)``, at the controller's rate) turns the newest camera frame(s),
-odometry and path or goal into ``Controller.step`` inputs. A topic that has never arrived, or
+odometry and path or goal — and the laser scan, for a controller with ``obstacle_rmps`` — into
+``Controller.step`` inputs. A topic that has never arrived, or
 whose newest message is older than its limit (``max_age``: camera frames are checked by the
 controller's own guard on their stamps), gives the safe command (brake toward rest, steering
 held) with its reason, as every other fault of the controller does; the tick never raises.
@@ -23,10 +24,11 @@ from neural_rmp.ros2.messages import (
     path_points,
     path_waypoint,
     resize,
+    scan_points,
     stamp_s,
     to_robot,
 )
-from neural_rmp.runtime.controller import Command, Controller
+from neural_rmp.runtime.controller import MAX_OBSTACLE_POINTS, Command, Controller
 
 
 @dataclass
@@ -39,10 +41,11 @@ class Latest:
 
 @dataclass(frozen=True)
 class Ages:
-    """How old (s) the newest odometry and path or goal may be at a tick."""
+    """How old (s) the newest odometry, path or goal and laser scan may be at a tick."""
 
     odometry: float = 0.2
     waypoint: float = 5.0
+    scan: float = 0.2
 
 
 @dataclass
@@ -55,6 +58,7 @@ class NodeCore:
     images: list[Latest] = field(default_factory=list)
     odom: Latest = field(default_factory=Latest)
     target: Latest = field(default_factory=Latest)
+    scan: Latest = field(default_factory=Latest)
     steering: float = 0.0  # rad: the last command, the measured steering of an Ackermann car
     faults: dict[str, int] = field(default_factory=dict)
 
@@ -81,6 +85,11 @@ class NodeCore:
         points = path_points(msg)
         self.target = Latest(points if len(points) else None, stamp_s(msg))
 
+    def on_scan(self, msg) -> None:
+        """Keep the scan's returns as robot-frame points (the laser at the vehicle's mount)."""
+        mount = self.controller.vehicle.laser_mount
+        self.scan = Latest(scan_points(msg, mount, MAX_OBSTACLE_POINTS), stamp_s(msg))
+
     def on_goal(self, msg) -> None:
         self.target = Latest(np.array([msg.pose.position.x, msg.pose.position.y]), stamp_s(msg))
 
@@ -101,6 +110,12 @@ class NodeCore:
         if now - self.target.stamp > self.ages.waypoint:
             return (f"stale: the path or goal is {now - self.target.stamp:.1f} s old > "
                     f"{self.ages.waypoint:.1f} s")
+        if self.controller.obstacle_rmps is not None:
+            if self.scan.value is None:
+                return "missing: no laser scan yet"
+            if now - self.scan.stamp > self.ages.scan:
+                return (f"stale: laser scan {1e3 * (now - self.scan.stamp):.0f} ms old > "
+                        f"{1e3 * self.ages.scan:.0f} ms")
         absent = [k for k, image in enumerate(self.images) if image.value is None]
         if absent:
             return f"missing: no frame of camera view {absent[0]}"
@@ -125,7 +140,7 @@ class NodeCore:
             image = np.concatenate([im.value for im in self.images], axis=1)
             oldest = min(im.stamp for im in self.images)
             command = self.controller.step(image, speed, self.steering, yaw_rate, waypoint,
-                                           image_time=oldest)
+                                           image_time=oldest, obstacles=self.scan.value)
         self.steering = command.steering
         return command
 

@@ -98,6 +98,21 @@ def scan_ranges(msg, angles: np.ndarray, max_range: float) -> np.ndarray:
     return np.where(np.isfinite(shortest), np.minimum(shortest, max_range), out)
 
 
+def scan_points(msg, mount, limit: int) -> np.ndarray:
+    """A ``sensor_msgs/LaserScan``'s valid readings as points (N, 2) m in the robot frame (the
+    scan's frame taken as the robot's, its origin at the laser ``mount`` (x, y) m): NaN,
+    infinite and out-of-[range_min, range_max] readings dropped; of a scan with more than
+    ``limit`` beams every k-th beam, k the least that keeps at most ``limit``."""
+    ranges = np.asarray(msg.ranges, dtype=float)
+    bearings = msg.angle_min + msg.angle_increment * np.arange(len(ranges))
+    keep = max(1, -(-len(ranges) // int(limit)))
+    ranges, bearings = ranges[::keep], bearings[::keep]
+    valid = np.isfinite(ranges) & (ranges >= msg.range_min) & (ranges <= msg.range_max)
+    ranges, bearings = ranges[valid], bearings[valid]
+    mx, my = (float(v) for v in mount)
+    return np.stack((mx + ranges * np.cos(bearings), my + ranges * np.sin(bearings)), -1)
+
+
 def yaw_of(q) -> float:
     """The yaw (rad) of a ``geometry_msgs/Quaternion``."""
     return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
