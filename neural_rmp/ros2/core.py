@@ -3,10 +3,10 @@ made from them, and the command it publishes, failing safe.
 
 Each control tick (``tick(now)``, at the controller's rate) turns the newest camera frame(s),
 odometry and path or goal — and the laser scan, for a controller with ``obstacle_rmps`` — into
-``Controller.step`` inputs. A topic that has never arrived, or
-whose newest message is older than its limit (``max_age``: camera frames are checked by the
-controller's own guard on their stamps), gives the safe command (brake toward rest, steering
-held) with its reason, as every other fault of the controller does; the tick never raises.
+``Controller.step`` inputs. A topic that has never arrived, or whose newest message is older
+than its limit (``Ages``: camera frames are checked by the controller's own guard on their
+stamps), gives the safe command (brake toward rest, steering held) with its reason, as every
+other fault of the controller does; the tick never raises.
 Times are seconds on one clock (the node's ROS clock; header stamps are on it too).
 """
 
