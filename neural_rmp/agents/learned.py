@@ -80,13 +80,7 @@ class LearnedAgent:
         if brake_guard is not None and not brake_guard > 0.0:
             raise ValueError(f"brake_guard must be a deceleration > 0 m/s², got {brake_guard!r}")
         self.brake_guard = None if brake_guard is None else float(brake_guard)
-        if obstacle_rmps is not None:
-            if not obstacle_rmps > 0.0:
-                raise ValueError(f"obstacle_rmps must be a weight > 0, got {obstacle_rmps!r}")
-            if not self.spec.combines_obstacles:
-                raise ValueError(f"obstacle_rmps: the {self.head} head's command combines no "
-                                 "sensed obstacle RMPs (the rmp heads' do)")
-        self.obstacle_rmps = None if obstacle_rmps is None else float(obstacle_rmps)
+        self.obstacle_rmps = heads.check_obstacle_weight(self.spec, obstacle_rmps)
         self.sensor = sensor
 
     def reset(self, cars: int) -> None:

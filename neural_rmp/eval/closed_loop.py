@@ -75,15 +75,15 @@ def learned_agent(cfg: DictConfig, world: OpenWorld, network: DriverNetwork) -> 
     brake guard of ``learned_brake_guard`` m/s², the sensed obstacles' RMPs at weight
     ``learned_obstacle_rmps``, sensed as the expert senses them)."""
     guard = cfg.get("learned_brake_guard")
-    weight = cfg.get("learned_obstacle_rmps")
-    if weight is not None and not network.spec.combines_obstacles:
-        raise ConfigError(f"config key learned_obstacle_rmps={weight}: the {network.spec.name} "
-                          "head's command combines no obstacle RMPs (the rmp heads' do)")
+    try:
+        weight = heads.check_obstacle_weight(network.spec, cfg.get("learned_obstacle_rmps"))
+    except ValueError as exc:
+        raise ConfigError(f"config key learned_obstacle_rmps: {exc}") from None
     return learned_driver(network, world.expert, world.rollout.params.dt,
                           metric=str(cfg.rmp_metric),
                           escape=world.expert_agent() if bool(cfg.learned_escape) else None,
                           brake_guard=None if guard is None else float(guard),
-                          obstacle_rmps=None if weight is None else float(weight),
+                          obstacle_rmps=weight,
                           sensor=world.expert_agent() if weight is not None else None)
 
 

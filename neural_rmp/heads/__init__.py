@@ -39,6 +39,19 @@ for _spec in (RMP, RMP_OBSTACLE, DEPTH, DEPTH_ALL, CONTROLS):
     register(_spec)
 
 
+def check_obstacle_weight(spec: HeadSpec, weight: float | None) -> float | None:
+    """``weight`` as a float (None stays None: no sensed obstacle RMPs); ValueError unless it is
+    a finite weight > 0 and ``spec`` ``combines_obstacles``."""
+    if weight is None:
+        return None
+    if not (np.isfinite(weight) and weight > 0):
+        raise ValueError(f"obstacle_rmps must be a finite weight > 0, got {weight!r}")
+    if not spec.combines_obstacles:
+        raise ValueError(f"obstacle_rmps: the {spec.name} head's command combines no obstacle "
+                         "RMPs (the rmp heads' do)")
+    return float(weight)
+
+
 def solve(spec: HeadSpec, expert, predicted: np.ndarray, steering: np.ndarray,
           yaw_rate: np.ndarray, local_velocity: np.ndarray, waypoint: np.ndarray,
           laser, metric: str = "raw", obstacles: np.ndarray | None = None,
@@ -50,14 +63,14 @@ def solve(spec: HeadSpec, expert, predicted: np.ndarray, steering: np.ndarray,
     learned agents, the export's parity check, the gym environment and the car's controller."""
     if metric not in METRIC_MODES:
         raise ValueError(f"metric must be one of {', '.join(METRIC_MODES)}; got {metric!r}")
-    if obstacle_weight and not spec.combines_obstacles:
-        raise ValueError(f"the {spec.name} head's command combines no sensed obstacle RMPs "
-                         f"(obstacle_weight={obstacle_weight})")
+    if obstacle_weight:
+        check_obstacle_weight(spec, obstacle_weight)
     inputs = CommandInputs(expert, steering, yaw_rate, local_velocity, waypoint, laser, metric,
                            obstacles, obstacle_mask, float(obstacle_weight))
     return spec.command(inputs, predicted)
 
 
 __all__ = ["ALWAYS_LABELLED", "FIGURES", "METRIC_MODES", "CommandInputs", "Component",
-           "HeadSpec", "LabelInputs", "agents", "from_config", "from_file", "get", "names",
+           "HeadSpec", "LabelInputs", "agents", "check_obstacle_weight", "from_config",
+           "from_file", "get", "names",
            "register", "resolve", "solve", "unregister"]

@@ -143,12 +143,7 @@ class Controller:
                                  dataclasses.replace(self.expert.params, backend="numpy"))
         self.spec = heads.from_file(meta["head"], cfg)
         self.head = self.spec.name
-        if obstacle_rmps is not None and not (np.isfinite(obstacle_rmps) and obstacle_rmps > 0):
-            raise ValueError(f"obstacle_rmps must be a finite weight > 0, got {obstacle_rmps!r}")
-        if obstacle_rmps is not None and not self.spec.combines_obstacles:
-            raise ValueError(f"obstacle_rmps: the {self.head} head's command combines no "
-                             "obstacle RMPs (the rmp heads' do)")
-        self.obstacle_rmps = obstacle_rmps
+        self.obstacle_rmps = heads.check_obstacle_weight(self.spec, obstacle_rmps)
         self.vehicle = self.expert.vehicle
         angles = np.asarray(json.loads(meta["laser_angles"]))
         self.laser = (np.cos(angles), np.sin(angles),
